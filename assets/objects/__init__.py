@@ -1,0 +1,1 @@
+"""Includable MJCF pieces for the task objects."""
