@@ -1,0 +1,522 @@
+"""Off-screen rendering of a MuJoCo model: GL backend selection, quality presets, one reusable
+renderer per output, and the timeline types (movements, panels) that the outputs consume.
+
+Backend. ``ensure_gl_backend()`` must run before anything imports ``mujoco`` (MuJoCo reads
+``MUJOCO_GL`` once, when its GL layer is imported, and an unusable value makes ``import mujoco``
+itself fail). It keeps a user's own ``MUJOCO_GL`` and checks that it works; otherwise it tries
+``egl`` (Mesa's software EGL on CPU machines, NVIDIA's EGL on GPUs), then ``osmesa``. Each backend
+is probed in a subprocess, once per process, so a broken one cannot crash the caller. This module
+imports ``mujoco`` only inside functions, so importing it is always safe.
+
+Rendering. ``SceneRenderer`` wraps one ``mujoco.Renderer`` for a camera, an image size and a
+preset; create it once per output (the panel sheet, the video) and reuse it for every frame.
+``STILLS`` turns shadows, reflections and 8x multisampling on; ``FAST`` turns them off for video
+(multisampling is the largest cost on a software rasteriser, then shadows).
+
+Sizes larger than the model's ``<visual><global offwidth offheight>`` are allowed: the off-screen
+buffer is raised for that renderer only (the model is restored right after the GL context is made).
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import logging
+import os
+import subprocess
+import sys
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from aros_sim.errors import RenderError
+
+if TYPE_CHECKING:
+    import mujoco
+
+log = logging.getLogger(__name__)
+
+#: Backends tried, in order, when the user has not set ``MUJOCO_GL``.
+CANDIDATE_BACKENDS: tuple[str, ...] = ("egl", "osmesa")
+_DISABLED = ("disable", "disabled", "off", "false", "0")
+_INSTALL_HINT = (
+    "Install an off-screen OpenGL: Mesa's EGL (Debian/Ubuntu: apt-get install libegl1 "
+    "libgl1-mesa-dri; Fedora: dnf install mesa-libEGL mesa-dri-drivers), or OSMesa "
+    "(apt-get install libosmesa6), or on an NVIDIA machine the driver's libEGL_nvidia; "
+    "or run without rendering (--no-render)."
+)
+#: Largest image side accepted, in pixels (a GL renderbuffer limit on common drivers is 8192+).
+MAX_SIDE = 8192
+
+# Creates a GL context and a MuJoCo render context on a tiny model, then reports the GL renderer.
+_PROBE_SCRIPT = """
+import mujoco
+ctx = mujoco.GLContext(16, 16)
+ctx.make_current()
+model = mujoco.MjModel.from_xml_string("<mujoco/>")
+mjr = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+try:
+    from OpenGL import GL
+    print(GL.glGetString(GL.GL_RENDERER).decode(), end="")
+except Exception:
+    print("unknown renderer", end="")
+mjr.free()
+ctx.free()
+"""
+
+
+# ----------------------------------------------------------------------------- GL backend
+
+
+@functools.cache
+def probe_gl_backend(backend: str, timeout_s: float = 60.0) -> tuple[bool, str]:
+    """Try ``MUJOCO_GL=backend`` in a subprocess.
+
+    Returns:
+        ``(True, GL renderer string)`` if a context could be created and made current, else
+        ``(False, the last line of the subprocess's error)``. Cached per process.
+    """
+    env = dict(os.environ, MUJOCO_GL=backend)
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-c", _PROBE_SCRIPT],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+            check=False,
+        )
+    except subprocess.TimeoutExpired:
+        return False, f"probe timed out after {timeout_s:.0f} s"
+    if proc.returncode == 0:
+        return True, proc.stdout.strip()
+    lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
+    return False, lines[-1].strip() if lines else f"exit status {proc.returncode}"
+
+
+def ensure_gl_backend(required: bool = True) -> str:
+    """Select a working off-screen OpenGL backend and export it as ``MUJOCO_GL``.
+
+    Call this before anything imports ``mujoco``. A user's own ``MUJOCO_GL`` wins; it is checked,
+    not replaced.
+
+    Args:
+        required: If False and no backend works, set ``MUJOCO_GL=disable`` (so that physics can
+            still import mujoco) and return ``"disable"`` instead of raising.
+
+    Returns:
+        The backend in use, e.g. ``"egl"``.
+
+    Raises:
+        RenderError: The user's ``MUJOCO_GL`` does not work, or (``required``) no backend works.
+            The message says what was tried and what to install.
+    """
+    user = os.environ.get("MUJOCO_GL", "").strip()
+    if user:
+        value = user.lower()
+        if value in _DISABLED:
+            if required:
+                raise RenderError(
+                    f"MUJOCO_GL={user!r} disables rendering; unset it or set it to one of "
+                    f"{', '.join(CANDIDATE_BACKENDS)}, or run without rendering (--no-render)."
+                )
+            return value
+        ok, detail = probe_gl_backend(value)
+        if not ok:
+            raise RenderError(
+                f"MUJOCO_GL={user!r} does not work here ({detail}). Unset MUJOCO_GL to let "
+                f"aros-sim pick one of {', '.join(CANDIDATE_BACKENDS)}, or fix it. {_INSTALL_HINT}"
+            )
+        _sync_loaded_gl_layer(value)
+        log.debug("MUJOCO_GL=%s (set by the user) renders with %s", value, detail)
+        return value
+
+    failures = []
+    for backend in CANDIDATE_BACKENDS:
+        ok, detail = probe_gl_backend(backend)
+        if ok:
+            os.environ["MUJOCO_GL"] = backend
+            _sync_loaded_gl_layer(backend)
+            log.info("off-screen rendering: MUJOCO_GL=%s (%s)", backend, detail)
+            return backend
+        failures.append(f"{backend}: {detail}")
+    if not required:
+        os.environ["MUJOCO_GL"] = "disable"
+        log.warning(
+            "no off-screen OpenGL backend works (%s); rendering disabled", "; ".join(failures)
+        )
+        return "disable"
+    raise RenderError(
+        f"no off-screen OpenGL backend works (tried {'; '.join(failures)}). {_INSTALL_HINT}"
+    )
+
+
+def _sync_loaded_gl_layer(backend: str) -> None:
+    """If mujoco's GL layer was already imported with another backend, reload it with this one."""
+    module = sys.modules.get("mujoco.rendering.classic.gl_context")
+    if module is None or getattr(module, "_MUJOCO_GL", backend) == backend:
+        return
+    try:
+        importlib.reload(module)
+    except Exception as err:  # the platform of an already imported PyOpenGL cannot change
+        raise RenderError(
+            f"mujoco's GL layer was loaded with MUJOCO_GL={module._MUJOCO_GL!r} before "
+            f"ensure_gl_backend() chose {backend!r} and cannot be switched ({err}); call "
+            "ensure_gl_backend() before importing mujoco."
+        ) from err
+    log.debug("reloaded mujoco's GL layer with MUJOCO_GL=%s", backend)
+
+
+# ----------------------------------------------------------------------------- timeline
+
+
+class Segment(NamedTuple):
+    """One movement of a run, shown in the video overlay and shaded in the plots."""
+
+    t_start: float  #: [s]
+    t_end: float  #: [s]
+    label: str  #: e.g. "reach-to-grasp wheel"
+
+
+class Panel(NamedTuple):
+    """One snapshot of the panel sheet."""
+
+    time: float  #: [s]
+    letter: str  #: "A" ... "L"
+    caption: str  #: e.g. "grasp wheel"; drawn as "B grasp wheel"
+
+
+def as_segments(segments: Iterable[Sequence]) -> list[Segment]:
+    """Accept ``Segment``s or plain ``(t_start, t_end, label)`` tuples."""
+    out = [Segment(float(s[0]), float(s[1]), str(s[2])) for s in segments]
+    for s in out:
+        if not s.t_end >= s.t_start:
+            raise RenderError(f"segment {s.label!r} ends before it starts: {s}")
+    return out
+
+
+def as_panels(panels: Iterable[Sequence]) -> list[Panel]:
+    """Accept ``Panel``s or plain ``(time, letter, caption)`` tuples."""
+    return [Panel(float(p[0]), str(p[1]), str(p[2])) for p in panels]
+
+
+def active_segment(segments: Sequence[Segment], t: float) -> Segment | None:
+    """The movement under way at time ``t`` [s] (the later one where two touch), else None."""
+    for s in reversed(segments):
+        if s.t_start <= t <= s.t_end:
+            return s
+    return None
+
+
+def frame_times(t_start: float, t_end: float, fps: float) -> np.ndarray:
+    """Sample times [s] of a video of ``t_end - t_start`` seconds at ``fps``.
+
+    ``round(duration * fps)`` frames (at least one), the k-th at ``t_start + k / fps``.
+    """
+    if fps <= 0:
+        raise RenderError(f"fps must be positive, got {fps}")
+    n = max(1, round((t_end - t_start) * fps))
+    return t_start + np.arange(n) / fps
+
+
+class QposTrajectory:
+    """A recorded ``qpos`` trajectory, evaluated at any time.
+
+    Hinge and slide coordinates are interpolated linearly; the quaternions of free and ball
+    joints by normalised linear interpolation along the shorter arc. Times outside the record
+    are clamped to its ends.
+    """
+
+    def __init__(self, model: mujoco.MjModel, time: np.ndarray, qpos: np.ndarray) -> None:
+        time = np.asarray(time, dtype=float)
+        qpos = np.asarray(qpos, dtype=float)
+        if time.ndim != 1 or len(time) == 0:
+            raise RenderError(f"time must be a non-empty 1-D array, got shape {time.shape}")
+        if qpos.shape != (len(time), model.nq):
+            raise RenderError(
+                f"qpos must have shape (len(time), nq) = {(len(time), model.nq)}, got {qpos.shape}"
+            )
+        if np.any(np.diff(time) < 0):
+            raise RenderError("time must be non-decreasing")
+        self.time = time
+        self.qpos = qpos
+        import mujoco
+
+        quat = []
+        for j in range(model.njnt):
+            adr = int(model.jnt_qposadr[j])
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:  # position, then quaternion
+                quat.append(adr + 3)
+            elif model.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL:
+                quat.append(adr)
+        self._quat_adr = np.array(quat, dtype=int)
+
+    @property
+    def t_start(self) -> float:
+        return float(self.time[0])
+
+    @property
+    def t_end(self) -> float:
+        return float(self.time[-1])
+
+    def __call__(self, t: float) -> np.ndarray:
+        """``qpos`` at time ``t`` [s]."""
+        time = self.time
+        if t <= time[0]:
+            return self.qpos[0].copy()
+        if t >= time[-1]:
+            return self.qpos[-1].copy()
+        i = int(np.searchsorted(time, t, side="right"))  # time[i-1] <= t < time[i]
+        t0, t1 = time[i - 1], time[i]
+        a = 0.0 if t1 == t0 else (t - t0) / (t1 - t0)
+        q0, q1 = self.qpos[i - 1], self.qpos[i]
+        q = (1.0 - a) * q0 + a * q1
+        for adr in self._quat_adr:
+            p, r = q0[adr : adr + 4], q1[adr : adr + 4]
+            if np.dot(p, r) < 0:  # q and -q are the same rotation: take the shorter arc
+                r = -r
+            v = (1.0 - a) * p + a * r
+            q[adr : adr + 4] = v / np.linalg.norm(v)
+        return q
+
+
+# ----------------------------------------------------------------------------- cameras and sizes
+
+
+def camera_names(model: mujoco.MjModel) -> list[str]:
+    """Names of the model's cameras, in id order."""
+    return [model.camera(i).name for i in range(model.ncam)]
+
+
+def resolve_camera(model: mujoco.MjModel, camera: str) -> int:
+    """Id of the camera named ``camera``.
+
+    Raises:
+        RenderError: No such camera; the message lists the model's cameras.
+    """
+    names = camera_names(model)
+    if camera not in names:
+        available = (
+            ", ".join(repr(n) for n in names) if names else "none (the model has no cameras)"
+        )
+        raise RenderError(f"camera {camera!r} does not exist. Available: {available}")
+    return names.index(camera)
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """Parse ``"WxH"`` (e.g. ``"1280x720"``) into ``(width, height)`` [px]."""
+    try:
+        w, h = (int(part) for part in text.lower().replace(" ", "").split("x"))
+    except ValueError:
+        raise RenderError(f"size must look like WIDTHxHEIGHT, e.g. 640x480; got {text!r}") from None
+    return validate_size((w, h))
+
+
+def validate_size(size: Sequence[int], *, even: bool = False) -> tuple[int, int]:
+    """Check an image size ``(width, height)`` [px] and return it as ints.
+
+    Args:
+        even: Require even sides (H.264 in yuv420p needs them).
+    """
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise RenderError(f"size must be (width, height) in pixels, got {size!r}") from None
+    if not (0 < w <= MAX_SIDE and 0 < h <= MAX_SIDE):
+        raise RenderError(f"size {w}x{h} out of range: each side must be in 1..{MAX_SIDE} px")
+    if even and (w % 2 or h % 2):
+        raise RenderError(f"video size {w}x{h} must have even width and height (H.264 yuv420p)")
+    return w, h
+
+
+# ----------------------------------------------------------------------------- presets
+
+
+@dataclass(frozen=True)
+class RenderPreset:
+    """Rendering quality settings."""
+
+    name: str
+    shadows: bool
+    reflections: bool
+    skybox: bool
+    multisamples: int  #: MSAA samples of the off-screen buffer (0 = no anti-aliasing)
+
+
+#: Paper figures: shadows, reflections, 8x anti-aliasing.
+STILLS = RenderPreset("stills", shadows=True, reflections=True, skybox=True, multisamples=8)
+#: Video: no shadows, no reflections, no anti-aliasing.
+FAST = RenderPreset("fast", shadows=False, reflections=False, skybox=True, multisamples=0)
+PRESETS: dict[str, RenderPreset] = {p.name: p for p in (STILLS, FAST)}
+
+
+def get_preset(preset: str | RenderPreset) -> RenderPreset:
+    """A preset by name (``"stills"``, ``"fast"``) or the preset itself."""
+    if isinstance(preset, RenderPreset):
+        return preset
+    if preset not in PRESETS:
+        raise RenderError(f"preset {preset!r} does not exist. Available: {', '.join(PRESETS)}")
+    return PRESETS[preset]
+
+
+# ----------------------------------------------------------------------------- renderer
+
+
+class SceneRenderer:
+    """One off-screen renderer for a model, a camera, a size and a preset.
+
+    Create it once per output and reuse it for every frame; close it (or use ``with``).
+
+    Example:
+        >>> with SceneRenderer(model, "front", (640, 480), "fast") as r:
+        ...     rgb = r.render_qpos(qpos)  # (480, 640, 3) uint8
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        camera: str,
+        size: Sequence[int] = (640, 480),
+        preset: str | RenderPreset = "fast",
+    ) -> None:
+        import mujoco
+
+        self._mujoco = mujoco
+        self.model = model
+        self.width, self.height = validate_size(size)
+        self.preset = get_preset(preset)
+        self.camera = camera
+        self._camera_id = resolve_camera(model, camera)
+        self._data = mujoco.MjData(model)
+        self._option = mujoco.MjvOption()
+        self._renderer = self._make_renderer()
+        flags = self._renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.preset.shadows
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.preset.reflections
+        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = self.preset.skybox
+        log.debug(
+            "renderer %dx%d, camera %r, preset %s", self.width, self.height, camera, self.preset
+        )
+
+    def _make_renderer(self) -> mujoco.Renderer:
+        vis = self.model.vis
+        saved = (vis.global_.offwidth, vis.global_.offheight, vis.quality.offsamples)
+        if self.width > saved[0] or self.height > saved[1]:
+            log.info(
+                "raising the off-screen buffer from %dx%d to %dx%d for this renderer",
+                saved[0], saved[1], max(saved[0], self.width), max(saved[1], self.height),
+            )  # fmt: skip
+        try:
+            vis.global_.offwidth = max(saved[0], self.width)
+            vis.global_.offheight = max(saved[1], self.height)
+            vis.quality.offsamples = self.preset.multisamples
+            return self._mujoco.Renderer(self.model, self.height, self.width)
+        except Exception as err:
+            raise RenderError(
+                f"could not create an off-screen renderer with MUJOCO_GL="
+                f"{os.environ.get('MUJOCO_GL', '')!r} ({type(err).__name__}: {err}); call "
+                "aros_sim.render.ensure_gl_backend() before importing mujoco."
+            ) from err
+        finally:
+            vis.global_.offwidth, vis.global_.offheight, vis.quality.offsamples = saved
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """``(width, height)`` [px]."""
+        return self.width, self.height
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The renderer's own ``MjData``, which ``render_qpos`` poses."""
+        return self._data
+
+    def render(self, data: mujoco.MjData, camera: str | None = None) -> np.ndarray:
+        """Render ``data`` (already forwarded) as an ``(height, width, 3)`` uint8 RGB image."""
+        if self._renderer is None:
+            raise RenderError("render() called after close()")
+        cam = self._camera_id if camera is None else resolve_camera(self.model, camera)
+        self._renderer.update_scene(data, cam, self._option)
+        return self._renderer.render()
+
+    def render_qpos(self, qpos: np.ndarray, camera: str | None = None) -> np.ndarray:
+        """Pose the model at ``qpos`` (kinematics only, no dynamics) and render it."""
+        mujoco = self._mujoco
+        self._data.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, self._data)
+        mujoco.mj_comPos(self.model, self._data)  # cameras and lights that track a subtree's COM
+        mujoco.mj_camlight(self.model, self._data)
+        mujoco.mj_tendon(self.model, self._data)
+        return self.render(self._data, camera)
+
+    def close(self) -> None:
+        """Free the GL context. Safe to call twice."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __enter__(self) -> SceneRenderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        if getattr(self, "_renderer", None) is not None:
+            self.close()
+
+
+def render_still(
+    model: mujoco.MjModel,
+    qpos: np.ndarray | None = None,
+    camera: str = "front",
+    size: Sequence[int] = (1280, 720),
+    preset: str | RenderPreset = "stills",
+) -> np.ndarray:
+    """One image of the model at ``qpos`` (default: the model's ``qpos0``), e.g. for docs."""
+    with SceneRenderer(model, camera, size, preset) as renderer:
+        return renderer.render_qpos(model.qpos0 if qpos is None else qpos)
+
+
+def save_png(path: str | os.PathLike, rgb: np.ndarray) -> None:
+    """Write an RGB uint8 image as PNG (OpenCV)."""
+    import cv2
+
+    if not cv2.imwrite(os.fspath(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+        raise RenderError(f"could not write {os.fspath(path)!r}")
+
+
+def draw_text_box(
+    rgb: np.ndarray,
+    lines: Sequence[str],
+    corner: str = "top-left",
+    scale: float = 1.0,
+) -> np.ndarray:
+    """Draw lines of white text on a translucent dark box in a corner of ``rgb`` (in place).
+
+    Args:
+        corner: ``"top-left"``, ``"top-right"``, ``"bottom-left"`` or ``"bottom-right"``.
+        scale: Text size relative to an image 480 px high.
+    """
+    import cv2
+
+    h, w = rgb.shape[:2]
+    font = cv2.FONT_HERSHEY_DUPLEX
+    font_scale = 0.7 * scale * h / 480
+    thick = max(1, round(font_scale * 1.6))
+    pad = max(3, round(8 * font_scale))
+    sizes = [cv2.getTextSize(t, font, font_scale, thick)[0] for t in lines]
+    line_h = max(s[1] for s in sizes) + pad
+    box_w = max(s[0] for s in sizes) + 2 * pad
+    box_h = line_h * len(lines) + pad
+    x0 = pad if corner.endswith("left") else w - box_w - pad
+    y0 = pad if corner.startswith("top") else h - box_h - pad
+    x0, y0 = max(0, x0), max(0, y0)
+    x1, y1 = min(w, x0 + box_w), min(h, y0 + box_h)
+    region = rgb[y0:y1, x0:x1]
+    region[:] = (0.45 * region).astype(np.uint8)  # darken: legible on any background
+    for k, text in enumerate(lines):
+        org = (x0 + pad, y0 + (k + 1) * line_h)
+        cv2.putText(rgb, text, org, font, font_scale, (255, 255, 255), thick, cv2.LINE_AA)
+    return rgb
