@@ -1,0 +1,62 @@
+"""CasADi forward kinematics equals mj_kinematics (1e-9) on the ARoS arms and other arms."""
+
+import mujoco
+import numpy as np
+import pytest
+from test_planner_models import SCENE, aros_like_model, irregular_arm_model
+
+from planners.errors import InvalidInputError, UnknownNameError
+from planners.kinematics import TreeKinematics
+
+FINGER_JOINTS = ["f1_spread", "f2_spread", "f1_prox", "f1_dist", "f2_prox", "f2_dist",
+                 "f3_prox", "f3_dist"]
+SITES = ["shoulder", "elbow", "wrist", "palm", "f1_tip", "f2_tip", "f3_tip"]
+
+
+def _models():
+    out = [("aros_like", aros_like_model())]
+    if SCENE.exists():
+        out.append(("scene", mujoco.MjModel.from_xml_path(str(SCENE))))
+    return out
+
+
+def _check(model, joints, sites, seed, n=20):
+    kin = TreeKinematics(model, joints)
+    fk = kin.function([kin.site_frame(s) for s in sites])
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(seed)
+    ids = [model.joint(j).qposadr[0] for j in joints]
+    for _ in range(n):
+        q = rng.uniform(-3, 3, len(joints))
+        data.qpos[:] = model.qpos0
+        data.qpos[ids] = q
+        mujoco.mj_kinematics(model, data)
+        pos, rot = (np.array(v) for v in fk(q))
+        for k, s in enumerate(sites):
+            # 1e-9: both are double-precision products of the same rotations.
+            np.testing.assert_allclose(pos[:, k], data.site(s).xpos, atol=1e-9)
+            np.testing.assert_allclose(rot[:, 3 * k:3 * k + 3],
+                                       data.site(s).xmat.reshape(3, 3), atol=1e-9)
+
+
+@pytest.mark.parametrize("name,model", _models())
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_aros_arm_and_hand_match_mujoco(name, model, side):
+    joints = [f"{side}_j{k}" for k in range(1, 8)] + [f"{side}_{j}" for j in FINGER_JOINTS]
+    _check(model, joints, [f"{side}_{s}" for s in SITES], seed=1)
+
+
+def test_irregular_arm_matches_mujoco():
+    _check(irregular_arm_model(), ["a1", "a2", "a3", "s4", "a5", "a6"], ["tool", "branch_tip"],
+           seed=2)
+
+
+def test_unknown_joint_lists_available():
+    with pytest.raises(UnknownNameError, match="a1"):
+        TreeKinematics(irregular_arm_model(), ["a1", "nope"])
+
+
+def test_site_off_tree_rejected():
+    kin = TreeKinematics(aros_like_model(), [f"right_j{k}" for k in range(1, 8)])
+    with pytest.raises(InvalidInputError):
+        kin.site_frame("left_palm")
