@@ -1,0 +1,10 @@
+"""aros-sim: ARoS, the anthropomorphic robot of the University of Minho, in MuJoCo.
+
+Human-like arm and hand movements are planned by the robot-agnostic :mod:`planners` package
+(Eq. 1 of Costa e Silva et al., Pa/Pb nonlinear programs solved by IPOPT) and checked in
+MuJoCo physics here.
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
