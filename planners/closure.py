@@ -1,0 +1,157 @@
+"""Finger closure: the finger angle at which the hand closes on an object.
+
+The hand geometry is read from the model through the planner's kinematics: each finger's
+joint anchors and fingertip site, expressed in the palm frame (z = approach axis). The
+object is centred on the approach axis. The contact equation is transcendental in the
+finger angle and solved by Newton-Raphson (derivative by automatic differentiation),
+safeguarded by a bracket found on a grid over the proximal joint's range:
+
+- ``precision`` (fingertip grip): the fingertip site lies at the object's radius from the
+  approach axis, ``rho_tip(theta) = r``. The palm stands off so that the object's centre is
+  level with the fingertips.
+- ``full`` (wrap): the object touches the palm (centre at ``r + palm_clearance`` along the
+  approach axis) and the finger closes until its links (segments proximal anchor -> distal
+  anchor -> fingertip) are at ``r + pad`` from the centre; ``pad`` is the fingertip site's
+  offset from its link's axis (its distance from the distal body's x axis).
+
+Units: metres and radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import casadi as ca
+import mujoco
+import numpy as np
+
+from planners.description import ArmDescription
+from planners.errors import InvalidInputError
+from planners.kinematics import TreeKinematics
+
+Grip = Literal["precision", "full"]
+GRIPS = ("precision", "full")
+
+
+@dataclass(frozen=True)
+class GraspClosure:
+    """Result of :func:`finger_closure`.
+
+    Attributes:
+        angles: Finger variable [rad] closing each finger on the object, per finger.
+        standoff: Palm-to-object-centre distance along the approach axis [m].
+        converged: Whether every finger found a contact in its joint range.
+        residuals: Contact-equation residual per finger [m].
+    """
+
+    angles: tuple[float, ...]
+    standoff: float
+    converged: bool
+    residuals: tuple[float, ...]
+
+
+def _segment_distance(c: ca.SX, a: ca.SX, b: ca.SX) -> ca.SX:
+    ab = b - a
+    s = ca.fmin(ca.fmax(ca.dot(c - a, ab) / ca.dot(ab, ab), 0), 1)
+    return ca.norm_2(c - (a + s * ab))
+
+
+class FingerClosure:
+    """Contact equations of one hand, built once; :meth:`solve` per object.
+
+    Args:
+        model: The MuJoCo model.
+        arm: The arm and hand description (must have fingers).
+        spread: Spread variable during the grasp [rad] (the paper: 0).
+    """
+
+    def __init__(self, model: mujoco.MjModel, arm: ArmDescription, spread: float = 0.0) -> None:
+        if not arm.fingers:
+            raise InvalidInputError(f"arm {arm.name!r} has no fingers to close")
+        kin = TreeKinematics(model, arm.driven_joints)
+        a, b = arm.hand_map()
+        theta = ca.SX.sym("theta")
+        q = ca.vertcat(ca.DM.zeros(len(arm.arm_joints)), ca.DM(a) @ ca.vertcat(spread, theta)
+                       + ca.DM(b))
+        poses = kin.body_poses(q)
+        p_palm, r_palm = kin.frame_pose(poses, kin.site_frame(arm.palm_site))
+
+        def local(frame):  # noqa: ANN001, ANN202
+            return r_palm.T @ (kin.frame_pose(poses, frame)[0] - p_palm)
+
+        radius = ca.SX.sym("r")
+        centre_h = ca.SX.sym("h")
+        centre = ca.vertcat(0, 0, centre_h)
+        self._precision, self._full, self._tip_height = [], [], []
+        self.pads = []
+        for f in arm.fingers:
+            prox = local(kin.joint_anchor(f.proximal_joint))
+            dist = local(kin.joint_anchor(f.distal_joint))
+            tip = local(kin.site_frame(f.tip_site))
+            sid = model.site(f.tip_site).id
+            pad = float(np.linalg.norm(model.site_pos[sid][1:]))
+            self.pads.append(pad)
+            rho = ca.norm_2(tip[:2])
+            d = ca.fmin(_segment_distance(centre, prox, dist), _segment_distance(centre, dist, tip))
+            for store, expr, args in ((self._precision, rho - radius, [theta, radius]),
+                                      (self._full, d - radius - pad,
+                                       [theta, radius, centre_h])):
+                store.append(ca.Function("f", args, [expr, ca.jacobian(expr, theta)]))
+            self._tip_height.append(ca.Function("h", [theta], [tip[2]]))
+        jid = model.joint(arm.fingers[0].proximal_joint).id
+        self.range = (float(model.jnt_range[jid, 0]), float(model.jnt_range[jid, 1]))
+
+    def solve(self, radius: float, grip: Grip = "precision", palm_clearance: float = 0.005,
+              tol: float = 1e-10, grid: int = 60) -> GraspClosure:
+        """Finger angles that close the hand on an object of ``radius`` [m].
+
+        Args:
+            radius: Object radius in the closing plane [m] (> 0).
+            grip: ``"precision"`` or ``"full"``.
+            palm_clearance: For ``full``: gap between palm and object [m].
+            tol: Newton tolerance on the residual [m].
+            grid: Grid points used to bracket the first contact.
+        """
+        if not (radius > 0 and math.isfinite(radius)):
+            raise InvalidInputError(f"object radius {radius!r} m must be positive and finite")
+        if grip not in GRIPS:
+            raise InvalidInputError(f"grip {grip!r} is unknown. Available: {', '.join(GRIPS)}")
+        standoff = radius + palm_clearance
+        funcs = self._precision if grip == "precision" else self._full
+        extra = [radius] if grip == "precision" else [radius, standoff]
+        angles, residuals, ok = [], [], True
+        for f in funcs:
+            th, res, conv = _newton(lambda t, f=f: f(t, *extra), self.range, tol, grid)
+            angles.append(float(th))
+            residuals.append(float(res))
+            ok = ok and conv
+        if grip == "precision":
+            standoff = float(np.mean([float(h(a)) for h, a in
+                                      zip(self._tip_height, angles, strict=True)]))
+        return GraspClosure(tuple(angles), standoff, ok, tuple(residuals))
+
+
+def _newton(f, rng: tuple[float, float], tol: float, grid: int) -> tuple[float, float, bool]:  # noqa: ANN001
+    """First root of ``f`` (closing from ``rng[0]``): bracket on a grid, then safeguarded NR."""
+    ts = np.linspace(rng[0], rng[1], grid)
+    vals = [float(f(t)[0]) for t in ts]
+    k = next((i for i in range(grid - 1) if vals[i] > 0 >= vals[i + 1]), None)
+    if k is None:  # no contact in range: report the closest approach
+        i = int(np.argmin(np.abs(vals)))
+        return float(ts[i]), vals[i], False
+    lo, hi = ts[k], ts[k + 1]
+    t = 0.5 * (lo + hi)
+    for _ in range(50):
+        val, der = (float(v) for v in f(t))
+        if abs(val) < tol:
+            return t, val, True
+        if val > 0:
+            lo = t
+        else:
+            hi = t
+        step = t - val / der if der != 0 else 0.5 * (lo + hi)
+        t = step if lo < step < hi else 0.5 * (lo + hi)
+    val = float(f(t)[0])
+    return t, val, abs(val) < 1e3 * tol

@@ -1,0 +1,93 @@
+"""Finger closure by Newton-Raphson against closed-form cases, and on the ARoS hand."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from test_planner_models import SCENE, aros_like_model
+
+from planners.closure import FingerClosure
+from planners.description import ArmDescription, FingerDescription, HandCoupling
+from planners.errors import InvalidInputError
+from planners.kinematics import TreeKinematics
+
+A1, L, PHI2 = 0.05, 0.12, 0.04
+
+
+def _straight_finger_hand():
+    """One straight finger: proximal joint at A1 from the axis, link length L, no pad."""
+    q2 = f"{math.cos(-PHI2 / 2)} 0 {math.sin(-PHI2 / 2)} 0"
+    model = mujoco.MjModel.from_xml_string(f"""
+<mujoco><compiler angle="radian"/><worldbody>
+<body name="arm" pos="0.1 0.2 0.3" quat="0.8 0.2 0.5 0.1">
+  <joint name="j1"/><geom size="0.01"/>
+  <site name="base_site"/>
+  <site name="palm" pos="0.01 0.02 0.03"/>
+  <body name="prox" pos="{0.01 + A1} 0.02 0.03" quat="{q2}">
+    <joint name="prox" axis="0 -1 0" range="0 2.4"/><geom size="0.01"/>
+    <body name="dist" pos="0.07 0 0"><joint name="dist" axis="0 -1 0"/><geom size="0.01"/>
+      <site name="tip" pos="{L - 0.07} 0 0"/></body>
+  </body></body></worldbody></mujoco>""")
+    arm = ArmDescription(
+        "test", ("j1",), "palm", ("base_site", "palm"),
+        (FingerDescription("prox", "dist", "tip"),),
+        (HandCoupling("prox", "finger"), HandCoupling("dist", "finger", 0.0, 0.0)))
+    return model, arm
+
+
+@pytest.mark.parametrize("r", [0.07, 0.1, 0.14])
+def test_precision_closed_form(r):
+    model, arm = _straight_finger_hand()
+    res = FingerClosure(model, arm).solve(r, "precision")
+    # rho_tip = A1 + L cos(theta + phi2) = r; Newton to 1e-10 m -> angle to ~1e-9 rad.
+    assert res.converged
+    assert res.angles[0] == pytest.approx(math.acos((r - A1) / L) - PHI2, abs=1e-8)
+    assert res.standoff == pytest.approx(L * math.sin(res.angles[0] + PHI2), abs=1e-9)
+
+
+def test_full_closed_form():
+    model, arm = _straight_finger_hand()
+    r, gap = 0.04, 0.005
+    res = FingerClosure(model, arm).solve(r, "full", palm_clearance=gap)
+    h = r + gap
+    alpha = math.pi - math.asin(r / math.hypot(A1, h)) - math.atan2(h, A1)
+    assert res.converged and res.standoff == pytest.approx(h)
+    assert res.angles[0] == pytest.approx(alpha - PHI2, abs=1e-8)
+
+
+def _models():
+    out = [aros_like_model()]
+    if SCENE.exists():
+        out.append(mujoco.MjModel.from_xml_path(str(SCENE)))
+    return out
+
+
+@pytest.mark.parametrize("model", _models())
+def test_aros_precision_tips_touch_object(model):
+    arm = ArmDescription.from_prefix(model, "right_")
+    res = FingerClosure(model, arm).solve(0.07, "precision")
+    assert res.converged
+    kin = TreeKinematics(model, arm.driven_joints)
+    a, b = arm.hand_map()
+    fk = kin.function([kin.site_frame(s) for s in [arm.palm_site]
+                       + [f.tip_site for f in arm.fingers]])
+    for k, ang in enumerate(res.angles):
+        q = np.concatenate([np.zeros(7), a @ [0.0, ang] + b])
+        pos, rot = (np.array(v) for v in fk(q))
+        local = rot[:, :3].T @ (pos[:, k + 1] - pos[:, 0])
+        assert np.hypot(local[0], local[1]) == pytest.approx(0.07, abs=1e-9)
+
+
+def test_bad_inputs():
+    model, arm = _straight_finger_hand()
+    fc = FingerClosure(model, arm)
+    with pytest.raises(InvalidInputError, match="grip 'tight'"):
+        fc.solve(0.05, "tight")
+    with pytest.raises(InvalidInputError):
+        fc.solve(float("nan"))
+
+
+def test_object_too_large_not_converged():
+    model, arm = _straight_finger_hand()
+    assert not FingerClosure(model, arm).solve(0.5).converged
