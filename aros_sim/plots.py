@@ -314,10 +314,13 @@ def _hull(points: np.ndarray) -> np.ndarray:
     if len(pts) < 3:
         return pts
 
+    def turns_left(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]) > 0
+
     def chain(seq: np.ndarray) -> list[np.ndarray]:
         out: list[np.ndarray] = []
         for p in seq:
-            while len(out) >= 2 and np.cross(out[-1] - out[-2], p - out[-2]) <= 0:
+            while len(out) >= 2 and not turns_left(out[-2], out[-1], p):
                 out.pop()
             out.append(p)
         return out
