@@ -222,7 +222,8 @@ def add_object(spec: mujoco.MjSpec, shape: ObjectShape, name: str, pos, quat=(1.
 
 
 def euler_deg_to_quat(euler_deg) -> np.ndarray:
-    """Extrinsic x-y-z Euler angles [deg] (MuJoCo's default ``eulerseq="xyz"``) to a quaternion."""
+    """Euler angles [deg] about the fixed world x, then y, then z axes (extrinsic, MuJoCo's
+    ``eulerseq="XYZ"``) to a quaternion (w, x, y, z)."""
     quat = np.zeros(4)
-    mujoco.mju_euler2Quat(quat, np.radians(np.asarray(euler_deg, dtype=float)), "xyz")
+    mujoco.mju_euler2Quat(quat, np.radians(np.asarray(euler_deg, dtype=float)), "XYZ")
     return quat

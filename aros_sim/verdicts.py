@@ -1,0 +1,157 @@
+"""Collision verdicts from MuJoCo contacts, and grasp and placement measurements.
+
+Rules (the execution issue):
+- a contact between a robot geom and anything is a collision, except hand geoms touching the
+  object being grasped or carried;
+- a contact between the carried object and anything but the hand holding it, the slot's
+  geoms (axle, socket, plate) or its resting surface is a collision;
+- a contact between the human partner and the robot is a collision (a robot contact).
+Contacts are classified with per-geom lookup tables built once, vectorised over the step's
+contacts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import mujoco
+import numpy as np
+
+from aros_sim import model as aros_model
+from aros_sim import names
+
+
+@dataclass
+class Collision:
+    """One colliding geom pair in one movement: first time, deepest penetration."""
+
+    movement: str
+    time: float
+    geom1: str
+    geom2: str
+    depth_m: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class ContactMonitor:
+    """Classifies each step's contacts; remembers every colliding pair once per movement."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        self.model = model
+        robot = set(aros_model.robot_body_ids(model).tolist())
+        body = model.geom_bodyid
+        self.is_robot = np.array([body[g] in robot for g in range(model.ngeom)])
+        self.hand_of = np.full(model.ngeom, -1)  # 0 right hand, 1 left hand
+        for k, side in enumerate(names.SIDES):
+            hand = set(aros_model.ArmIndex.build(model, side).hand_bodies.tolist())
+            self.hand_of[[g for g in range(model.ngeom) if body[g] in hand]] = k
+        self.geom_body = body.copy()
+        self.names = [model.geom(g).name or f"geom{g}" for g in range(model.ngeom)]
+        self.allowed_object: dict[int, int] = {}  # object body -> hand index allowed to touch
+        self.carried: dict[int, set[int]] = {}  # carried object body -> extra allowed geoms
+        self.movement = ""
+        self._seen: dict[tuple[str, int, int], Collision] = {}
+        self.events: list[Collision] = []
+
+    def begin(self, movement: str) -> None:
+        self.movement = movement
+
+    def allow(self, obj_body: int, hand: int) -> None:
+        """Let ``hand`` (0 right, 1 left) touch ``obj_body`` (reaching for it or holding it)."""
+        self.allowed_object[obj_body] = hand
+
+    def carry(self, obj_body: int, allowed_geoms: set[int]) -> None:
+        """The object is carried: it may touch only the hand and ``allowed_geoms``."""
+        self.carried[obj_body] = set(allowed_geoms)
+
+    def release(self, obj_body: int) -> None:
+        self.carried.pop(obj_body, None)
+
+    def forbid(self, obj_body: int) -> None:
+        self.allowed_object.pop(obj_body, None)
+        self.carried.pop(obj_body, None)
+
+    def check(self, data: mujoco.MjData) -> int:
+        """Classify the current contacts; return the number of colliding contacts."""
+        n = data.ncon
+        if n == 0:
+            return 0
+        con = data.contact
+        g1, g2, dist = con.geom1[:n], con.geom2[:n], con.dist[:n]
+        r1, r2 = self.is_robot[g1], self.is_robot[g2]
+        candidates = np.nonzero((r1 | r2) & (dist < 0))[0]
+        bad = 0
+        for i in candidates:
+            a, b = int(g1[i]), int(g2[i])
+            if self._robot_contact_ok(a, b) or self._robot_contact_ok(b, a):
+                continue
+            bad += 1
+            self._record(data.time, a, b, float(-dist[i]))
+        if self.carried:
+            ba, bb = self.geom_body[g1], self.geom_body[g2]
+            for obj, allowed in self.carried.items():
+                for i in np.nonzero(((ba == obj) | (bb == obj)) & (dist < 0))[0]:
+                    a, b = int(g1[i]), int(g2[i])
+                    other = b if self.geom_body[a] == obj else a
+                    if self.is_robot[other] or other in allowed:
+                        continue  # robot contacts are judged above
+                    bad += 1
+                    self._record(data.time, a, b, float(-dist[i]))
+        return bad
+
+    def _robot_contact_ok(self, robot_geom: int, other: int) -> bool:
+        if not self.is_robot[robot_geom]:
+            return False
+        hand = self.hand_of[robot_geom]
+        obj = int(self.geom_body[other])
+        return hand >= 0 and self.allowed_object.get(obj) == hand
+
+    def _record(self, t: float, a: int, b: int, depth: float) -> None:
+        key = (self.movement, min(a, b), max(a, b))
+        event = self._seen.get(key)
+        if event is None:
+            event = Collision(self.movement, round(float(t), 4), self.names[a], self.names[b], depth)
+            self._seen[key] = event
+            self.events.append(event)
+        else:
+            event.depth_m = max(event.depth_m, depth)
+
+    def for_movement(self, movement: str) -> list[Collision]:
+        return [e for e in self.events if e.movement == movement]
+
+
+def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: np.ndarray,
+                  obj_body: int) -> int:
+    """Number of distinct hand geoms (fingers, pads, palm) touching the object."""
+    n = data.ncon
+    g1, g2 = data.contact.geom1[:n], data.contact.geom2[:n]
+    body = model.geom_bodyid
+    touching = set()
+    mask = np.zeros(model.ngeom, bool)
+    mask[hand_geoms] = True
+    for a, b in zip(g1, g2, strict=True):
+        if mask[a] and body[b] == obj_body:
+            touching.add(int(a))
+        elif mask[b] and body[a] == obj_body:
+            touching.add(int(b))
+    return len(touching)
+
+
+def relative_pose(data: mujoco.MjData, site: int, body: int) -> tuple[np.ndarray, np.ndarray]:
+    """Pose of ``body`` in the frame of ``site``: position [m] and rotation matrix."""
+    rs = data.site_xmat[site].reshape(3, 3)
+    rb = data.xmat[body].reshape(3, 3)
+    return rs.T @ (data.xpos[body] - data.site_xpos[site]), rs.T @ rb
+
+
+def rotation_angle(r: np.ndarray) -> float:
+    """Angle of a rotation matrix [rad]."""
+    return float(np.arccos(np.clip(0.5 * (np.trace(r) - 1.0), -1.0, 1.0)))
+
+
+def axis_angle_between(za: np.ndarray, zb: np.ndarray) -> float:
+    """Angle between two axes [rad] (for objects symmetric about their z axis)."""
+    return float(np.arccos(np.clip(np.dot(za, zb) / np.linalg.norm(za) / np.linalg.norm(zb),
+                                   -1.0, 1.0)))
