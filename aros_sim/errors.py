@@ -17,3 +17,7 @@ class ScenarioError(ArosError):
 
 class RenderError(ArosError):
     """Off-screen rendering is unavailable or was asked for something invalid."""
+
+
+class EnvError(ArosError):
+    """A Gymnasium environment was built or driven with an invalid value (bad action, option)."""

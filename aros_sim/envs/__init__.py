@@ -1,0 +1,40 @@
+"""Gymnasium environments of aros-sim, registered under the ``ARoS`` namespace.
+
+- ``ARoS/ReachGrasp-v0`` (:class:`aros_sim.envs.reach_grasp.ReachGraspEnv`): joint-level reach,
+  grasp and lift of one object with the right arm.
+- ``ARoS/ToyVehicle-v0`` (:mod:`aros_sim.envs.toy_vehicle`): the task-level toy-vehicle
+  construction, one planned and executed movement per step.
+
+:func:`register_envs` is the target of the ``gymnasium.envs`` entry point in pyproject.toml and
+may be called any number of times. Gymnasium 1.x no longer loads that entry point by itself,
+so ``gymnasium.make("ARoS/ReachGrasp-v0")`` needs ``import aros_sim`` (or
+``import aros_sim.envs``) first, or the module-qualified id
+``gymnasium.make("aros_sim.envs:ARoS/ReachGrasp-v0")``, which imports this package itself.
+Environment modules are imported only when an environment is made.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+REACH_GRASP_ID = "ARoS/ReachGrasp-v0"
+TOY_VEHICLE_ID = "ARoS/ToyVehicle-v0"
+
+#: id -> (entry point, max_episode_steps)
+_ENVS: dict[str, tuple[str, int]] = {
+    REACH_GRASP_ID: ("aros_sim.envs.reach_grasp:ReachGraspEnv", 300),
+    TOY_VEHICLE_ID: ("aros_sim.envs.toy_vehicle:ToyVehicleEnv", 40),
+}
+
+
+def register_envs() -> None:
+    """Register the ARoS environments with Gymnasium; a no-op for ids already registered."""
+    for env_id, (entry_point, max_steps) in _ENVS.items():
+        if env_id in gymnasium.registry:
+            continue
+        gymnasium.register(id=env_id, entry_point=entry_point, max_episode_steps=max_steps)
+
+
+register_envs()
+
+__all__ = ["REACH_GRASP_ID", "TOY_VEHICLE_ID", "register_envs"]

@@ -1,0 +1,533 @@
+"""``ARoS/ReachGrasp-v0``: joint-level reach, grasp and lift of one object with ARoS's right arm.
+
+The agent moves the joint position targets of the right arm (7) and hand (spread and three
+finger flexions) by bounded increments; the arm's targets are tracked by
+:class:`aros_sim.control.ArmController` (gravity-compensated PD, closed at every physics step),
+the hand's by its position servos. The physics runs in the lean scene of
+:mod:`aros_sim.envs.lean_scene`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from typing import Any
+
+import gymnasium
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from aros_sim import model as aros_model
+from aros_sim import names
+from aros_sim.control import ArmController, set_hand
+from aros_sim.envs.lean_scene import (
+    OBSTACLE_PREFIX,
+    TARGET,
+    LeanSceneConfig,
+    build_lean_spec,
+    home_qpos,
+)
+from aros_sim.errors import EnvError
+from aros_sim.objects import PRIMITIVE_KINDS, half_height, shape_for
+
+log = logging.getLogger(__name__)
+
+TABLE_TOP_Z = 0.900
+N_ACTIONS = 11
+#: Bodies whose contact with the working arm ends an episode (besides obstacles).
+FORBIDDEN_BODIES = ("table", "base")
+UPRIGHT_KINDS = (*PRIMITIVE_KINDS, "wheel", "nut")
+#: Observation bounds [rad/s, rad/s, m]; observations are clipped into them.
+MAX_ARM_VELOCITY = 30.0
+MAX_HAND_VELOCITY = 60.0
+MAX_RELATIVE_DISTANCE = 3.0
+
+
+def has_display() -> bool:
+    """Whether an on-screen window can be opened (for ``render_mode="human"``)."""
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+#: ``human`` is offered only where a display exists, so that ``check_env`` can try every mode.
+RENDER_MODES = ["rgb_array", "human"] if has_display() else ["rgb_array"]
+
+
+class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
+    """Reach for an object on the table, grasp it and lift it 5 cm with ARoS's right arm.
+
+    ## Action space
+
+    ``Box(-1, 1, (11,), float32)``: increments of the joint position targets, scaled by
+    ``max_arm_speed * dt`` (arm) and ``max_hand_speed * dt`` (hand) and clipped to the joint
+    ranges. Targets start at the measured posture on reset. Values outside [-1, 1] are clipped;
+    an action of the wrong shape or with a NaN/inf raises :class:`aros_sim.errors.EnvError`.
+
+    | index | target | unit |
+    |---|---|---|
+    | 0-6 | right arm joints j1..j7 | rad (per step: ``max_arm_speed * dt``) |
+    | 7 | spread of fingers 1 and 2 | rad (per step: ``max_hand_speed * dt``) |
+    | 8-10 | proximal flexion of fingers 1, 2, 3 | rad (per step: ``max_hand_speed * dt``) |
+
+    ## Observation space
+
+    ``Box(low, high, (54 + 3 * n_obstacles,), float32)`` with finite bounds (joint ranges,
+    +-30 rad/s arm and +-60 rad/s hand velocities, +-3 m relative positions; values are clipped
+    into them). Frames are the world frame (robot faces -x, z up) or the palm frame
+    (``right_palm`` site: z is the approach direction).
+
+    | index | observation | frame / unit |
+    |---|---|---|
+    | 0-6 | arm joint angles j1..j7 | rad |
+    | 7-10 | hand joint angles: spread, f1, f2, f3 proximal | rad |
+    | 11-17 | arm joint velocities | rad/s |
+    | 18-21 | hand joint velocities | rad/s |
+    | 22-32 | current joint targets (as the action's order) | rad |
+    | 33-35 | palm position | world, m |
+    | 36-41 | palm orientation: first two columns of its rotation matrix | world |
+    | 42-44 | object centre relative to the palm | palm frame, m |
+    | 45-50 | object orientation relative to the palm (first two columns) | palm frame |
+    | 51-53 | contact of fingers 1, 2, 3 with the object (0 or 1) | - |
+    | 54- | each obstacle's centre relative to the palm (3 per obstacle) | palm frame, m |
+
+    ## Rewards
+
+    ``reward = reach + grasp + lift + success - collision - ctrl`` (each term in ``info`` as
+    ``reward_<term>``):
+
+    - reach: ``reach_weight * (1 - tanh(reach_scale * d))``, ``d`` the distance from the grasp
+      point (``grasp_point_offset`` ahead of the palm) to the object centre [m];
+    - grasp: ``grasp_weight * (fingers touching the object) / 3``;
+    - lift: ``lift_weight * clip(lift / lift_height, 0, 1)`` while grasped (finger 3 and
+      finger 1 or 2 on the object), ``lift`` the object's rise above its start height [m];
+    - success: ``success_reward`` once, on success;
+    - collision: ``collision_penalty`` on a step ending with the arm or hand touching the
+      table, the base or an obstacle;
+    - ctrl: ``ctrl_cost_weight * |action|^2``.
+
+    ## Episode end
+
+    Terminated on success (object ``lift_height`` above its start while grasped, for
+    ``hold_time`` seconds), on a collision (if ``terminate_on_collision``) or when the object
+    falls off the table. Truncated by the ``TimeLimit`` of the registration (300 steps, 6 s at
+    the default 50 Hz).
+
+    ## Reset
+
+    ``reset(seed=...)`` puts the arm at its park posture and the object at a uniformly random
+    position in ``object_region`` and yaw in ``object_yaw_range``; obstacles (``n_obstacles``)
+    at random positions in ``obstacle_region`` at least ``obstacle_clearance`` from the object.
+    ``options`` may fix ``object_xy`` [m] and ``object_yaw`` [rad].
+    """
+
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 50}
+
+    def __init__(
+        self,
+        frame_skip: int = 10,
+        object_kind: str = "cylinder",
+        object_size: tuple[float, ...] | None = (0.06, 0.12),
+        object_mass: float | None = 0.15,
+        object_region: tuple[tuple[float, float], tuple[float, float]] = (
+            (-0.70, -0.50),
+            (0.40, 0.60),
+        ),
+        object_yaw_range: tuple[float, float] = (-math.pi, math.pi),
+        n_obstacles: int = 0,
+        obstacle_region: tuple[tuple[float, float], tuple[float, float]] = (
+            (-0.75, -0.40),
+            (0.30, 0.70),
+        ),
+        obstacle_clearance: float = 0.15,
+        max_arm_speed: float = 2.5,
+        max_hand_speed: float = 4.0,
+        reach_weight: float = 1.0,
+        grasp_weight: float = 1.0,
+        lift_weight: float = 2.0,
+        success_reward: float = 10.0,
+        collision_penalty: float = 5.0,
+        ctrl_cost_weight: float = 0.01,
+        reach_scale: float = 10.0,
+        grasp_point_offset: float = 0.06,
+        lift_height: float = 0.05,
+        hold_time: float = 0.5,
+        terminate_on_collision: bool = True,
+        reset_noise_scale: float = 0.0,
+        render_mode: str | None = None,
+        camera: str = "front",
+        width: int = 640,
+        height: int = 480,
+    ) -> None:
+        if not isinstance(frame_skip, int | np.integer) or frame_skip < 1:
+            raise EnvError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+        if object_kind not in UPRIGHT_KINDS:
+            raise EnvError(
+                f"object_kind '{object_kind}' is not supported; allowed: {', '.join(UPRIGHT_KINDS)}"
+            )
+        if render_mode == "human" and not has_display():
+            raise EnvError(
+                "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset); "
+                "use render_mode='rgb_array'"
+            )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise EnvError(
+                f"render_mode '{render_mode}' is not supported; allowed: None, "
+                f"{', '.join(self.metadata['render_modes'])}"
+            )
+        if n_obstacles < 0:
+            raise EnvError(f"n_obstacles must be >= 0, got {n_obstacles}")
+        self.frame_skip = int(frame_skip)
+        self.object_region = np.asarray(object_region, dtype=float)
+        self.object_yaw_range = tuple(float(v) for v in object_yaw_range)
+        self.n_obstacles = int(n_obstacles)
+        self.obstacle_region = np.asarray(obstacle_region, dtype=float)
+        self.obstacle_clearance = float(obstacle_clearance)
+        self.reach_weight = reach_weight
+        self.grasp_weight = grasp_weight
+        self.lift_weight = lift_weight
+        self.success_reward = success_reward
+        self.collision_penalty = collision_penalty
+        self.ctrl_cost_weight = ctrl_cost_weight
+        self.reach_scale = reach_scale
+        self.grasp_point_offset = grasp_point_offset
+        self.lift_height = lift_height
+        self.hold_time = hold_time
+        self.terminate_on_collision = terminate_on_collision
+        self.reset_noise_scale = reset_noise_scale
+        self.render_mode = render_mode
+        self.camera = camera
+        self.width, self.height = int(width), int(height)
+
+        size = None if object_kind in ("wheel", "nut") else object_size
+        self.object_shape = shape_for(object_kind, size, object_mass)
+        self.object_half_height = half_height(self.object_shape)
+        self.scene_config = LeanSceneConfig(n_obstacles=self.n_obstacles)
+        spec = build_lean_spec(self.object_shape, self.scene_config)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self._resolve_indices()
+
+        self.dt = self.model.opt.timestep * self.frame_skip
+        fps = round(1.0 / self.dt)
+        if fps != self.metadata["render_fps"]:
+            self.metadata = {**self.metadata, "render_fps": fps}
+        self.hold_steps = max(1, math.ceil(self.hold_time / self.dt - 1e-9))
+        self._step_size = np.concatenate(
+            [np.full(7, max_arm_speed * self.dt), np.full(4, max_hand_speed * self.dt)]
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, (N_ACTIONS,), np.float32)
+        n_obs = 54 + 3 * self.n_obstacles
+        self._obs_low, self._obs_high = self._observation_bounds(n_obs)
+        self.observation_space = spaces.Box(
+            self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32
+        )
+
+        self._target = np.zeros(N_ACTIONS)
+        self._obs = np.zeros(n_obs)
+        self._flags = np.zeros(3)
+        self._frac = (np.arange(1, self.frame_skip + 1) / self.frame_skip)[:, None]
+        self._arm_ref = np.zeros((self.frame_skip, 7))
+        self._arm_vel = np.zeros(7)
+        self._object_z0 = 0.0
+        self._held_steps = 0
+        self._renderer = None
+        self._viewer = None
+        if render_mode == "rgb_array":
+            from aros_sim.render import ensure_gl_backend
+
+            ensure_gl_backend()
+
+    # ------------------------------------------------------------------ set-up
+
+    def _resolve_indices(self) -> None:
+        m = self.model
+        self.arm = aros_model.ArmIndex.build(m, "right")
+        self.controller = ArmController(m, self.arm)
+        home = home_qpos()
+        self._home_arm = np.array([home[j] for j in names.arm_joints("right")])
+        self._home_hand_qpos = np.array([home[j] for j in names.hand_joints("right")])
+        # Hand joints of the action/observation: spread (f1), then f1, f2, f3 proximal.
+        hand_joint_names = ("right_f1_spread", "right_f1_prox", "right_f2_prox", "right_f3_prox")
+        jids = [
+            aros_model.name_to_id(m, mujoco.mjtObj.mjOBJ_JOINT, n, "joint")
+            for n in hand_joint_names
+        ]
+        self._hand_qpos = m.jnt_qposadr[jids]
+        self._hand_dof = m.jnt_dofadr[jids]
+        self._hand_lower = m.actuator_ctrlrange[self.arm.hand_act, 0].copy()
+        self._hand_upper = m.actuator_ctrlrange[self.arm.hand_act, 1].copy()
+        self._lower = np.concatenate([self.arm.lower, self._hand_lower])
+        self._upper = np.concatenate([self.arm.upper, self._hand_upper])
+
+        body = mujoco.mjtObj.mjOBJ_BODY
+        self._object_body = aros_model.name_to_id(m, body, TARGET, "body")
+        free = aros_model.name_to_id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{TARGET}_free", "joint")
+        self._object_qpos = int(m.jnt_qposadr[free])
+        self._object_dof = int(m.jnt_dofadr[free])
+        self._obstacle_mocap = np.array(
+            [
+                m.body_mocapid[aros_model.name_to_id(m, body, f"{OBSTACLE_PREFIX}{k}", "body")]
+                for k in range(self.n_obstacles)
+            ],
+            dtype=int,
+        )
+
+        # Per-geom lookup tables, so contacts are classified with array indexing.
+        geom_body = m.geom_bodyid
+        robot_bodies = set(self.arm.arm_bodies.tolist()) | set(self.arm.hand_bodies.tolist())
+        forbidden = {aros_model.name_to_id(m, body, b, "body") for b in FORBIDDEN_BODIES}
+        forbidden |= {
+            aros_model.name_to_id(m, body, f"{OBSTACLE_PREFIX}{k}", "body")
+            for k in range(self.n_obstacles)
+        }
+        self._geom_robot = np.isin(geom_body, list(robot_bodies))
+        self._geom_forbidden = np.isin(geom_body, list(forbidden))
+        self._geom_target = geom_body == self._object_body
+        self._geom_finger = np.zeros(m.ngeom, dtype=int)
+        for k in names.FINGERS:
+            for part in ("prox", "dist"):
+                b = aros_model.name_to_id(m, body, f"right_f{k}_{part}", "body")
+                self._geom_finger[geom_body == b] = k
+
+    def _observation_bounds(self, n_obs: int) -> tuple[np.ndarray, np.ndarray]:
+        """Finite bounds of every observation (values are clipped into them)."""
+        low, high = np.empty(n_obs), np.empty(n_obs)
+        lower = np.concatenate([self.arm.lower, self._hand_lower])
+        upper = np.concatenate([self.arm.upper, self._hand_upper])
+        low[0:11], high[0:11] = lower - 0.1, upper + 0.1  # soft limits may be overshot a little
+        low[11:18], high[11:18] = -MAX_ARM_VELOCITY, MAX_ARM_VELOCITY
+        low[18:22], high[18:22] = -MAX_HAND_VELOCITY, MAX_HAND_VELOCITY
+        low[22:33], high[22:33] = lower, upper
+        low[33:36], high[33:36] = (-2.0, -2.0, 0.0), (2.0, 2.0, 3.0)
+        low[36:42], high[36:42] = -1.0, 1.0
+        low[42:45], high[42:45] = -MAX_RELATIVE_DISTANCE, MAX_RELATIVE_DISTANCE
+        low[45:51], high[45:51] = -1.0, 1.0
+        low[51:54], high[51:54] = 0.0, 1.0
+        low[54:], high[54:] = -MAX_RELATIVE_DISTANCE, MAX_RELATIVE_DISTANCE
+        return low, high
+
+    # ------------------------------------------------------------------ gymnasium API
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"object_xy", "object_yaw"}
+        if unknown:
+            raise EnvError(
+                f"unknown reset option(s) {sorted(unknown)}; allowed: object_xy, object_yaw"
+            )
+        m, d, rng = self.model, self.data, self.np_random
+        mujoco.mj_resetData(m, d)
+        noise = self.reset_noise_scale * rng.uniform(-1.0, 1.0, 7)
+        d.qpos[self.arm.qpos] = np.clip(self._home_arm + noise, self.arm.lower, self.arm.upper)
+        d.qpos[self.arm.hand_qpos] = self._home_hand_qpos
+
+        region = self.object_region
+        xy = rng.uniform(region[:, 0], region[:, 1])
+        yaw = rng.uniform(*self.object_yaw_range)
+        if "object_xy" in options:
+            xy = np.asarray(options["object_xy"], dtype=float)
+            if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+                raise EnvError(f"options['object_xy'] must be 2 finite numbers [m], got {xy}")
+        if "object_yaw" in options:
+            yaw = float(options["object_yaw"])
+        z = TABLE_TOP_Z + self.object_half_height + 1e-3
+        qa = self._object_qpos
+        d.qpos[qa : qa + 3] = (xy[0], xy[1], z)
+        d.qpos[qa + 3 : qa + 7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+        self._place_obstacles(xy)
+
+        self._target[:7] = d.qpos[self.arm.qpos]
+        self._target[7:] = d.qpos[self._hand_qpos]
+        set_hand(d, self.arm, self._target[7], self._target[8:])
+        mujoco.mj_forward(m, d)
+        self._object_z0 = TABLE_TOP_Z + self.object_half_height  # resting height
+        self._held_steps = 0
+        obs = self._observe()
+        info = {"object_xy": xy.copy(), "object_yaw": yaw}
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = self._check_action(action)
+        m, d = self.model, self.data
+        start = self._target[:7].copy()
+        target = self._target
+        np.clip(target + a * self._step_size, self._lower, self._upper, out=target)
+        # Ramp the arm's reference across the control period (velocity feed-forward included)
+        # rather than stepping it, so that the PD does not kick at the control rate.
+        delta = target[:7] - start
+        np.multiply(self._frac, delta, out=self._arm_ref)
+        self._arm_ref += start
+        np.divide(delta, self.dt, out=self._arm_vel)
+        set_hand(d, self.arm, target[7], target[8:])
+        controller, arm_ref, arm_vel = self.controller, self._arm_ref, self._arm_vel
+        for k in range(self.frame_skip):
+            controller.apply(d, arm_ref[k], arm_vel)
+            mujoco.mj_step(m, d)
+
+        obs = self._observe()
+        flags = self._flags
+        collision = self._arm_collides()
+        distance = self._grasp_distance()
+        grasped = bool(flags[2] and (flags[0] or flags[1]))
+        lift = float(d.xpos[self._object_body, 2]) - self._object_z0
+        lifted = grasped and lift >= self.lift_height
+        self._held_steps = self._held_steps + 1 if lifted else 0
+        success = self._held_steps >= self.hold_steps
+        dropped = float(d.xpos[self._object_body, 2]) < TABLE_TOP_Z - 0.05
+
+        terms = {
+            "reward_reach": self.reach_weight * (1.0 - math.tanh(self.reach_scale * distance)),
+            "reward_grasp": self.grasp_weight * float(flags.sum()) / 3.0,
+            "reward_lift": (
+                self.lift_weight * min(max(lift / self.lift_height, 0.0), 1.0) if grasped else 0.0
+            ),
+            "reward_success": self.success_reward if success else 0.0,
+            "reward_collision": -self.collision_penalty if collision else 0.0,
+            "reward_ctrl": -self.ctrl_cost_weight * float(a @ a),
+        }
+        reward = float(sum(terms.values()))
+        terminated = success or dropped or (collision and self.terminate_on_collision)
+        info = {
+            **terms,
+            "is_success": success,
+            "grasped": grasped,
+            "collision": collision,
+            "object_dropped": dropped,
+            "lift": lift,
+            "distance": distance,
+            "finger_contacts": flags.copy(),
+        }
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, False, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "render() called without a render_mode; make the env with "
+                "render_mode='rgb_array' or 'human'"
+            )
+            return None
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                from aros_sim.render import SceneRenderer
+
+                self._renderer = SceneRenderer(
+                    self.model, self.camera, (self.width, self.height), "fast"
+                )
+            return self._renderer.render(self.data)
+        if self._viewer is None:
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+        self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    # ------------------------------------------------------------------ helpers
+
+    @property
+    def joint_targets(self) -> np.ndarray:
+        """The current joint targets (a copy), in the action's order [rad]."""
+        return self._target.copy()
+
+    @property
+    def step_size(self) -> np.ndarray:
+        """Target increment of a unit action per joint, in the action's order [rad]."""
+        return self._step_size.copy()
+
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The object's world position [m] and quaternion (w, x, y, z)."""
+        b = self._object_body
+        return self.data.xpos[b].copy(), self.data.xquat[b].copy()
+
+    def _check_action(self, action: np.ndarray) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (N_ACTIONS,):
+            raise EnvError(f"action must have shape ({N_ACTIONS},), got {a.shape}")
+        if not np.isfinite(a).all():
+            bad = np.flatnonzero(~np.isfinite(a)).tolist()
+            raise EnvError(f"action has non-finite values at indices {bad}: {a[bad].tolist()}")
+        return np.clip(a, -1.0, 1.0)
+
+    def _place_obstacles(self, object_xy: np.ndarray) -> None:
+        if self.n_obstacles == 0:
+            return
+        d, rng, region = self.data, self.np_random, self.obstacle_region
+        half_z = 0.5 * self.scene_config.obstacle_size[2]
+        placed: list[np.ndarray] = [object_xy]
+        for mocap in self._obstacle_mocap:
+            for _ in range(100):
+                xy = rng.uniform(region[:, 0], region[:, 1])
+                if all(np.linalg.norm(xy - p) >= self.obstacle_clearance for p in placed):
+                    break
+            else:
+                log.warning(
+                    "no obstacle position %.2f m clear of the others", self.obstacle_clearance
+                )
+            placed.append(xy)
+            d.mocap_pos[mocap] = (xy[0], xy[1], TABLE_TOP_Z + half_z)
+            d.mocap_quat[mocap] = (1.0, 0.0, 0.0, 0.0)
+
+    def _observe(self) -> np.ndarray:
+        d, obs, arm = self.data, self._obs, self.arm
+        obs[0:7] = d.qpos[arm.qpos]
+        obs[7:11] = d.qpos[self._hand_qpos]
+        obs[11:18] = d.qvel[arm.dof]
+        obs[18:22] = d.qvel[self._hand_dof]
+        obs[22:33] = self._target
+        palm_pos = d.site_xpos[arm.palm_site]
+        palm_rot = d.site_xmat[arm.palm_site].reshape(3, 3)
+        obs[33:36] = palm_pos
+        obs[36:42] = palm_rot[:, :2].T.ravel()
+        b = self._object_body
+        obs[42:45] = palm_rot.T @ (d.xpos[b] - palm_pos)
+        obs[45:51] = (palm_rot.T @ d.xmat[b].reshape(3, 3))[:, :2].T.ravel()
+        self._update_contact_flags()
+        obs[51:54] = self._flags
+        if self.n_obstacles:
+            rel = d.mocap_pos[self._obstacle_mocap] - palm_pos
+            obs[54:] = (rel @ palm_rot).ravel()
+        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        return obs.astype(np.float32)
+
+    def _update_contact_flags(self) -> None:
+        flags = self._flags
+        flags[:] = 0.0
+        ncon = self.data.ncon
+        if ncon == 0:
+            return
+        g = self.data.contact.geom[:ncon]
+        target = self._geom_target[g]
+        finger = self._geom_finger[g]
+        hits = np.concatenate([finger[target[:, 1], 0], finger[target[:, 0], 1]])
+        hits = hits[hits > 0]
+        flags[hits - 1] = 1.0
+
+    def _arm_collides(self) -> bool:
+        ncon = self.data.ncon
+        if ncon == 0:
+            return False
+        g = self.data.contact.geom[:ncon]
+        robot, forbidden = self._geom_robot[g], self._geom_forbidden[g]
+        return bool(((robot[:, 0] & forbidden[:, 1]) | (robot[:, 1] & forbidden[:, 0])).any())
+
+    def _grasp_distance(self) -> float:
+        d = self.data
+        site = self.arm.palm_site
+        rot = d.site_xmat[site]
+        point = d.site_xpos[site] + self.grasp_point_offset * rot[[2, 5, 8]]
+        return float(np.linalg.norm(d.xpos[self._object_body] - point))
