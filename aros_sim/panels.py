@@ -46,8 +46,11 @@ class PanelSheet:
 
 
 def panel_label(panel: Panel) -> str:
-    """The text drawn on a panel, e.g. ``"B grasp wheel"``."""
-    return f"{panel.letter} {panel.caption}".strip()
+    """The text drawn on a panel, e.g. ``"B grasp wheel"`` (a caption may repeat the letter)."""
+    caption = panel.caption.strip()
+    if caption.split(" ", 1)[0] == panel.letter:
+        return caption
+    return f"{panel.letter} {caption}".strip()
 
 
 def label_panel(rgb: np.ndarray, panel: Panel) -> np.ndarray:

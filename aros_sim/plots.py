@@ -77,10 +77,11 @@ def arm_trajectories(
 def reference_from_ctrl(
     model: mujoco.MjModel, ctrl: np.ndarray, joint_names: Mapping[str, Sequence[str]]
 ) -> dict[str, np.ndarray]:
-    """The commanded joint angles [rad] of each arm, read from its position actuators' ``ctrl``.
+    """The commanded joint angles [rad] of each arm, read from its position servos' ``ctrl``.
 
     Raises:
-        RenderError: A joint has no actuator acting on it.
+        RenderError: A joint is not driven by a position servo (``<position>``: fixed gain kp,
+            affine bias -kp q), so its ``ctrl`` is no joint angle.
     """
     import mujoco
 
@@ -94,8 +95,18 @@ def reference_from_ctrl(
         cols = []
         for name in names:
             a = by_joint.get(int(model.joint(name).id))
-            if a is None:
-                raise RenderError(f"joint {name!r} has no actuator, so no reference in ctrl")
+            servo = (
+                a is not None
+                and model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
+                and model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
+                and model.actuator_gainprm[a, 0] > 0
+                and np.isclose(model.actuator_biasprm[a, 1], -model.actuator_gainprm[a, 0])
+            )
+            if not servo:
+                raise RenderError(
+                    f"joint {name!r} is not driven by a position servo, so ctrl holds no "
+                    "reference angle for it; pass its tracking error to plot_tracking_error"
+                )
             cols.append(a)
         ref[arm] = np.asarray(ctrl)[:, cols]
     return ref
@@ -387,39 +398,54 @@ def plot_palm_paths(
 
 def plot_tracking_error(
     time: np.ndarray,
-    q_ref: Mapping[str, np.ndarray],
-    q: Mapping[str, np.ndarray],
-    joint_names: Mapping[str, Sequence[str]],
+    errors: Mapping[str, np.ndarray],
     path: str | os.PathLike,
     *,
+    joint_names: Mapping[str, Sequence[str]] | None = None,
     segments: Iterable[Segment | tuple[float, float, str]] = (),
 ) -> Path:
-    """Joint tracking error ``q_ref - q`` [deg]: its norm per arm (top), per joint (below)."""
+    """Tracking error over time [deg].
+
+    Args:
+        errors: Label -> error [rad], either ``(n,)`` (a summary such as the largest joint error
+            of an arm), drawn as one line on top, or ``(n, k)`` per joint (``q_ref - q``),
+            drawn as its norm on top and joint by joint in a panel of its own below.
+        joint_names: Label -> joint names, for the legends of per-joint panels.
+    """
     time = np.asarray(time, dtype=float)
     segments = as_segments(segments)
-    arms = list(q)
-    fig, axes = _new_figure(1 + len(arms), 1, 8.0, 2.4 * (1 + len(arms)))
-    ax_norm = axes[0, 0]
-    _shade_segments(ax_norm, segments, labels=True)
-    for row, arm in enumerate(arms, start=1):
-        if q_ref[arm].shape != q[arm].shape or q[arm].shape[0] != len(time):
+    errors = {label: np.asarray(e, dtype=float) for label, e in errors.items()}
+    if not errors:
+        raise RenderError("no tracking errors to plot")
+    for label, err in errors.items():
+        if err.ndim not in (1, 2) or err.shape[0] != len(time):
             raise RenderError(
-                f"arm {arm!r}: q_ref {q_ref[arm].shape} and q {q[arm].shape} do not match "
+                f"tracking error {label!r} has shape {err.shape}, which does not match "
                 f"{len(time)} samples"
             )
-        err = np.degrees(q_ref[arm] - q[arm])
-        ax_norm.plot(time, np.linalg.norm(err, axis=1), lw=1.4, label=f"{arm} arm")
+    per_joint = [label for label, err in errors.items() if err.ndim == 2]
+    fig, axes = _new_figure(1 + len(per_joint), 1, 8.0, 2.6 * (1 + len(per_joint)))
+    ax_top = axes[0, 0]
+    _shade_segments(ax_top, segments, labels=True)
+    for label, err in errors.items():
+        deg = np.degrees(err)
+        if deg.ndim == 1:
+            ax_top.plot(time, deg, lw=1.4, label=label)
+        else:
+            ax_top.plot(time, np.linalg.norm(deg, axis=1), lw=1.4, label=f"{label} (norm)")
+    for row, label in enumerate(per_joint, start=1):
         ax = axes[row, 0]
         _shade_segments(ax, segments, labels=False)
-        names = joint_names.get(arm, ())
-        for j in range(err.shape[1]):
-            label = _short(names[j], arm) if j < len(names) else f"joint {j + 1}"
-            ax.plot(time, err[:, j], lw=1.0, label=label)
+        names = (joint_names or {}).get(label, ())
+        deg = np.degrees(errors[label])
+        for j in range(deg.shape[1]):
+            name = _short(names[j], label) if j < len(names) else f"joint {j + 1}"
+            ax.plot(time, deg[:, j], lw=1.0, label=name)
         ax.axhline(0.0, color="0.3", lw=0.6)
-        ax.set_ylabel(f"{arm}: error [deg]")
+        ax.set_ylabel(f"{label}: error [deg]")
         ax.legend(fontsize=6, ncol=4, loc="best")
-    ax_norm.set_ylabel("|error| [deg]")
-    ax_norm.legend(fontsize=7, loc="best")
+    ax_top.set_ylabel("tracking error [deg]")
+    ax_top.legend(fontsize=7, loc="best")
     axes[-1, 0].set_xlabel("time [s]")
     for ax in axes[:, 0]:
         ax.grid(True, lw=0.4, alpha=0.5)
@@ -438,12 +464,12 @@ def write_plots(
     segments: Iterable[Segment | tuple[float, float, str]] = (),
     palm: Mapping[str, np.ndarray] | None = None,
     obstacles: Sequence[Obstacle] = (),
-    q_ref: Mapping[str, np.ndarray] | None = None,
+    tracking_error: Mapping[str, np.ndarray] | None = None,
 ) -> list[Path]:
     """Write all plots of a run into ``out_dir``.
 
     ``joints.png`` (whole run), ``joints_<k>_<label>.png`` (per movement), ``palm_path.png``
-    (if ``palm``), ``tracking_error.png`` (if ``q_ref``, e.g. from ``reference_from_ctrl``).
+    (if ``palm``), ``tracking_error.png`` (if ``tracking_error``; see ``plot_tracking_error``).
     """
     out = Path(out_dir)
     segments = as_segments(segments)
@@ -452,10 +478,14 @@ def write_plots(
     paths += plot_movement_profiles(time, q, qd, joint_names, segments, out)
     if palm is not None:
         paths.append(plot_palm_paths(palm, out / "palm_path.png", obstacles=obstacles))
-    if q_ref is not None:
+    if tracking_error is not None:
         paths.append(
             plot_tracking_error(
-                time, q_ref, q, joint_names, out / "tracking_error.png", segments=segments
-            )
+                time,
+                tracking_error,
+                out / "tracking_error.png",
+                joint_names=joint_names,
+                segments=segments,
+            )  # fmt: skip
         )
     return paths

@@ -61,6 +61,17 @@ def test_reference_from_ctrl_reads_position_actuators(model) -> None:
     np.testing.assert_array_equal(ref["arm"], ctrl[:, [1, 0]])
 
 
+def test_reference_from_ctrl_refuses_motors() -> None:
+    import mujoco
+
+    motor = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><joint name="j"/><geom size=".1"/></body></worldbody>'
+        '<actuator><motor joint="j"/></actuator></mujoco>'
+    )
+    with pytest.raises(RenderError, match="'j' is not driven by a position servo"):
+        plots.reference_from_ctrl(motor, np.zeros((2, 1)), {"arm": ["j"]})
+
+
 def test_obstacles_outline_their_geoms(model) -> None:
     import mujoco
 
@@ -98,10 +109,14 @@ def test_write_plots_writes_every_figure(model, tmp_path: Path) -> None:
     mujoco.mj_forward(model, data)
     obstacles = plots.obstacles_from_model(model, data, ["table", "post"])
     q_ref = {"arm": qpos[:, 7:9] + 0.01 * np.sin(time)[:, None]}
+    errors = {
+        "arm": q_ref["arm"] - qpos[:, 7:9],
+        "max |error|": np.abs(q_ref["arm"] - qpos[:, 7:9]).max(axis=1),
+    }
     segments = [(0.0, 1.0, "reach-to-grasp wheel"), (1.0, 2.0, "return")]
     paths = plots.write_plots(
         model, time, qpos, qvel, ARM, tmp_path,
-        segments=segments, palm={"arm": palm}, obstacles=obstacles, q_ref=q_ref,
+        segments=segments, palm={"arm": palm}, obstacles=obstacles, tracking_error=errors,
     )  # fmt: skip
     names = [p.name for p in paths]
     assert names == [
@@ -123,5 +138,7 @@ def test_shape_mismatches_are_reported(model, tmp_path: Path) -> None:
         plots.plot_joint_profiles(
             time, {"arm": np.zeros((9, 2))}, {"arm": np.zeros((9, 2))}, ARM, tmp_path / "j.png"
         )
+    with pytest.raises(RenderError, match="does not match 10 samples"):
+        plots.plot_tracking_error(time, {"arm": np.zeros((9, 2))}, tmp_path / "e.png")
     with pytest.raises(RenderError, match=r"must be \(n, 3\)"):
         plots.plot_palm_paths({"arm": np.zeros((10, 2))}, tmp_path / "p.png")

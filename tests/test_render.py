@@ -241,6 +241,7 @@ def test_panel_label_is_drawn(model) -> None:
 
     panel = render.Panel(0.0, "B", "grasp wheel")
     assert panel_label(panel) == "B grasp wheel"
+    assert panel_label(render.Panel(0.0, "B", "B grasp wheel")) == "B grasp wheel"
     image = render.render_still(model, camera="front", size=SMALL, preset="fast")
     labelled = label_panel(image, panel)
     corner = (slice(0, SMALL[1] // 4), slice(0, SMALL[0] // 2))
