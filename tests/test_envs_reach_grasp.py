@@ -226,3 +226,19 @@ def test_async_vector_env_with_two_envs() -> None:
     finally:
         envs.close()
         single.close()
+
+
+def test_native_pd_tracks_like_the_python_controller() -> None:
+    # The same smooth action sequence through both controllers: the MuJoCo-side PD (no
+    # Coriolis compensation, implicit damping) stays within a few mrad of ArmController.
+    rng = np.random.default_rng(0)
+    actions = np.clip(np.cumsum(rng.normal(0.0, 0.1, (60, 11)), axis=0), -1, 1)
+    postures = {}
+    for kind in ("python", "native"):
+        e = ReachGraspEnv(controller=kind, terminate_on_collision=False)
+        e.reset(seed=0)
+        postures[kind] = np.array([e.step(a.astype(np.float32))[0][:7] for a in actions])
+        e.close()
+    np.testing.assert_allclose(postures["native"], postures["python"], atol=5e-3)
+    with pytest.raises(EnvError, match="controller 'pid'"):
+        ReachGraspEnv(controller="pid")

@@ -27,6 +27,7 @@ import numpy as np
 
 from aros_sim import model as aros_model
 from aros_sim import names
+from aros_sim.control import PDGains
 from aros_sim.objects import ObjectShape, add_object
 
 TARGET = "target"
@@ -42,11 +43,15 @@ class LeanSceneConfig:
         side: the working arm, ``right`` or ``left``; the other one is welded at park.
         n_obstacles: number of mocap box obstacles.
         obstacle_size: full extents of each obstacle box [m].
+        native_pd: if given, the working arm's PD with these gains is built into MuJoCo
+            actuators (see :func:`add_native_pd`); if None, its torque motors stay as shipped
+            for :class:`aros_sim.control.ArmController`.
     """
 
     side: str = "right"
     n_obstacles: int = 0
     obstacle_size: tuple[float, float, float] = (0.05, 0.05, 0.20)
+    native_pd: PDGains | None = None
 
 
 @functools.cache
@@ -84,6 +89,9 @@ def build_lean_spec(
     other = next(s for s in names.SIDES if s != config.side)
     _weld_arm(spec, other, home_qpos())
 
+    if config.native_pd is not None:
+        add_native_pd(spec, config.side, config.native_pd)
+
     # The object starts at the origin; reset() places it. Obstacles are parked below the floor.
     add_object(spec, shape, TARGET, (0.0, 0.0, 0.0))
     half = [0.5 * s for s in config.obstacle_size]
@@ -97,6 +105,54 @@ def build_lean_spec(
             group=1,
         )
     return spec
+
+
+def feedforward_actuator(joint: str) -> str:
+    """Name of the velocity feed-forward motor that :func:`add_native_pd` adds to a joint."""
+    return f"{joint}_ff"
+
+
+def add_native_pd(spec: mujoco.MjSpec, side: str, gains: PDGains) -> None:
+    """Turn one arm's torque motors into the PD law of :class:`aros_sim.control.ArmController`,
+    evaluated by MuJoCo inside ``mj_step``:
+
+        tau_j = clip(g_j(q) + kp (r - q) + kd (v - qd), -tau_max, tau_max)
+
+    Each motor becomes an integrator actuator whose activation is the reference ``r`` (its
+    control is the reference velocity ``v``, so ``r`` ramps through a control period; with
+    ``actearly`` the force uses the end-of-step reference, as the Python controller does). A
+    second motor per joint, ``<joint>_ff``, applies ``kd v`` (control: ``kd * v``). Gravity
+    compensation ``g(q)`` comes from ``gravcomp`` on the arm's and hand's bodies, routed through
+    the actuators (``actgravcomp``) so that the joint's ``actfrcrange`` clips the total like
+    the Python controller's ``tau_max``. Unlike ``qfrc_bias`` in the Python controller, this
+    leaves Coriolis and centrifugal terms uncompensated (they are small at reaching speeds)
+    and also compensates the hand's joints for gravity.
+    """
+    kp, kd = np.asarray(gains.kp, dtype=float), np.asarray(gains.kd, dtype=float)
+    arm_joints = names.arm_joints(side)
+    for k, joint_name in enumerate(arm_joints):
+        joint = spec.joint(joint_name)
+        motor = spec.actuator(joint_name)
+        tau_max = float(motor.ctrlrange[1])
+        motor.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
+        motor.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        motor.gainprm[0] = kp[k]
+        motor.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        motor.biasprm[0:3] = (0.0, -kp[k], -kd[k])
+        motor.actearly = True
+        motor.actlimited = True
+        motor.actrange = joint.range
+        motor.ctrllimited = False
+        motor.forcelimited = False
+        joint.actfrclimited = True
+        joint.actfrcrange = (-tau_max, tau_max)
+        joint.actgravcomp = True
+        ff = spec.add_actuator(name=feedforward_actuator(joint_name), target=joint_name)
+        ff.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        ff.ctrllimited = False
+    root = spec.body(f"{side}_link1")
+    for body in [root, *root.find_all(mujoco.mjtObj.mjOBJ_BODY)]:
+        body.gravcomp = 1.0
 
 
 def _weld_arm(spec: mujoco.MjSpec, side: str, qpos: dict[str, float]) -> None:

@@ -1,9 +1,13 @@
 """``ARoS/ReachGrasp-v0``: joint-level reach, grasp and lift of one object with ARoS's right arm.
 
 The agent moves the joint position targets of the right arm (7) and hand (spread and three
-finger flexions) by bounded increments; the arm's targets are tracked by
-:class:`aros_sim.control.ArmController` (gravity-compensated PD, closed at every physics step),
-the hand's by its position servos. The physics runs in the lean scene of
+finger flexions) by bounded increments. The arm's targets are tracked by the project's
+gravity-compensated PD law (gains :class:`aros_sim.control.PDGains`) closed at every physics
+step, either inside MuJoCo (``controller="native"``, the default: the law built into the arm's
+actuators by :func:`aros_sim.envs.lean_scene.add_native_pd`, so that ``frame_skip`` physics
+steps are one ``mj_step`` call) or in Python by :class:`aros_sim.control.ArmController`
+(``controller="python"``: exact Coriolis compensation, about 15 us of Python per physics
+step). The hand's targets go to its position servos. The physics runs in the lean scene of
 :mod:`aros_sim.envs.lean_scene`.
 """
 
@@ -21,12 +25,13 @@ from gymnasium import spaces
 
 from aros_sim import model as aros_model
 from aros_sim import names
-from aros_sim.control import ArmController, set_hand
+from aros_sim.control import ArmController, PDGains, set_hand
 from aros_sim.envs.lean_scene import (
     OBSTACLE_PREFIX,
     TARGET,
     LeanSceneConfig,
     build_lean_spec,
+    feedforward_actuator,
     home_qpos,
 )
 from aros_sim.errors import EnvError
@@ -39,6 +44,7 @@ N_ACTIONS = 11
 #: Bodies whose contact with the working arm ends an episode (besides obstacles).
 FORBIDDEN_BODIES = ("table", "base")
 UPRIGHT_KINDS = (*PRIMITIVE_KINDS, "wheel", "nut")
+CONTROLLERS = ("native", "python")
 #: Observation bounds [rad/s, rad/s, m]; observations are clipped into them.
 MAX_ARM_VELOCITY = 30.0
 MAX_HAND_VELOCITY = 60.0
@@ -154,6 +160,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         hold_time: float = 0.5,
         terminate_on_collision: bool = True,
         reset_noise_scale: float = 0.0,
+        controller: str = "native",
         render_mode: str | None = None,
         camera: str = "front",
         width: int = 640,
@@ -161,6 +168,10 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     ) -> None:
         if not isinstance(frame_skip, int | np.integer) or frame_skip < 1:
             raise EnvError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+        if controller not in CONTROLLERS:
+            raise EnvError(
+                f"controller '{controller}' is not supported; allowed: {', '.join(CONTROLLERS)}"
+            )
         if object_kind not in UPRIGHT_KINDS:
             raise EnvError(
                 f"object_kind '{object_kind}' is not supported; allowed: {', '.join(UPRIGHT_KINDS)}"
@@ -202,7 +213,11 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         size = None if object_kind in ("wheel", "nut") else object_size
         self.object_shape = shape_for(object_kind, size, object_mass)
         self.object_half_height = half_height(self.object_shape)
-        self.scene_config = LeanSceneConfig(n_obstacles=self.n_obstacles)
+        self.controller_kind = controller
+        self.scene_config = LeanSceneConfig(
+            n_obstacles=self.n_obstacles,
+            native_pd=PDGains() if controller == "native" else None,
+        )
         spec = build_lean_spec(self.object_shape, self.scene_config)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
@@ -244,6 +259,17 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         m = self.model
         self.arm = aros_model.ArmIndex.build(m, "right")
         self.controller = ArmController(m, self.arm)
+        if self.scene_config.native_pd is not None:
+            self._arm_actadr = m.actuator_actadr[self.arm.arm_act].copy()
+            self._ff_act = np.array(
+                [
+                    aros_model.name_to_id(
+                        m, mujoco.mjtObj.mjOBJ_ACTUATOR, feedforward_actuator(j), "actuator"
+                    )
+                    for j in names.arm_joints("right")
+                ]
+            )
+            self._kd = np.asarray(self.scene_config.native_pd.kd, dtype=float)
         home = home_qpos()
         self._home_arm = np.array([home[j] for j in names.arm_joints("right")])
         self._home_hand_qpos = np.array([home[j] for j in names.hand_joints("right")])
@@ -342,6 +368,8 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
         self._target[:7] = d.qpos[self.arm.qpos]
         self._target[7:] = d.qpos[self._hand_qpos]
+        if self.controller_kind == "native":
+            d.act[self._arm_actadr] = self._target[:7]
         set_hand(d, self.arm, self._target[7], self._target[8:])
         mujoco.mj_forward(m, d)
         self._object_z0 = TABLE_TOP_Z + self.object_half_height  # resting height
@@ -361,14 +389,20 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         # Ramp the arm's reference across the control period (velocity feed-forward included)
         # rather than stepping it, so that the PD does not kick at the control rate.
         delta = target[:7] - start
-        np.multiply(self._frac, delta, out=self._arm_ref)
-        self._arm_ref += start
         np.divide(delta, self.dt, out=self._arm_vel)
         set_hand(d, self.arm, target[7], target[8:])
-        controller, arm_ref, arm_vel = self.controller, self._arm_ref, self._arm_vel
-        for k in range(self.frame_skip):
-            controller.apply(d, arm_ref[k], arm_vel)
-            mujoco.mj_step(m, d)
+        if self.controller_kind == "native":
+            d.ctrl[self.arm.arm_act] = self._arm_vel
+            d.ctrl[self._ff_act] = self._kd * self._arm_vel
+            mujoco.mj_step(m, d, self.frame_skip)
+            d.act[self._arm_actadr] = target[:7]  # drop the integrator's rounding
+        else:
+            np.multiply(self._frac, delta, out=self._arm_ref)
+            self._arm_ref += start
+            controller, arm_ref, arm_vel = self.controller, self._arm_ref, self._arm_vel
+            for k in range(self.frame_skip):
+                controller.apply(d, arm_ref[k], arm_vel)
+                mujoco.mj_step(m, d)
 
         obs = self._observe()
         flags = self._flags
