@@ -1,6 +1,6 @@
 """The video of a run: H.264 mp4 at a fixed frame rate (imageio-ffmpeg), sampled from the recorded
 ``qpos`` at ``1 / fps``, with the current movement and the time drawn on each frame and a thin
-timeline of the movements along the bottom edge.
+timeline of the movements (and ticks at the panel times) along the bottom edge.
 """
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from __future__ import annotations
 import logging
 import os
 import time as _time
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -17,11 +17,13 @@ import numpy as np
 
 from aros_sim.errors import RenderError
 from aros_sim.render import (
+    Panel,
     QposTrajectory,
     RenderPreset,
     SceneRenderer,
     Segment,
     active_segment,
+    as_panels,
     as_segments,
     draw_text_box,
     frame_times,
@@ -56,19 +58,33 @@ class VideoInfo:
 
 
 def draw_overlay(
-    rgb: np.ndarray, t: float, segments: list[Segment], t_start: float, t_end: float
+    rgb: np.ndarray,
+    t: float,
+    segments: list[Segment],
+    t_start: float,
+    t_end: float,
+    panel_times: Sequence[float] = (),
 ) -> np.ndarray:
-    """Draw the current movement (top left), the time (top right) and the timeline (in place)."""
+    """Draw the current movement (top left), the time (top right) and the timeline (in place).
+
+    The timeline along the bottom edge shows the movements as alternating blue blocks, the
+    elapsed part brighter, and ticks at ``panel_times`` [s] (the snapshots of the panel sheet).
+    """
     seg = active_segment(segments, t)
     if seg is not None:
         draw_text_box(rgb, [seg.label], "top-left")
     draw_text_box(rgb, [f"t = {t:5.2f} s"], "top-right")
-    _draw_timeline(rgb, t, segments, t_start, t_end)
+    _draw_timeline(rgb, t, segments, t_start, t_end, panel_times)
     return rgb
 
 
 def _draw_timeline(
-    rgb: np.ndarray, t: float, segments: list[Segment], t_start: float, t_end: float
+    rgb: np.ndarray,
+    t: float,
+    segments: list[Segment],
+    t_start: float,
+    t_end: float,
+    panel_times: Sequence[float],
 ) -> None:
     h, w = rgb.shape[:2]
     bar = max(3, h // 120)
@@ -84,6 +100,10 @@ def _draw_timeline(
     cursor = x_of(t)
     strip[:, :cursor] = np.minimum(255, strip[:, :cursor].astype(np.int16) + 70).astype(np.uint8)
     strip[:, max(0, cursor - 1) : cursor + 1] = 255
+    tick = rgb[h - 2 * bar : h - bar]
+    for tp in panel_times:
+        x = min(x_of(tp), w - 1)
+        tick[:, max(0, x - 1) : x + 1] = (255, 200, 60)
 
 
 def render_video(
@@ -93,6 +113,7 @@ def render_video(
     path: str | os.PathLike,
     *,
     segments: Iterable[Segment | tuple[float, float, str]] = (),
+    panels: Iterable[Panel | tuple[float, str, str]] = (),
     camera: str = "front",
     size: tuple[int, int] = (640, 480),
     fps: float = 30.0,
@@ -112,6 +133,7 @@ def render_video(
         qpos: Recorded ``qpos``, shape ``(n, nq)``.
         path: Output ``.mp4``; its folder is created.
         segments: ``(t_start [s], t_end [s], label)`` per movement, for the overlay.
+        panels: ``(time [s], letter, caption)`` of the panel sheet, ticked on the timeline.
         camera: Camera name; unknown names raise ``RenderError`` listing the model's cameras.
         size: ``(width, height)`` [px]; both even (yuv420p).
         fps: Frame rate [1/s].
@@ -125,6 +147,7 @@ def render_video(
 
     size = validate_size(size, even=True)
     segments = as_segments(segments)
+    panel_times = [p.time for p in as_panels(panels)]
     trajectory = QposTrajectory(model, time, qpos)
     times = frame_times(trajectory.t_start, trajectory.t_end, fps)
     path = Path(path)
@@ -146,7 +169,9 @@ def render_video(
             for t in tqdm(times, desc=f"video {path.name}", unit="frame", disable=not progress):
                 rgb = renderer.render_qpos(trajectory(t))
                 if overlay:
-                    draw_overlay(rgb, t, segments, trajectory.t_start, trajectory.t_end)
+                    draw_overlay(
+                        rgb, t, segments, trajectory.t_start, trajectory.t_end, panel_times
+                    )
                 writer.send(np.ascontiguousarray(rgb))
         except (OSError, RuntimeError) as err:  # ffmpeg died (disk full, bad path...)
             raise RenderError(f"could not encode {path}: {err}") from err

@@ -276,6 +276,7 @@ def test_video_frame_count_is_duration_times_fps(model, tmp_path: Path, duration
         qpos,
         tmp_path / "run" / "video.mp4",
         segments=[(0.0, 0.5, "reach-to-grasp wheel"), (0.5, duration, "transport wheel")],
+        panels=[(0.5, "B", "grasp wheel")],
         size=SMALL,
         fps=30,
         progress=False,
@@ -298,10 +299,13 @@ def test_video_overlay_draws_text_and_timeline(model) -> None:
 
     image = render.render_still(model, camera="front", size=(320, 240), preset="fast")
     segments = render.as_segments([(0.0, 1.0, "reach"), (1.0, 2.0, "transport")])
-    drawn = draw_overlay(image.copy(), 0.5, segments, 0.0, 2.0)
+    drawn = draw_overlay(image.copy(), 0.5, segments, 0.0, 2.0, panel_times=[1.5])
     assert np.abs(drawn[:30, :100].astype(int) - image[:30, :100]).mean() > 5.0  # movement
     assert np.abs(drawn[:30, -100:].astype(int) - image[:30, -100:]).mean() > 5.0  # time
     assert not np.array_equal(drawn[-2:], image[-2:])  # timeline
+    bar = max(3, 240 // 120)  # as in video._draw_timeline
+    tick_row = drawn[240 - 2 * bar]
+    assert (tick_row[239:241] == (255, 200, 60)).all()  # the panel at 1.5 s of 2 s: x = 240
 
 
 def test_odd_video_size_is_rejected(model, tmp_path: Path) -> None:
