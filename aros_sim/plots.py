@@ -144,22 +144,27 @@ def _local_surface_points(model: mujoco.MjModel, g: int) -> np.ndarray | None:
 
 
 def obstacles_from_model(
-    model: mujoco.MjModel, data: mujoco.MjData, names: Iterable[str]
+    model: mujoco.MjModel, data: mujoco.MjData, names: Iterable[str | int]
 ) -> list[Obstacle]:
-    """Obstacles from geom or body names, posed as in ``data`` (forwarded).
+    """Obstacles from geom or body names (or body ids), posed as in ``data`` (forwarded).
 
-    A body name stands for all its collision geoms (those with ``contype`` or ``conaffinity``),
-    or all its geoms if none collide.
+    A body stands for all its collision geoms (those with ``contype`` or ``conaffinity``), or
+    all its geoms if none collide.
     """
     import mujoco
 
     obstacles = []
     for name in names:
-        gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+        if isinstance(name, int | np.integer):
+            if not 0 <= name < model.nbody:
+                raise RenderError(f"body id {name} out of range [0, {model.nbody})")
+            gid, bid, name = -1, int(name), model.body(int(name)).name or f"body {name}"
+        else:
+            gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+            bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
         if gid >= 0:
             geoms = [gid]
         else:
-            bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
             if bid < 0:
                 raise RenderError(f"obstacle {name!r} is neither a geom nor a body of the model")
             geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == bid]

@@ -86,6 +86,8 @@ def test_obstacles_outline_their_geoms(model) -> None:
     hull = plots._hull(post.parts[0][:, :2])
     radii = np.linalg.norm(hull - [0.3, 0.5], axis=1)
     np.testing.assert_allclose(radii, 0.05, atol=1e-9)
+    (by_id,) = plots.obstacles_from_model(model, data, [model.body("box").id])
+    assert by_id.name == "box" and by_id.parts[0].shape == (8, 3)
     with pytest.raises(RenderError, match="neither a geom nor a body"):
         plots.obstacles_from_model(model, data, ["ghost"])
     with pytest.raises(RenderError, match="planes cannot"):
