@@ -463,7 +463,7 @@ def scene_xml() -> str:
     L.append('    <light name="fill" pos="-2 -1 3" dir="0.6 0.3 -1" castshadow="false" diffuse="0.3 0.3 0.3"/>')
     L.append('    <geom name="floor" type="plane" size="0 0 0.05" material="floor"/>')
     cams = {  # name: (eye, target)
-        "front": ((-1.75, 1.55, 1.95), (-0.42, 0.05, 1.08)),
+        "front": ((-1.45, 1.95, 1.9), (-0.45, 0.08, 1.1)),
         "front_left": ((-1.75, -1.55, 1.95), (-0.42, -0.05, 1.08)),
         "side": ((-0.55, 2.2, 1.45), (-0.5, 0.0, 1.1)),
     }
