@@ -16,7 +16,7 @@ from __future__ import annotations
 import logging
 import math
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import mujoco
@@ -36,6 +36,9 @@ from aros_sim.envs.lean_scene import (
 )
 from aros_sim.errors import EnvError
 from aros_sim.objects import PRIMITIVE_KINDS, half_height, shape_for
+
+if TYPE_CHECKING:
+    from aros_sim.envs.expert import ExpertDemo
 
 log = logging.getLogger(__name__)
 
@@ -482,6 +485,22 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     def step_size(self) -> np.ndarray:
         """Target increment of a unit action per joint, in the action's order [rad]."""
         return self._step_size.copy()
+
+    def expert_demo(self, **kwargs: Any) -> ExpertDemo:
+        """Plan a human-like demonstration for the current episode (see
+        :class:`aros_sim.envs.expert.PlannerExpert`; ``kwargs`` go to it). Call after reset."""
+        from aros_sim.envs.expert import PlannerExpert
+
+        return PlannerExpert(self, **kwargs).plan()
+
+    def expert_actions(self, **kwargs: Any) -> np.ndarray:
+        """The planner's demonstration for the current episode as an (n, 11) action array;
+        raises :class:`aros_sim.errors.EnvError` if it cannot be planned."""
+        from aros_sim.envs.expert import check_demo
+
+        demo = self.expert_demo(**kwargs)
+        check_demo(demo)
+        return demo.actions
 
     def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The object's world position [m] and quaternion (w, x, y, z)."""
