@@ -98,6 +98,8 @@ def render_panels(
     preset: str | RenderPreset = "stills",
     columns: int = 4,
     sheet_name: str = "panels.png",
+    mocap_pos: np.ndarray | None = None,
+    mocap_quat: np.ndarray | None = None,
 ) -> PanelSheet:
     """Render the snapshot of each panel and write the sheet and the single panels.
 
@@ -112,11 +114,13 @@ def render_panels(
         size: ``(width, height)`` of one panel [px].
         preset: Rendering quality, ``"stills"`` by default.
         columns: Panels per row of the sheet (4: A-L as 4 x 3).
+        mocap_pos, mocap_quat: Recorded mocap poses, ``(n, nmocap, 3)`` and ``(n, nmocap, 4)``,
+            if mocap bodies (the partner's hand) move during the run.
     """
     panels = as_panels(panels)
     if not panels:
         raise RenderError("no panels to render")
-    trajectory = QposTrajectory(model, time, qpos)
+    trajectory = QposTrajectory(model, time, qpos, mocap_pos, mocap_quat)
     for p in panels:
         if not trajectory.t_start <= p.time <= trajectory.t_end:
             log.warning(
@@ -128,7 +132,7 @@ def render_panels(
     images = []
     with SceneRenderer(model, camera, size, preset) as renderer:
         for p in panels:
-            images.append(label_panel(renderer.render_qpos(trajectory(p.time)), p))
+            images.append(label_panel(renderer.render_at(trajectory, p.time), p))
     paths = []
     for p, img in zip(panels, images, strict=True):
         path = out / f"panel_{_safe(p.letter)}.png"

@@ -222,28 +222,44 @@ def frame_times(t_start: float, t_end: float, fps: float) -> np.ndarray:
 
 
 class QposTrajectory:
-    """A recorded ``qpos`` trajectory, evaluated at any time.
+    """A recorded ``qpos`` trajectory (and optionally the mocap bodies' poses), at any time.
 
-    Hinge and slide coordinates are interpolated linearly; the quaternions of free and ball
-    joints by normalised linear interpolation along the shorter arc. Times outside the record
-    are clamped to its ends.
+    Hinge and slide coordinates and positions are interpolated linearly; the quaternions of free
+    and ball joints and of mocap bodies by normalised linear interpolation along the shorter
+    arc. Times outside the record are clamped to its ends.
+
+    Args:
+        time: Recorded times [s], ``(n,)``, non-decreasing.
+        qpos: ``(n, nq)``.
+        mocap_pos: ``(n, nmocap, 3)`` [m], if mocap bodies move during the run (else the model's
+            defaults are shown).
+        mocap_quat: ``(n, nmocap, 4)``.
     """
 
-    def __init__(self, model: mujoco.MjModel, time: np.ndarray, qpos: np.ndarray) -> None:
-        time = np.asarray(time, dtype=float)
-        qpos = np.asarray(qpos, dtype=float)
-        if time.ndim != 1 or len(time) == 0:
-            raise RenderError(f"time must be a non-empty 1-D array, got shape {time.shape}")
-        if qpos.shape != (len(time), model.nq):
-            raise RenderError(
-                f"qpos must have shape (len(time), nq) = {(len(time), model.nq)}, got {qpos.shape}"
-            )
-        if np.any(np.diff(time) < 0):
-            raise RenderError("time must be non-decreasing")
-        self.time = time
-        self.qpos = qpos
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        time: np.ndarray,
+        qpos: np.ndarray,
+        mocap_pos: np.ndarray | None = None,
+        mocap_quat: np.ndarray | None = None,
+    ) -> None:
         import mujoco
 
+        time = np.asarray(time, dtype=float)
+        if time.ndim != 1 or len(time) == 0:
+            raise RenderError(f"time must be a non-empty 1-D array, got shape {time.shape}")
+        if np.any(np.diff(time) < 0):
+            raise RenderError("time must be non-decreasing")
+        n = len(time)
+        self.time = time
+        self.qpos = _checked("qpos", qpos, (n, model.nq), "(len(time), nq)")
+        self.mocap_pos = None if mocap_pos is None else _checked(
+            "mocap_pos", mocap_pos, (n, model.nmocap, 3), "(len(time), nmocap, 3)"
+        )  # fmt: skip
+        self.mocap_quat = None if mocap_quat is None else _checked(
+            "mocap_quat", mocap_quat, (n, model.nmocap, 4), "(len(time), nmocap, 4)"
+        )  # fmt: skip
         quat = []
         for j in range(model.njnt):
             adr = int(model.jnt_qposadr[j])
@@ -261,25 +277,55 @@ class QposTrajectory:
     def t_end(self) -> float:
         return float(self.time[-1])
 
-    def __call__(self, t: float) -> np.ndarray:
-        """``qpos`` at time ``t`` [s]."""
+    def _bracket(self, t: float) -> tuple[int, int, float]:
+        """Sample indices around ``t`` and the interpolation weight of the second."""
         time = self.time
         if t <= time[0]:
-            return self.qpos[0].copy()
+            return 0, 0, 0.0
         if t >= time[-1]:
-            return self.qpos[-1].copy()
+            return len(time) - 1, len(time) - 1, 0.0
         i = int(np.searchsorted(time, t, side="right"))  # time[i-1] <= t < time[i]
         t0, t1 = time[i - 1], time[i]
-        a = 0.0 if t1 == t0 else (t - t0) / (t1 - t0)
-        q0, q1 = self.qpos[i - 1], self.qpos[i]
+        return i - 1, i, 0.0 if t1 == t0 else float((t - t0) / (t1 - t0))
+
+    def __call__(self, t: float) -> np.ndarray:
+        """``qpos`` at time ``t`` [s]."""
+        i, k, a = self._bracket(t)
+        q0, q1 = self.qpos[i], self.qpos[k]
         q = (1.0 - a) * q0 + a * q1
         for adr in self._quat_adr:
-            p, r = q0[adr : adr + 4], q1[adr : adr + 4]
-            if np.dot(p, r) < 0:  # q and -q are the same rotation: take the shorter arc
-                r = -r
-            v = (1.0 - a) * p + a * r
-            q[adr : adr + 4] = v / np.linalg.norm(v)
+            q[adr : adr + 4] = _nlerp(q0[adr : adr + 4], q1[adr : adr + 4], a)
         return q
+
+    def mocap(self, t: float) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """``(mocap_pos, mocap_quat)`` at time ``t`` [s]; None where not recorded."""
+        i, k, a = self._bracket(t)
+        pos = quat = None
+        if self.mocap_pos is not None:
+            pos = (1.0 - a) * self.mocap_pos[i] + a * self.mocap_pos[k]
+        if self.mocap_quat is not None:
+            quat = np.array(
+                [
+                    _nlerp(p, r, a)
+                    for p, r in zip(self.mocap_quat[i], self.mocap_quat[k], strict=True)
+                ]
+            ).reshape(-1, 4)
+        return pos, quat
+
+
+def _checked(name: str, array: np.ndarray, shape: tuple[int, ...], meaning: str) -> np.ndarray:
+    array = np.asarray(array, dtype=float)
+    if array.shape != shape:
+        raise RenderError(f"{name} must have shape {meaning} = {shape}, got {array.shape}")
+    return array
+
+
+def _nlerp(p: np.ndarray, r: np.ndarray, a: float) -> np.ndarray:
+    """Normalised linear interpolation of unit quaternions, along the shorter arc."""
+    if np.dot(p, r) < 0:  # q and -q are the same rotation
+        r = -r
+    v = (1.0 - a) * p + a * r
+    return v / np.linalg.norm(v)
 
 
 # ----------------------------------------------------------------------------- cameras and sizes
@@ -440,15 +486,35 @@ class SceneRenderer:
         self._renderer.update_scene(data, cam, self._option)
         return self._renderer.render()
 
-    def render_qpos(self, qpos: np.ndarray, camera: str | None = None) -> np.ndarray:
-        """Pose the model at ``qpos`` (kinematics only, no dynamics) and render it."""
+    def render_qpos(
+        self,
+        qpos: np.ndarray,
+        camera: str | None = None,
+        mocap_pos: np.ndarray | None = None,
+        mocap_quat: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Pose the model at ``qpos`` (and the mocap bodies, if given) and render it.
+
+        Only kinematics is computed (no dynamics): cheap next to the rendering itself.
+        """
         mujoco = self._mujoco
         self._data.qpos[:] = qpos
+        if mocap_pos is not None:
+            self._data.mocap_pos[:] = mocap_pos
+        if mocap_quat is not None:
+            self._data.mocap_quat[:] = mocap_quat
         mujoco.mj_kinematics(self.model, self._data)
         mujoco.mj_comPos(self.model, self._data)  # cameras and lights that track a subtree's COM
         mujoco.mj_camlight(self.model, self._data)
         mujoco.mj_tendon(self.model, self._data)
         return self.render(self._data, camera)
+
+    def render_at(
+        self, trajectory: QposTrajectory, t: float, camera: str | None = None
+    ) -> np.ndarray:
+        """Render a recorded run at time ``t`` [s]."""
+        mocap_pos, mocap_quat = trajectory.mocap(t)
+        return self.render_qpos(trajectory(t), camera, mocap_pos, mocap_quat)
 
     def close(self) -> None:
         """Free the GL context. Safe to call twice."""

@@ -121,6 +121,8 @@ def render_video(
     overlay: bool = True,
     progress: bool = True,
     crf: int = 20,
+    mocap_pos: np.ndarray | None = None,
+    mocap_quat: np.ndarray | None = None,
 ) -> VideoInfo:
     """Render the recorded run as an H.264 mp4.
 
@@ -141,6 +143,8 @@ def render_video(
         overlay: Draw the movement, the time and the timeline.
         progress: Show a tqdm progress bar (on stderr).
         crf: x264 constant rate factor (lower is better quality; 18-23 is visually good).
+        mocap_pos, mocap_quat: Recorded mocap poses, ``(n, nmocap, 3)`` and ``(n, nmocap, 4)``,
+            if mocap bodies (the partner's hand) move during the run.
     """
     from imageio_ffmpeg import write_frames
     from tqdm import tqdm
@@ -148,7 +152,7 @@ def render_video(
     size = validate_size(size, even=True)
     segments = as_segments(segments)
     panel_times = [p.time for p in as_panels(panels)]
-    trajectory = QposTrajectory(model, time, qpos)
+    trajectory = QposTrajectory(model, time, qpos, mocap_pos, mocap_quat)
     times = frame_times(trajectory.t_start, trajectory.t_end, fps)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -167,7 +171,7 @@ def render_video(
         try:
             writer.send(None)  # start ffmpeg
             for t in tqdm(times, desc=f"video {path.name}", unit="frame", disable=not progress):
-                rgb = renderer.render_qpos(trajectory(t))
+                rgb = renderer.render_at(trajectory, t)
                 if overlay:
                     draw_overlay(
                         rgb, t, segments, trajectory.t_start, trajectory.t_end, panel_times

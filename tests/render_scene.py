@@ -1,7 +1,7 @@
 """A small scene for the rendering tests, until (and besides) the project's ``scene.xml``.
 
-A table, a free box that the tests move, a two-link arm, a light, and two cameras, with an
-off-screen buffer of 640x480.
+A table, a free box that the tests move, a two-link arm, a mocap sphere, a light, and two
+cameras, with an off-screen buffer of 640x480.
 """
 
 SCENE_XML = """
@@ -34,6 +34,9 @@ SCENE_XML = """
         <geom type="capsule" fromto="0 0 0 0 .25 0" size=".025" rgba=".3 .3 .8 1"/>
         <site name="palm" pos="0 .25 0" size=".01"/>
       </body>
+    </body>
+    <body name="target" mocap="true" pos="-.3 .3 .5">
+      <geom type="sphere" size=".06" rgba="1 .8 0 1" contype="0" conaffinity="0"/>
     </body>
     <camera name="front" pos="1.2 -1.0 1.1" xyaxes=".64 .77 0 -.35 .29 .89"/>
     <camera name="top" pos="0 .2 2.5" xyaxes="1 0 0 0 1 0"/>

@@ -192,6 +192,23 @@ def test_quaternions_are_interpolated_on_the_shorter_arc(model) -> None:
     np.testing.assert_allclose(quat, [np.cos(np.pi / 8), 0, 0, np.sin(np.pi / 8)], atol=1e-12)
 
 
+def test_mocap_bodies_follow_the_record(model) -> None:
+    time = np.array([0.0, 1.0])
+    qpos = np.tile(model.qpos0, (2, 1))
+    mocap_pos = np.array([[[-0.3, 0.3, 0.5]], [[0.3, 0.3, 0.9]]])
+    mocap_quat = np.array([[[1.0, 0, 0, 0]], [[0, 0, 0, 1.0]]])
+    trajectory = render.QposTrajectory(model, time, qpos, mocap_pos, mocap_quat)
+    pos, quat = trajectory.mocap(0.5)
+    np.testing.assert_allclose(pos, [[0.0, 0.3, 0.7]], atol=1e-12)
+    np.testing.assert_allclose(quat, [[np.sqrt(0.5), 0, 0, np.sqrt(0.5)]], atol=1e-12)
+    with render.SceneRenderer(model, "front", SMALL) as renderer:
+        start, end = renderer.render_at(trajectory, 0.0), renderer.render_at(trajectory, 1.0)
+        np.testing.assert_allclose(renderer.data.mocap_pos, mocap_pos[1])
+    assert np.abs(start.astype(int) - end).mean() > 0.3  # only the sphere moved
+    with pytest.raises(RenderError, match="nmocap"):
+        render.QposTrajectory(model, time, qpos, mocap_pos[:, :, :2])
+
+
 def test_qpos_shape_is_checked(model) -> None:
     with pytest.raises(RenderError, match="nq"):
         render.QposTrajectory(model, np.zeros(3), np.zeros((3, model.nq + 1)))
