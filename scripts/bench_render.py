@@ -1,6 +1,9 @@
 """Benchmark off-screen rendering: frames/s of the ``fast`` and ``stills`` presets side by side,
 plus the whole video pipeline (fast preset + overlay + H.264 encoding), in one process.
 
+Rounds are interleaved and the median and best are printed with the load average, since on a
+shared 2-core machine other processes move the numbers a lot.
+
     python scripts/bench_render.py                    # the shipped scene, 640x480, camera front
     python scripts/bench_render.py --size 1280x720 --frames 60
 """
@@ -8,6 +11,7 @@ plus the whole video pipeline (fast preset + overlay + H.264 encoding), in one p
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -37,7 +41,8 @@ def main() -> None:
     parser.add_argument("--xml", type=Path, help="model to render (default: the shipped scene)")
     parser.add_argument("--camera", default="front")
     parser.add_argument("--size", default="640x480", type=parse_size, help="WIDTHxHEIGHT")
-    parser.add_argument("--frames", type=int, default=90, help="timed frames per preset")
+    parser.add_argument("--frames", type=int, default=60, help="fast frames per round")
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds per row")
     args = parser.parse_args()
 
     backend = ensure_gl_backend()
@@ -55,28 +60,49 @@ def main() -> None:
         model = mujoco.MjModel.from_xml_path(str(args.xml))
     width, height = args.size
     qpos = _pose_sequence(model, args.frames)
-    print(f"backend MUJOCO_GL={backend} ({probe_gl_backend(backend)[1]})")
+    print(f"backend MUJOCO_GL={backend} ({probe_gl_backend(backend)[1]}), {os.cpu_count()} CPUs")
     print(f"model: {model.ngeom} geoms; camera {args.camera!r}; {width}x{height} px")
-    rows = []
-    for preset in ("fast", "stills"):
-        with SceneRenderer(model, args.camera, (width, height), preset) as renderer:
-            for q in qpos[:5]:  # warm up: shaders, textures, shadow map
-                renderer.render_qpos(q)
-            t0 = time.perf_counter()
-            for q in qpos:
-                renderer.render_qpos(q)
-            rows.append((preset, args.frames / (time.perf_counter() - t0)))
-    with tempfile.TemporaryDirectory() as tmp:
-        times = np.arange(args.frames) / 30.0
+    load_before = os.getloadavg()[0]
+
+    def frames_per_s(renderer: SceneRenderer, poses: np.ndarray) -> float:
+        t0 = time.perf_counter()
+        for q in poses:
+            renderer.render_qpos(q)
+        return len(poses) / (time.perf_counter() - t0)
+
+    def video_per_s(path: Path) -> float:
+        times = np.arange(len(qpos) + 1) / 30.0  # len(qpos) frames at 30 fps
         info = render_video(
-            model, times, qpos, Path(tmp) / "bench.mp4",
+            model, times, np.vstack([qpos, qpos[-1:]]), path,
             segments=[(0.0, times[-1], "benchmark")], camera=args.camera, size=(width, height),
             progress=False,
         )  # fmt: skip
-        rows.append(("video (fast + overlay + H.264)", info.render_fps))
-    print(f"{'preset':<32}{'frames/s':>10}")
-    for name, fps in rows:
-        print(f"{name:<32}{fps:>10.1f}")
+        return info.render_fps
+
+    # Both presets in one process, side by side, rounds interleaved so that any load from other
+    # processes affects every row alike. Stills are ~10x slower: a fifth of the frames per round.
+    samples: dict[str, list[float]] = {"fast": [], "stills": [], "video": []}
+    with (
+        SceneRenderer(model, args.camera, (width, height), "fast") as fast,
+        SceneRenderer(model, args.camera, (width, height), "stills") as stills,
+        tempfile.TemporaryDirectory() as tmp,
+    ):
+        for renderer in (fast, stills):  # warm up: shaders, textures, shadow map
+            frames_per_s(renderer, qpos[:3])
+        for _ in range(args.rounds):
+            samples["fast"].append(frames_per_s(fast, qpos))
+            samples["stills"].append(frames_per_s(stills, qpos[::5]))
+            samples["video"].append(video_per_s(Path(tmp) / "bench.mp4"))
+    load_after = os.getloadavg()[0]
+    labels = {
+        "fast": "fast (no shadows/refl./AA)",
+        "stills": "stills (shadows, refl., 8x AA)",
+        "video": "video: fast + overlay + H.264",
+    }
+    print(f"{'preset':<32}{'median':>10}{'best':>10}  frames/s over {args.rounds} rounds")
+    for key, values in samples.items():
+        print(f"{labels[key]:<32}{np.median(values):>10.1f}{max(values):>10.1f}")
+    print(f"1-min load average {load_before:.2f} before, {load_after:.2f} after")
 
 
 if __name__ == "__main__":
