@@ -200,7 +200,7 @@ def test_finger_contact_flags_see_the_object(env: ReachGraspEnv) -> None:
     qa = env._object_qpos
     d.qpos[qa : qa + 3] = d.geom_xpos[pad]
     mujoco.mj_forward(m, d)
-    env._update_contact_flags()
+    env._classify_contacts()
     np.testing.assert_array_equal(env._flags, (0.0, 0.0, 1.0))
 
 

@@ -11,7 +11,12 @@ reach-and-grasp episode touches and removes the rest:
   costs no degrees of freedom;
 - the scene's task objects, chocks, the human and the hand-over weld are deleted;
 - one free target object is added with :func:`aros_sim.objects.add_object`;
-- obstacles are mocap boxes, moved at every reset without recompiling.
+- obstacles are mocap boxes, moved at every reset without recompiling;
+- geoms that the working arm cannot reach stop colliding (they are still drawn): the floor,
+  the table legs and the column sockets' rings of small boxes (thirty geoms at the far side of
+  the base plate). With the arm moving, the broad phase was the largest single cost of a step
+  (about a third); this removes most of it. An object that falls off the table ends the
+  episode before it would reach the floor.
 
 ``model.opt`` is left as shipped (2 ms, implicitfast, elliptic cones, impratio 10): those are
 the friction-grasp settings of ``../shared/mujoco_notes.md`` and the grasp depends on them.
@@ -86,6 +91,10 @@ def build_lean_spec(
     for geom in list(spec.worldbody.geoms):
         if "_chock" in geom.name:
             spec.delete(geom)
+    for geom in spec.geoms:
+        if geom.name == "floor" or geom.name.startswith("table_leg") or "_socket" in geom.name:
+            geom.contype = 0
+            geom.conaffinity = 0
     other = next(s for s in names.SIDES if s != config.side)
     _weld_arm(spec, other, home_qpos())
 

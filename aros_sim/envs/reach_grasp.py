@@ -52,6 +52,8 @@ CONTROLLERS = ("native", "python")
 MAX_ARM_VELOCITY = 30.0
 MAX_HAND_VELOCITY = 60.0
 MAX_RELATIVE_DISTANCE = 3.0
+# Row-major 3x3 indices of a rotation matrix's first two columns (the 6D orientation).
+_FIRST_TWO_COLUMNS = np.array([0, 3, 6, 1, 4, 7])
 
 
 def has_display() -> bool:
@@ -249,6 +251,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._arm_vel = np.zeros(7)
         self._object_z0 = 0.0
         self._held_steps = 0
+        self._collision = False
         self._renderer = None
         self._viewer = None
         if render_mode == "rgb_array":
@@ -284,6 +287,8 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         ]
         self._hand_qpos = m.jnt_qposadr[jids]
         self._hand_dof = m.jnt_dofadr[jids]
+        self._obs_qpos = np.concatenate([self.arm.qpos, self._hand_qpos])
+        self._obs_dof = np.concatenate([self.arm.dof, self._hand_dof])
         self._hand_lower = m.actuator_ctrlrange[self.arm.hand_act, 0].copy()
         self._hand_upper = m.actuator_ctrlrange[self.arm.hand_act, 1].copy()
         self._lower = np.concatenate([self.arm.lower, self._hand_lower])
@@ -393,7 +398,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         # rather than stepping it, so that the PD does not kick at the control rate.
         delta = target[:7] - start
         np.divide(delta, self.dt, out=self._arm_vel)
-        set_hand(d, self.arm, target[7], target[8:])
+        d.ctrl[self.arm.hand_act] = target[7:]  # as set_hand(): spread, then f1, f2, f3
         if self.controller_kind == "native":
             d.ctrl[self.arm.arm_act] = self._arm_vel
             d.ctrl[self._ff_act] = self._kd * self._arm_vel
@@ -409,7 +414,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
         obs = self._observe()
         flags = self._flags
-        collision = self._arm_collides()
+        collision = self._collision
         distance = self._grasp_distance()
         grasped = bool(flags[2] and (flags[0] or flags[1]))
         lift = float(d.xpos[self._object_body, 2]) - self._object_z0
@@ -536,20 +541,22 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             d.mocap_quat[mocap] = (1.0, 0.0, 0.0, 0.0)
 
     def _observe(self) -> np.ndarray:
-        d, obs, arm = self.data, self._obs, self.arm
-        obs[0:7] = d.qpos[arm.qpos]
-        obs[7:11] = d.qpos[self._hand_qpos]
-        obs[11:18] = d.qvel[arm.dof]
-        obs[18:22] = d.qvel[self._hand_dof]
+        """The observation; also classifies this state's contacts (flags and collision)."""
+        d, obs = self.data, self._obs
+        np.take(d.qpos, self._obs_qpos, out=obs[0:11])
+        np.take(d.qvel, self._obs_dof, out=obs[11:22])
         obs[22:33] = self._target
-        palm_pos = d.site_xpos[arm.palm_site]
-        palm_rot = d.site_xmat[arm.palm_site].reshape(3, 3)
+        site = self.arm.palm_site
+        palm_pos = d.site_xpos[site]
+        palm_xmat = d.site_xmat[site]
+        palm_rot = palm_xmat.reshape(3, 3)
         obs[33:36] = palm_pos
-        obs[36:42] = palm_rot[:, :2].T.ravel()
+        np.take(palm_xmat, _FIRST_TWO_COLUMNS, out=obs[36:42])
         b = self._object_body
-        obs[42:45] = palm_rot.T @ (d.xpos[b] - palm_pos)
-        obs[45:51] = (palm_rot.T @ d.xmat[b].reshape(3, 3))[:, :2].T.ravel()
-        self._update_contact_flags()
+        np.matmul(d.xpos[b] - palm_pos, palm_rot, out=obs[42:45])
+        rel_rot = palm_rot.T @ d.xmat[b].reshape(3, 3)
+        np.take(rel_rot, _FIRST_TWO_COLUMNS, out=obs[45:51])
+        self._classify_contacts()
         obs[51:54] = self._flags
         if self.n_obstacles:
             rel = d.mocap_pos[self._obstacle_mocap] - palm_pos
@@ -557,30 +564,28 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         return obs.astype(np.float32)
 
-    def _update_contact_flags(self) -> None:
+    def _classify_contacts(self) -> None:
+        """Finger-object contact flags and arm-obstacle collision of the current contacts."""
         flags = self._flags
         flags[:] = 0.0
-        ncon = self.data.ncon
-        if ncon == 0:
+        self._collision = False
+        if self.data.ncon == 0:
             return
-        g = self.data.contact.geom[:ncon]
+        g = self.data.contact.geom
         target = self._geom_target[g]
-        finger = self._geom_finger[g]
-        hits = np.concatenate([finger[target[:, 1], 0], finger[target[:, 0], 1]])
-        hits = hits[hits > 0]
-        flags[hits - 1] = 1.0
-
-    def _arm_collides(self) -> bool:
-        ncon = self.data.ncon
-        if ncon == 0:
-            return False
-        g = self.data.contact.geom[:ncon]
+        if target.any():
+            finger = self._geom_finger[g]
+            hits = np.concatenate([finger[target[:, 1], 0], finger[target[:, 0], 1]])
+            flags[hits[hits > 0] - 1] = 1.0
         robot, forbidden = self._geom_robot[g], self._geom_forbidden[g]
-        return bool(((robot[:, 0] & forbidden[:, 1]) | (robot[:, 1] & forbidden[:, 0])).any())
+        self._collision = bool(
+            ((robot[:, 0] & forbidden[:, 1]) | (robot[:, 1] & forbidden[:, 0])).any()
+        )
 
     def _grasp_distance(self) -> float:
+        """Distance from the grasp point (ahead of the palm, on its z axis) to the object [m]."""
         d = self.data
         site = self.arm.palm_site
         rot = d.site_xmat[site]
-        point = d.site_xpos[site] + self.grasp_point_offset * rot[[2, 5, 8]]
-        return float(np.linalg.norm(d.xpos[self._object_body] - point))
+        gap = d.xpos[self._object_body] - d.site_xpos[site] - self.grasp_point_offset * rot[2::3]
+        return math.sqrt(gap @ gap)
