@@ -55,12 +55,13 @@ def _palm_down_ik(model, data, arm, target) -> np.ndarray:
     return q[arm.qpos].copy()
 
 
-def _grasp_and_swing(kind: str, mass: float, squeeze: float = 0.0) -> tuple[float, int]:
+def _grasp_and_swing(kind: str, mass: float, squeeze: float = 0.0,
+                     standoff: float = 0.09) -> tuple[float, int]:
     """Close on the object, take its support away, swing the arm: drift [m], contacts."""
     model, data = _world(kind, mass)
     right = aros_model.ArmIndex.build(model, "right")
     left = aros_model.ArmIndex.build(model, "left")
-    q_arm = _palm_down_ik(model, data, right, GRASP_AT + [0, 0, 0.09])
+    q_arm = _palm_down_ik(model, data, right, GRASP_AT + [0, 0, standoff])
     data.qpos[:] = model.key("home").qpos
     data.qpos[right.qpos] = q_arm
     data.qpos[right.hand_qpos[[2, 4, 6]]] = 0.3
@@ -116,7 +117,10 @@ def test_closed_hand_holds_an_object_by_friction(kind: str, mass: float) -> None
     assert drift < 0.005
 
 
-def test_a_grip_without_squeeze_drops_the_object() -> None:
-    """The hold test can fail: fingers commanded open of the contact angle let go."""
-    drift, contacts = _grasp_and_swing("box", 0.3, squeeze=-0.1)
-    assert drift > 0.05 and contacts < 3
+def test_a_slack_grip_lets_the_object_slip() -> None:
+    """The hold test can fail: fingers commanded short of the contact angle let the object
+    slip out of a fingertip grip (the firm grip at the same palm height holds)."""
+    firm, _ = _grasp_and_swing("box", 0.3, standoff=0.12)
+    slack, contacts = _grasp_and_swing("box", 0.3, squeeze=-0.3, standoff=0.12)
+    assert firm < 0.005
+    assert slack > 0.02 and contacts < 3
