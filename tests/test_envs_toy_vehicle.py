@@ -1,0 +1,67 @@
+"""Tests of ``ARoS/ToyVehicle-v0``: primitives, spaces and action checks; planning and executing
+a movement per step is in the slow tests."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+
+from aros_sim.envs import TOY_VEHICLE_ID
+from aros_sim.envs.toy_vehicle import STATUSES, ToyVehicleEnv, task_primitives
+from aros_sim.errors import EnvError
+from aros_sim.scenario import MovementSpec, Scenario, default_scenario
+
+
+def test_primitives_of_the_default_scenario() -> None:
+    prims = task_primitives(default_scenario())
+    assert [p.name for p in prims] == [
+        "request",
+        "grasp_wheel1",
+        "transport_wheel1",
+        "grasp_nut1",
+        "transport_nut1",
+        "grasp_red_column",
+        "transport_red_column",
+        "return_home",
+    ]
+    by_name = {p.name: p.movement for p in prims}
+    assert by_name["grasp_red_column"].grip == "full"  # the scenario's grip, not a default
+    assert by_name["transport_nut1"].slot == "nut1_slot"
+    assert by_name["transport_wheel1"].panels == ()
+
+
+def test_a_scenario_without_transport_has_nothing_to_assemble() -> None:
+    scenario = Scenario("s", movements=(MovementSpec(type="request"),))
+    with pytest.raises(EnvError, match="no transport"):
+        task_primitives(scenario)
+
+
+def test_spaces() -> None:
+    env = gymnasium.make(TOY_VEHICLE_ID).unwrapped
+    assert env.action_space == gymnasium.spaces.Discrete(8)
+    assert env.observation_space.shape == (4 * 3 + 9,)
+    assert env.observation_space.dtype == np.float32
+    assert np.all(np.isfinite(env.observation_space.low))
+    assert STATUSES == ("on_table", "in_hand", "held_by_human", "inserted")
+    assert env.metadata["render_fps"] == round(1 / env.dt)
+
+
+def test_invalid_actions_raise() -> None:
+    env = ToyVehicleEnv()
+    with pytest.raises(EnvError, match="reset"):
+        env.step(0)
+    env.executor = object()  # past the reset check; the action check comes first
+    for bad, match in ((8, "out of range"), (-1, "out of range"), (1.5, "integer"),
+                       (np.array([1, 2]), "integer"), (np.nan, "integer")):  # fmt: skip
+        with pytest.raises(EnvError, match=match):
+            env.step(bad)
+
+
+def test_registration_has_a_time_limit() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spec = gymnasium.spec(TOY_VEHICLE_ID)
+    assert spec.max_episode_steps == 40
