@@ -1,0 +1,64 @@
+"""Collision verdicts from MuJoCo contacts: what counts, what is allowed, what is reported."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from aros_sim import model as aros_model
+from aros_sim.control import ArmController
+from aros_sim.scenario import default_scenario
+from aros_sim.verdicts import ContactMonitor
+from aros_sim.world import compile_world
+
+
+def _drive_right_arm(model, data, monitor, q_target, steps=1500) -> None:
+    right = aros_model.ArmIndex.build(model, "right")
+    left = aros_model.ArmIndex.build(model, "left")
+    cr, cl = ArmController(model, right), ArmController(model, left)
+    q0, ql = data.qpos[right.qpos].copy(), data.qpos[left.qpos].copy()
+    for k in range(steps):
+        s = min(1.0, k / (0.8 * steps))
+        cr.hold(data, q0 + (q_target - q0) * s * s * (3 - 2 * s))
+        cl.hold(data, ql)
+        mujoco.mj_step(model, data)
+        monitor.check(data)
+
+
+def _world():
+    _, model = compile_world(default_scenario())
+    data = mujoco.MjData(model)
+    aros_model.reset_home(model, data)
+    return model, data
+
+
+def test_arm_pushed_into_the_table_is_a_collision() -> None:
+    model, data = _world()
+    monitor = ContactMonitor(model)
+    monitor.begin("dive")
+    q = data.qpos[aros_model.ArmIndex.build(model, "right").qpos].copy()
+    q[0] += 0.9  # forward and down: the palm ends 12 cm under the table top
+    q[3] += 1.2
+    _drive_right_arm(model, data, monitor, q)
+    assert monitor.events, "driving the hand through the table must be reported"
+    pairs = {frozenset((e.geom1, e.geom2)) for e in monitor.events}
+    assert any("table_top" in p for p in pairs)
+    e = monitor.events[0]
+    assert e.movement == "dive" and e.depth_m > 0 and e.time > 0
+
+
+def test_free_motion_and_allowed_hand_contacts_are_not_collisions() -> None:
+    model, data = _world()
+    monitor = ContactMonitor(model)
+    monitor.begin("wave")
+    q = data.qpos[aros_model.ArmIndex.build(model, "right").qpos].copy()
+    q += np.radians([30, 0, 0, -40, 30, 30, -20])  # up and away from everything
+    _drive_right_arm(model, data, monitor, q)
+    assert monitor.events == []
+    # Contacts between the hand and an object it is allowed to touch are not collisions.
+    obj = model.body("wheel2").id
+    monitor.allow(obj, 0)
+    hand_geom = model.geom("right_f1_pad").id
+    assert monitor._robot_contact_ok(hand_geom, model.body_geomadr[obj])
+    arm_geom = model.geom("right_forearm").id
+    assert not monitor._robot_contact_ok(arm_geom, model.body_geomadr[obj])
