@@ -22,6 +22,7 @@ from aros_sim.render import (
     SceneRenderer,
     as_panels,
     draw_text_box,
+    make_folder,
     save_png,
 )
 
@@ -127,8 +128,7 @@ def render_panels(
                 "panel %s at %.3f s is outside the run [%.3f, %.3f] s; using the nearest end",
                 p.letter, p.time, trajectory.t_start, trajectory.t_end,
             )  # fmt: skip
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = make_folder(out_dir)
     images = []
     with SceneRenderer(model, camera, size, preset) as renderer:
         for p in panels:

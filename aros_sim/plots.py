@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from aros_sim.errors import RenderError
-from aros_sim.render import Segment, as_segments
+from aros_sim.render import Segment, as_segments, make_folder
 
 if TYPE_CHECKING:
     import mujoco
@@ -194,8 +194,11 @@ def _new_figure(rows: int, cols: int, width: float, height: float) -> tuple[Figu
 
 def _save(fig: Figure, path: str | os.PathLike) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=_DPI)
+    make_folder(path.parent)
+    try:
+        fig.savefig(path, dpi=_DPI)
+    except OSError as err:
+        raise RenderError(f"could not write {os.fspath(path)!r}: {err}") from err
     log.info("wrote %s", path)
     return path
 

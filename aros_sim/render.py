@@ -27,6 +27,7 @@ import subprocess
 import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -543,6 +544,16 @@ def render_still(
     """One image of the model at ``qpos`` (default: the model's ``qpos0``), e.g. for docs."""
     with SceneRenderer(model, camera, size, preset) as renderer:
         return renderer.render_qpos(model.qpos0 if qpos is None else qpos)
+
+
+def make_folder(path: str | os.PathLike) -> Path:
+    """Create a folder (and its parents) for outputs, or raise ``RenderError`` saying why not."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise RenderError(f"cannot create the output folder {os.fspath(path)!r}: {err}") from err
+    return path
 
 
 def save_png(path: str | os.PathLike, rgb: np.ndarray) -> None:

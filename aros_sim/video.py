@@ -27,6 +27,7 @@ from aros_sim.render import (
     as_segments,
     draw_text_box,
     frame_times,
+    make_folder,
     validate_size,
 )
 
@@ -155,7 +156,7 @@ def render_video(
     trajectory = QposTrajectory(model, time, qpos, mocap_pos, mocap_quat)
     times = frame_times(trajectory.t_start, trajectory.t_end, fps)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    make_folder(path.parent)
     t0 = _time.perf_counter()
     with SceneRenderer(model, camera, size, preset) as renderer:
         writer = write_frames(

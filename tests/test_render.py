@@ -331,3 +331,13 @@ def test_odd_video_size_is_rejected(model, tmp_path: Path) -> None:
     time, qpos = _trajectory(model)
     with pytest.raises(RenderError, match="even"):
         render_video(model, time, qpos, tmp_path / "v.mp4", size=(161, 120), progress=False)
+
+
+def test_unwritable_output_is_a_render_error(model, tmp_path: Path) -> None:
+    from aros_sim.panels import render_panels
+
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    time, qpos = _trajectory(model)
+    with pytest.raises(RenderError, match="cannot create the output folder"):
+        render_panels(model, time, qpos, [(0.0, "A", "request")], blocker / "out", size=SMALL)
