@@ -242,3 +242,52 @@ def test_native_pd_tracks_like_the_python_controller() -> None:
     np.testing.assert_allclose(postures["native"], postures["python"], atol=5e-3)
     with pytest.raises(EnvError, match="controller 'pid'"):
         ReachGraspEnv(controller="pid")
+
+
+def test_a_scripted_top_grasp_lifts_the_object_and_succeeds() -> None:
+    # Fixed IK postures (pre-grasp 16 cm above the object, grasp 7.5 cm above its centre,
+    # palm facing down) tracked through the env's own actions: the physics, the grasp flags,
+    # the lift and the success hold must all work for a demonstration to be able to succeed.
+    # The joint-space transit to the pre-grasp may brush the table (no planner here), so
+    # collisions are checked from the pre-grasp on.
+    ik_seed = pytest.importorskip("planners.ik_seed")
+    from planners.arm_model import ArmModel
+    from planners.description import ArmDescription
+    from planners.settings import BodyModelSettings
+
+    env = ReachGraspEnv(terminate_on_collision=False)
+    env.reset(seed=0, options={"object_xy": (-0.6, 0.5), "object_yaw": 0.0})
+    arm = ArmModel(env.model, ArmDescription.from_prefix(env.model, "right_"), BodyModelSettings())
+    ik = ik_seed.IkSeed(env.model, arm)
+    pos, _ = env.object_pose()
+    down, hand = np.array([0.0, 0.0, -1.0]), np.array([0.0, np.radians(20.0)])
+    q0 = env.data.qpos[env.arm.qpos].copy()
+    solutions = [ik.solve(s, hand, pos + (0, 0, 0.16), down, None) for s in (q0, *ik.bank)]
+    q_pre = min((q for q, err in solutions if err < 1e-3), key=lambda q: np.sum((q - q0) ** 2))
+    q_grasp, err_grasp = ik.solve(q_pre, hand, pos + (0, 0, 0.075), down, None)
+    q_lift, err_lift = ik.solve(q_grasp, hand, pos + (0, 0, 0.175), down, None)
+    assert max(err_grasp, err_lift) < 1e-3
+
+    def track(q_arm: np.ndarray, fingers: float, steps: int, speed: float = 1.0) -> dict:
+        info: dict = {}
+        for _ in range(steps):
+            ref = np.concatenate([q_arm, [0.0, fingers, fingers, fingers]])
+            action = np.clip(speed * (ref - env.joint_targets) / env.step_size, -1, 1)
+            _, _, terminated, _, info = env.step(action.astype(np.float32))
+            collisions.append(info["collision"])
+            if terminated:
+                break
+        return info
+
+    collisions: list[bool] = []
+    track(q_pre, 0.35, 100)
+    collisions.clear()
+    info = track(q_grasp, 0.35, 60)
+    assert info["distance"] < 0.04 and not info["finger_contacts"].any()
+    info = track(q_grasp, 1.6, 40)
+    assert info["grasped"] and info["finger_contacts"].all()
+    info = track(q_lift, 1.6, 120, speed=0.3)
+    assert info["is_success"] and info["lift"] >= env.lift_height
+    assert not any(collisions)
+    assert info["reward_success"] == env.success_reward and info["reward_lift"] == env.lift_weight
+    env.close()
