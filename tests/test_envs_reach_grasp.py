@@ -216,10 +216,13 @@ def test_async_vector_env_with_two_envs() -> None:
         assert reward.shape == (2,) and "reward_reach" in info
     finally:
         envs.close()
-    # The same seed in a single env reproduces the vector env's first observation.
+    # The same seed in a single env reproduces the vector env's first observation, also in
+    # "spawn" workers (which rebuild the env from its pickled spec, not from a forked registry).
     single = ReachGraspEnv()
     first, _ = single.reset(seed=1)
-    envs = gymnasium.make_vec(REACH_GRASP_ID, num_envs=2, vectorization_mode="async")
+    envs = gymnasium.make_vec(
+        REACH_GRASP_ID, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}
+    )
     try:
         obs, _ = envs.reset(seed=[1, 2])
         np.testing.assert_array_equal(obs[0], first)
