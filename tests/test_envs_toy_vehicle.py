@@ -65,3 +65,41 @@ def test_registration_has_a_time_limit() -> None:
         warnings.simplefilter("error")
         spec = gymnasium.spec(TOY_VEHICLE_ID)
     assert spec.max_episode_steps == 40
+
+
+@pytest.mark.slow
+def test_the_paper_order_assembles_the_vehicle() -> None:
+    # The scenario's own sequence, one primitive per step: every insertion is rewarded and
+    # the episode ends when the last object is in its slot.
+    env = gymnasium.make(TOY_VEHICLE_ID)
+    obs, info = env.reset(seed=0)
+    assert info["status"] == {"wheel1": "held_by_human", "nut1": "on_table",
+                              "red_column": "on_table"}  # fmt: skip
+    assert env.observation_space.contains(obs)
+    order = ["request", "grasp_wheel1", "transport_wheel1", "return_home", "grasp_nut1",
+             "transport_nut1", "grasp_red_column", "transport_red_column"]  # fmt: skip
+    names = env.unwrapped.primitive_names
+    total, terminated = 0.0, False
+    for name in order:
+        assert not terminated
+        obs, reward, terminated, truncated, info = env.step(names.index(name))
+        assert env.observation_space.contains(obs)
+        assert info["movement"]["success"], (name, info["movement"]["message"])
+        total += reward
+    assert terminated and info["is_success"]
+    assert set(info["status"].values()) == {"inserted"}
+    assert total == pytest.approx(3.0)
+    env.close()
+
+
+@pytest.mark.slow
+def test_an_impossible_primitive_is_penalised_without_moving() -> None:
+    env = ToyVehicleEnv()
+    obs, _ = env.reset(seed=0)
+    q = env.executor.data.qpos.copy()
+    obs2, reward, terminated, _, info = env.step(env.primitive_names.index("transport_nut1"))
+    assert reward == -env.failure_penalty and not terminated
+    assert "does not hold" in info["movement"]["message"]
+    np.testing.assert_array_equal(obs2, obs)
+    np.testing.assert_array_equal(env.executor.data.qpos, q)
+    env.close()
