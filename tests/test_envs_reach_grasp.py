@@ -134,6 +134,20 @@ def test_same_seed_gives_an_identical_rollout(env: ReachGraspEnv) -> None:
     other.close()
 
 
+def test_same_seed_same_rollout_with_obstacles_after_other_episodes() -> None:
+    # Obstacles are drawn from the seeded generator too, and nothing leaks from one episode to
+    # the next: a rollout after two other episodes equals the one from a fresh env.
+    a, b = ReachGraspEnv(n_obstacles=2), ReachGraspEnv(n_obstacles=2)
+    _rollout(a, 1, 30)
+    _rollout(a, 2, 30)
+    obs_a, rew_a = _rollout(a, 5, 30)
+    obs_b, rew_b = _rollout(b, 5, 30)
+    np.testing.assert_array_equal(obs_a, obs_b)
+    np.testing.assert_array_equal(rew_a, rew_b)
+    a.close()
+    b.close()
+
+
 @pytest.mark.parametrize(
     ("action", "match"),
     [
