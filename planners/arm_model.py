@@ -1,0 +1,135 @@
+"""One arm as the NLPs see it: kinematics, body spheres, limits and the variable map.
+
+Planner variables are ``x = [arm joints, spread, finger]`` (nj = 9) or the arm joints
+alone (nj = 7, hand variables fixed). Model joints follow linearly:
+``q_model = [x_arm; A @ [spread, finger] + b]`` (:meth:`ArmDescription.hand_map`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import mujoco
+import numpy as np
+
+from planners.body_model import BodySphere, build_spheres, sphere_centres
+from planners.description import ArmDescription
+from planners.kinematics import TreeKinematics
+from planners.obstacles import Obstacle, obstacle_distance_bound
+from planners.settings import BodyModelSettings
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Symbolic geometry of one posture: palm frame, sphere centres and radii."""
+
+    palm_pos: Any
+    palm_rot: Any
+    centres: Any
+    radii: np.ndarray
+
+
+class ArmModel:
+    """Kinematics, spheres and joint limits of ``arm`` in ``model``, built once."""
+
+    def __init__(self, model: mujoco.MjModel, arm: ArmDescription,
+                 body: BodyModelSettings) -> None:
+        arm.validate(model)
+        self.arm = arm
+        self.kin = TreeKinematics(model, arm.driven_joints)
+        self.spheres: tuple[BodySphere, ...] = build_spheres(self.kin, arm, body)
+        self.radii = np.array([s.radius for s in self.spheres])
+        self.palm = self.kin.site_frame(arm.palm_site)
+        self.n_arm = len(arm.arm_joints)
+        self.hand_a, self.hand_b = arm.hand_map()
+        self.has_hand = bool(arm.hand_coupling)
+        ids = [model.joint(j).id for j in arm.driven_joints]
+        self.model_lower = model.jnt_range[ids, 0].copy()
+        self.model_upper = model.jnt_range[ids, 1].copy()
+        limited = model.jnt_limited[ids].astype(bool)
+        self.model_lower[~limited] = -np.inf
+        self.model_upper[~limited] = np.inf
+        self.var_lower, self.var_upper = self._variable_limits()
+        self.anchor, self.reach = self._reach()
+
+    def _reach(self, samples: int = 256) -> tuple[np.ndarray, np.ndarray]:
+        """A world point fixed for the arm (its first link site if that never moves, else
+        the tree's base) and, per sphere, a bound on its centre's distance from it [m]."""
+        n = self.kin.n
+        fk = self.kin.function([self.kin.site_frame(self.arm.link_sites[0])])
+        q = np.random.default_rng(0).uniform(
+            np.nan_to_num(self.model_lower, neginf=-np.pi),
+            np.nan_to_num(self.model_upper, posinf=np.pi), (samples, n))
+        first = np.array([np.array(fk(qi)[0]).ravel() for qi in q])
+        anchor = first[0] if np.ptp(first, axis=0).max() < 1e-9 else self.kin.base_pos
+        x = ca.SX.sym("q", n)
+        centres = sphere_centres(self.kin, self.kin.body_poses(x), self.spheres)
+        cf = ca.Function("c", [x], [centres])
+        dist = np.max([np.linalg.norm(np.array(cf(qi)) - anchor[:, None], axis=0) for qi in q],
+                      axis=0)
+        return np.asarray(anchor, dtype=float), 1.05 * dist + 0.02
+
+    def _variable_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Limits of ``[arm, spread, finger]`` implied by the limits of their model joints."""
+        lo, hi = list(self.model_lower[:self.n_arm]), list(self.model_upper[:self.n_arm])
+        if self.has_hand:
+            hl, hu = self.model_lower[self.n_arm:], self.model_upper[self.n_arm:]
+            for v in range(self.hand_a.shape[1]):
+                vlo, vhi = -np.inf, np.inf
+                for i in np.flatnonzero(self.hand_a[:, v]):
+                    a, b = self.hand_a[i, v], self.hand_b[i]
+                    bounds = sorted(((hl[i] - b) / a, (hu[i] - b) / a))
+                    vlo, vhi = max(vlo, bounds[0]), min(vhi, bounds[1])
+                lo.append(vlo)
+                hi.append(vhi)
+        return np.array(lo), np.array(hi)
+
+    @property
+    def n_vars(self) -> int:
+        """Size of ``[arm, spread, finger]`` (arm only without a hand)."""
+        return self.n_arm + (self.hand_a.shape[1] if self.has_hand else 0)
+
+    def model_q(self, x_arm: Any, hand: Any) -> Any:
+        """Model joint values for arm values and hand variables ``[spread, finger]``."""
+        if not self.has_hand:
+            return x_arm
+        return ca.vertcat(x_arm, ca.DM(self.hand_a) @ hand + ca.DM(self.hand_b))
+
+    def model_q_numeric(self, x: np.ndarray) -> np.ndarray:
+        """Model joint values for ``x = [arm, spread, finger]``, rows of a (m, n) array too."""
+        x = np.atleast_2d(x)
+        if not self.has_hand:
+            return x[:, :self.n_arm]
+        hand = x[:, self.n_arm:self.n_arm + 2] @ self.hand_a.T + self.hand_b
+        return np.hstack([x[:, :self.n_arm], hand])
+
+    def geometry(self, x_arm: Any, hand: Any, held: Any | None = None) -> Geometry:
+        """Palm frame and sphere centres; ``held = (offset in palm frame (3), radius)`` adds
+        a sphere for a held object."""
+        poses = self.kin.body_poses(self.model_q(x_arm, hand))
+        pos, rot = self.kin.frame_pose(poses, self.palm)
+        centres = sphere_centres(self.kin, poses, self.spheres)
+        radii: Any = self.radii
+        if held is not None:
+            centres = ca.horzcat(centres, pos + rot @ held[0])
+            radii = list(self.radii) + [held[1]]
+        return Geometry(pos, rot, centres, radii)
+
+    def pairs(self, obstacles: Sequence[Obstacle], idx: Sequence[int] | None = None,
+              margin: float = 0.1, extra_radius: float = 0.0) -> tuple[tuple[int, ...], ...]:
+        """Per obstacle, the spheres (of ``idx``, default all) that can come within
+        ``margin`` [m] of it: the others are left out of the NLP (structural pruning)."""
+        idx = range(len(self.spheres)) if idx is None else idx
+        out = []
+        for o in obstacles:
+            d = obstacle_distance_bound(o, self.anchor)
+            out.append(tuple(i for i in idx
+                             if d <= self.reach[i] + self.radii[i] + extra_radius + margin))
+        return tuple(out)
+
+    def part_index(self, parts: tuple[str, ...]) -> list[int]:
+        """Indices of the spheres of the given parts."""
+        return [i for i, s in enumerate(self.spheres) if s.part in parts]

@@ -1,0 +1,123 @@
+"""Pb, the bounce-posture problem.
+
+    min_{thetab}  sum_k lambda_k (theta0_k - thetab_k)^2
+    s.t. for every interior sample t_i = i T / N_T, i = 1 .. N_T - 1 (theta(t) from Eq. 1):
+         joint limits          lower <= theta(t_i) <= upper
+         obstacle avoidance    g_obstacle(spheres(theta(t_i))) >= 0
+         target avoidance      g_target(hand spheres(theta(t_i)), r + eps(t_i)) >= 0,
+                               eps(t_i) = eps0 (1 - t_i / T)
+         bounds on thetab      joint limits widened by a margin
+
+The end samples are not constrained: theta(0) = theta0 and theta(T) = thetaf do not depend
+on thetab (the final posture was checked by Pa). ``thetab = theta0`` is the direct movement,
+so ``Obj ~ 0`` when the direct movement is already collision-free.
+
+nj = 9: ``thetab = [arm, spread, finger]`` (spread fixed at 0 by its bounds) for reaching;
+nj = 7: the arm only, the hand locked on a held object (hand variables are parameters).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from planners.arm_model import ArmModel
+from planners.nlp import NlpStructure, Parameters, SubproblemResult
+from planners.obstacles import N_PARAMS, Obstacle, implicit, softmin
+from planners.settings import PlannerSettings
+from planners.trajectory import evaluate_casadi
+
+
+class BouncePostureProblem:
+    """Pb for one structure.
+
+    Args:
+        arm: The arm model.
+        nj: 9 (arm + spread + finger) or 7 (arm only).
+        obstacle_kinds: Kinds of the obstacles, in order.
+        pairs: Per obstacle, the sphere indices checked against it (held sphere: index
+            ``len(arm.spheres)``).
+        target_kind: Kind of the target object to avoid with eps(t), or None.
+        held: Whether a held-object sphere is part of the avoidance.
+        settings: Planner settings (tb, N_T, solver).
+        name: Label for statistics.
+    """
+
+    def __init__(self, arm: ArmModel, nj: int, obstacle_kinds: tuple[str, ...],
+                 pairs: tuple[tuple[int, ...], ...], target_kind: str | None, held: bool,
+                 settings: PlannerSettings, name: str = "Pb") -> None:
+        self.arm, self.nj, self.settings = arm, nj, settings
+        self.target_kind, self.held = target_kind, held
+        na = arm.n_arm
+        x = ca.SX.sym("thetab", nj)
+        P = Parameters()
+        theta0, thetaf = P.add("theta0", nj), P.add("thetaf", nj)
+        v0, a0, T = P.add("v0", nj), P.add("a0", nj), P.add("T", 1)
+        lam, hand_fixed, eps0 = P.add("lambdas", nj), P.add("hand", 2), P.add("eps0", 1)
+        held_p = P.add("held", 4) if held else None
+        tgt = P.add("target", N_PARAMS) if target_kind else None
+        obs = [P.add(f"obs{i}", N_PARAMS) for i in range(len(obstacle_kinds))]
+        exp, k = settings.body.exponent, settings.body.sharpness
+        hand_idx = arm.part_index(("finger",)) + [
+            i for i, s in enumerate(arm.spheres) if s.part == "arm"][-2:]
+        rows_joint, rows_obs = [], []
+        for i in range(1, settings.n_t):
+            tau = i / settings.n_t
+            q = evaluate_casadi(tau, theta0, thetaf, x, v0, a0, T, settings.tb)[0]
+            rows_joint.append(q)
+            hand = q[na:na + 2] if nj > na else hand_fixed
+            geo = arm.geometry(q[:na], hand, (held_p[0:3], held_p[3]) if held else None)
+            radii = list(geo.radii)
+            for kind, op, idx in zip(obstacle_kinds, obs, pairs, strict=True):
+                if idx:
+                    rows_obs.append(softmin(implicit(kind, op, geo.centres[:, list(idx)],
+                                                     [radii[j] for j in idx], exp), k))
+            if target_kind:
+                eps = eps0 * (1 - tau)
+                rows_obs.append(softmin(implicit(target_kind, tgt, geo.centres[:, hand_idx],
+                                                 [radii[j] + eps for j in hand_idx], exp), k))
+        g = ca.vertcat(*rows_joint, *rows_obs)
+        self.n_joint_rows = nj * (settings.n_t - 1)
+        self.n_g = g.shape[0]
+        f = ca.sum1(lam * (theta0 - x) ** 2)
+        self.params = P
+        self.nlp = NlpStructure(name, x, P.symbol, f, g, [], settings.n_t, settings.solver,
+                                settings.solver.tol_bounce)
+
+    def solve(self, theta0: np.ndarray, thetaf: np.ndarray, obstacles: list[Obstacle],
+              target_obstacle: Obstacle | None = None, hand: np.ndarray | None = None,
+              held: tuple[np.ndarray, float] | None = None, v0: np.ndarray | None = None,
+              a0: np.ndarray | None = None, eps0: float | None = None,
+              x0: np.ndarray | None = None) -> SubproblemResult:
+        """Solve Pb; starts from the direct movement (thetab = theta0) unless ``x0``.
+
+        Args:
+            theta0, thetaf: Initial and final values of the nj variables [rad].
+            hand: Hand variables [spread, finger] for nj = 7 [rad].
+            v0, a0: Initial velocities [rad/s] and accelerations [rad/s^2].
+            eps0: Target clearance at t = 0 [m] (default from the settings).
+        """
+        s, nj = self.settings, self.nj
+        zeros = np.zeros(nj)
+        lam = np.ones(nj) if s.lambdas is None else np.resize(np.asarray(s.lambdas), nj)
+        values = dict(theta0=theta0, thetaf=thetaf, v0=zeros if v0 is None else v0,
+                      a0=zeros if a0 is None else a0, T=s.T, lambdas=lam,
+                      hand=np.zeros(2) if hand is None else hand,
+                      eps0=s.target_clearance if eps0 is None else eps0)
+        for i, o in enumerate(obstacles):
+            values[f"obs{i}"] = o.params()
+        if self.target_kind:
+            values["target"] = target_obstacle.params()
+        if self.held:
+            values["held"] = np.append(held[0], held[1])
+        p = self.params.pack(**values)
+        lo, hi = self.arm.var_lower[:nj], self.arm.var_upper[:nj]
+        nrep = s.n_t - 1
+        lbg = np.concatenate([np.tile(lo, nrep), np.zeros(self.n_g - self.n_joint_rows)])
+        ubg = np.concatenate([np.tile(hi, nrep), np.full(self.n_g - self.n_joint_rows, np.inf)])
+        blo = lo - s.thetab_margin
+        bhi = hi + s.thetab_margin
+        if nj > self.arm.n_arm:  # the paper's theta8 = 0: spread fixed during the movement
+            blo[self.arm.n_arm] = bhi[self.arm.n_arm] = 0.0
+        start = np.clip(theta0 if x0 is None else x0, blo, bhi)
+        return self.nlp.solve(start, p, blo, bhi, lbg, ubg)

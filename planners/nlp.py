@@ -1,0 +1,191 @@
+"""One IPOPT problem structure, built once by ``casadi.nlpsol`` and solved many times.
+
+:class:`NlpStructure` holds the solver and the sparsity statistics the paper reports;
+:meth:`NlpStructure.solve` returns a :class:`SubproblemResult` whatever IPOPT's outcome
+(never raises on non-convergence; the best iterate is kept).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, replace
+
+import casadi as ca
+import numpy as np
+
+from planners.settings import SolverSettings
+
+LOG = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SubproblemStats:
+    """What the paper's Tables 2 and 3 report, plus IPOPT's outcome.
+
+    Attributes:
+        name: Subproblem label (e.g. ``"Pa"``, ``"Pa1"``, ``"Pb"``).
+        N: Number of variables.
+        N_T: Trajectory samples (0 for final-posture problems).
+        M_eq: Equality constraints.
+        M_ineq: Inequality constraints (variable bounds excluded).
+        n_eq: Non-zeros of the equality-constraint Jacobian.
+        n_ineq: Non-zeros of the inequality-constraint Jacobian.
+        obj: Objective at the returned point.
+        cpu_s: CPU time of the solve [s].
+        wall_s: Wall time of the solve [s].
+        iterations: IPOPT iterations.
+        status: IPOPT's return status.
+        success: Whether IPOPT reports success.
+        max_violation: Largest constraint violation at the returned point.
+    """
+
+    name: str
+    N: int
+    N_T: int
+    M_eq: int
+    M_ineq: int
+    n_eq: int
+    n_ineq: int
+    obj: float
+    cpu_s: float
+    wall_s: float
+    iterations: int
+    status: str
+    success: bool
+    max_violation: float
+
+
+@dataclass(frozen=True)
+class SubproblemResult:
+    """A solved (or not) subproblem: the point, multipliers for warm starts, statistics."""
+
+    x: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    stats: SubproblemStats
+
+    @property
+    def success(self) -> bool:
+        return self.stats.success
+
+
+def combine_tries(tries: list[SubproblemResult]) -> SubproblemResult:
+    """The successful (else the least violating) try, with CPU time and iterations summed."""
+    ok = [t for t in tries if t.success]
+    best = min(ok, key=lambda t: t.stats.obj) if ok else min(
+        tries, key=lambda t: t.stats.max_violation)
+    if len(tries) == 1:
+        return best
+    stats = replace(best.stats, cpu_s=sum(t.stats.cpu_s for t in tries),
+                    wall_s=sum(t.stats.wall_s for t in tries),
+                    iterations=sum(t.stats.iterations for t in tries))
+    return replace(best, stats=stats)
+
+
+def ipopt_options(solver: SolverSettings, tol: float) -> dict:
+    """IPOPT options for ``solver.mode`` (see :class:`~planners.settings.SolverSettings`)."""
+    quiet = {"ipopt.print_level": 5 if solver.verbose else 0, "print_time": 0, "ipopt.sb": "yes"}
+    if solver.mode == "paper":
+        return {**quiet, "ipopt.hessian_approximation": "limited-memory",
+                "ipopt.max_iter": 3000}
+    return {**quiet, "ipopt.tol": tol, "ipopt.max_iter": solver.max_iter,
+            "ipopt.mu_strategy": "adaptive", "ipopt.mu_oracle": "quality-function",
+            "ipopt.acceptable_tol": max(tol, 1e-6), "ipopt.acceptable_iter": 5,
+            "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+            "ipopt.warm_start_mult_bound_push": 1e-6,
+            "ipopt.fixed_variable_treatment": "make_constraint"}
+
+
+class NlpStructure:
+    """An NLP ``min f(x; p) s.t. lbg <= g(x; p) <= ubg, lbx <= x <= ubx`` built once.
+
+    Args:
+        name: Label for statistics.
+        x, p: Decision variables and parameters (SX columns).
+        f, g: Objective and constraints (SX).
+        eq_rows: Indices of rows of ``g`` that are equalities.
+        n_t: Trajectory samples (statistics only).
+        solver: Solver settings.
+        tol: IPOPT ``tol`` in fast mode.
+    """
+
+    def __init__(self, name: str, x: ca.SX, p: ca.SX, f: ca.SX, g: ca.SX, eq_rows: list[int],
+                 n_t: int, solver: SolverSettings, tol: float) -> None:
+        self.name = name
+        self.settings = solver
+        t0 = time.perf_counter()
+        self.solver = ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f, "g": g},
+                                ipopt_options(solver, tol))
+        self.g_fun = ca.Function(f"{name}_g", [x, p], [g, f])
+        jac = ca.jacobian(g, x).sparsity()
+        rows = np.array(jac.get_triplet()[0], dtype=int)
+        is_eq = np.zeros(g.shape[0], dtype=bool)
+        is_eq[eq_rows] = True
+        self.n = x.shape[0]
+        self.n_t = n_t
+        self.m_eq = int(is_eq.sum())
+        self.m_ineq = int(g.shape[0] - self.m_eq)
+        self.nnz_eq = int(is_eq[rows].sum())
+        self.nnz_ineq = int(len(rows) - self.nnz_eq)
+        self.warm = solver.mode == "fast"
+        LOG.debug("built %s: N=%d M_eq=%d M_ineq=%d in %.3f s", name, self.n, self.m_eq,
+                  self.m_ineq, time.perf_counter() - t0)
+
+    def solve(self, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+              lbg: np.ndarray, ubg: np.ndarray, lam_g0: np.ndarray | None = None,
+              lam_x0: np.ndarray | None = None) -> SubproblemResult:
+        """Solve from ``x0``; multipliers warm-start only in fast mode."""
+        args = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+        if self.warm and lam_g0 is not None:
+            args["lam_g0"] = lam_g0
+            args["lam_x0"] = lam_x0
+        c0, w0 = time.process_time(), time.perf_counter()
+        sol = self.solver(**args)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+        st = self.solver.stats()
+        x = np.array(sol["x"]).ravel()
+        g, f = (np.array(v).ravel() for v in self.g_fun(x, p))
+        viol = float(np.max(np.concatenate([[0.0], lbg - g, g - ubg, lbx - x, x - ubx])))
+        status = str(st.get("return_status", "unknown"))
+        ok = bool(st.get("success", False)) or status == "Solved_To_Acceptable_Level"
+        stats = SubproblemStats(self.name, self.n, self.n_t, self.m_eq, self.m_ineq,
+                                self.nnz_eq, self.nnz_ineq, float(f[0]), cpu, wall,
+                                int(st.get("iter_count", -1)), status, ok, viol)
+        if not ok:
+            LOG.info("%s did not converge: %s (violation %.2e)", self.name, status, viol)
+        return SubproblemResult(x, np.array(sol["lam_g"]).ravel(),
+                                np.array(sol["lam_x"]).ravel(), stats)
+
+
+class Parameters:
+    """Named slices of an NLP parameter vector: symbols at build time, packing at solve time."""
+
+    def __init__(self) -> None:
+        self._syms: list[ca.SX] = []
+        self._slices: dict[str, slice] = {}
+        self._n = 0
+
+    def add(self, name: str, n: int) -> ca.SX:
+        """A new parameter block of length ``n``."""
+        sym = ca.SX.sym(name, n)
+        self._syms.append(sym)
+        self._slices[name] = slice(self._n, self._n + n)
+        self._n += n
+        return sym
+
+    @property
+    def symbol(self) -> ca.SX:
+        """All parameters as one column."""
+        return ca.vertcat(*self._syms) if self._syms else ca.SX(0, 1)
+
+    def pack(self, **values: object) -> np.ndarray:
+        """Numeric parameter vector; every block must be given."""
+        p = np.zeros(self._n)
+        missing = set(self._slices) - set(values)
+        if missing:
+            raise KeyError(f"parameters not given: {sorted(missing)}")
+        for name, val in values.items():
+            sl = self._slices[name]
+            p[sl] = np.ravel(np.asarray(val, dtype=float))
+        return p

@@ -1,0 +1,266 @@
+"""The human-like planner of one arm: movement types built from Pa, Pb and Eq. (1).
+
+| movement | subproblems | phases |
+|---|---|---|
+| :meth:`ArmPlanner.request` | Pb (nj = 9), final posture given | request |
+| :meth:`ArmPlanner.reach_to_grasp` | Pa + Pb (nj = 9) | reach |
+| :meth:`ArmPlanner.transport` | Pa1 + Pa2 + Pb (nj = 7) | approach (bounce), insert (direct) |
+| :meth:`ArmPlanner.return_home` | Pb (nj = 9), final posture = home | home |
+
+Postures are vectors of planner variables ``[arm joints (7), spread, finger]`` [rad]. One
+planner is built per (model, arm, settings) and reused: every NLP structure (obstacle kinds
+and which spheres face which obstacle) is built once and cached; poses, targets and
+postures are parameters.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from planners.arm_model import ArmModel
+from planners.bounce_posture import BouncePostureProblem
+from planners.closure import FingerClosure
+from planners.description import HAND_VARIABLES, ArmDescription
+from planners.errors import InvalidInputError
+from planners.final_posture import FinalPostureProblem
+from planners.kinematics import name_to_id
+from planners.nlp import SubproblemResult
+from planners.obstacles import Obstacle
+from planners.plan import MovementPlan, Phase
+from planners.settings import PlannerSettings
+from planners.targets import Grasp, HeldObject, PalmTarget, Placement
+from planners.trajectory import Eq1Trajectory
+from planners.verification import PlanVerifier
+
+LOG = logging.getLogger(__name__)
+
+
+class ArmPlanner:
+    """Plans the movements of one arm and hand of ``model``.
+
+    Args:
+        model: The MuJoCo model.
+        arm: The arm's names (e.g. ``ArmDescription.from_prefix(model, "right_")``).
+        settings: Planner settings (paper defaults).
+        verify: Check every successful plan with MuJoCo geom distances (needs ``data``).
+    """
+
+    def __init__(self, model: mujoco.MjModel, arm: ArmDescription,
+                 settings: PlannerSettings | None = None, verify: bool = True) -> None:
+        self.model = model
+        self.description = arm
+        self.settings = settings or PlannerSettings()
+        self.arm = ArmModel(model, arm, self.settings.body)
+        self.closure = FingerClosure(model, arm) if arm.fingers else None
+        self.verify = verify
+        palm_body = int(model.site_bodyid[model.site(arm.palm_site).id])
+        self.verifier = PlanVerifier(model, self.arm.kin.root, palm_body)
+        self.variables = arm.arm_joints + (HAND_VARIABLES if self.arm.has_hand else ())
+        self._final: dict[tuple, FinalPostureProblem] = {}
+        self._bounce: dict[tuple, BouncePostureProblem] = {}
+
+    # ------------------------------------------------------------------ helpers
+
+    def variables_from_qpos(self, qpos: np.ndarray) -> np.ndarray:
+        """Planner variables read from a model ``qpos`` (finger = mean proximal angle)."""
+        m, d = self.model, self.description
+        arm = [qpos[m.joint(j).qposadr[0]] for j in d.arm_joints]
+        if not self.arm.has_hand:
+            return np.array(arm)
+        spread = [qpos[m.joint(c.joint).qposadr[0]] for c in d.hand_coupling
+                  if c.variable == "spread"]
+        prox = [qpos[m.joint(f.proximal_joint).qposadr[0]] for f in d.fingers]
+        return np.array(arm + [spread[0] if spread else 0.0, float(np.mean(prox))])
+
+    def _check_posture(self, name: str, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float).ravel()
+        if q.shape != (self.arm.n_vars,) or not np.all(np.isfinite(q)):
+            raise InvalidInputError(
+                f"{name} = {q.tolist()} must be {self.arm.n_vars} finite values "
+                f"({', '.join(self.variables)})")
+        return q
+
+    def _phase(self, name: str, theta0: np.ndarray, thetaf: np.ndarray,
+               thetab: np.ndarray | None, T: float | None) -> Phase:
+        zeros = np.zeros_like(theta0)
+        traj = Eq1Trajectory(theta0, thetaf, thetab, zeros, zeros, T or self.settings.T,
+                             self.settings.tb)
+        return Phase(name, self.variables, self.description.driven_joints, traj,
+                     self.arm.hand_a, self.arm.hand_b)
+
+    def _pairs(self, obstacles: Sequence[Obstacle], held: bool) -> tuple[tuple[int, ...], ...]:
+        pairs = self.arm.pairs(obstacles)
+        if held:
+            n = len(self.arm.spheres)
+            pairs = tuple(p + (n,) for p in pairs)
+        return pairs
+
+    def _final_problem(self, obstacles: Sequence[Obstacle], target: Obstacle | None,
+                       held: bool, name: str) -> FinalPostureProblem:
+        kinds = tuple(o.kind for o in obstacles)
+        pairs = self._pairs(obstacles, held)
+        key = (kinds, pairs, target.kind if target else None, held, name)
+        if key not in self._final:
+            self._final[key] = FinalPostureProblem(self.model, self.arm, kinds, pairs,
+                                                   key[2], held, self.settings, name)
+        return self._final[key]
+
+    def _bounce_problem(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
+                        held: bool) -> BouncePostureProblem:
+        kinds = tuple(o.kind for o in obstacles)
+        pairs = self._pairs(obstacles, held)
+        key = (nj, kinds, pairs, target.kind if target else None, held)
+        if key not in self._bounce:
+            self._bounce[key] = BouncePostureProblem(self.arm, nj, kinds, pairs, key[3], held,
+                                                     self.settings)
+        return self._bounce[key]
+
+    def _finish(self, kind: str, results: list[SubproblemResult], phases: list[Phase],
+                data: mujoco.MjData | None, message: str = "", **kw) -> MovementPlan:
+        stats = tuple(r.stats for r in results)
+        ok = all(r.success for r in results) and not message
+        if not ok and not message:
+            bad = [s for s in stats if not s.success]
+            message = "; ".join(f"{s.name}: {s.status}" for s in bad)
+        target_body = kw.pop("target_body", None)
+        held_body = kw.pop("held_body", None)
+        verification = None
+        if ok and self.verify and data is not None and phases:
+            verification = self.verifier.verify(data, phases, self.settings.n_t,
+                                                target_body=target_body, held_body=held_body)
+            if not verification.collision_free:
+                ok = False
+                message = (f"verification: clearance {verification.min_clearance:.4f} m at "
+                           f"{verification.where}")
+        return MovementPlan(kind, ok, tuple(phases), stats, verification=verification,
+                            message=message, **kw)
+
+    def _body_id(self, name: str | None) -> int | None:
+        if name is None:
+            return None
+        return name_to_id(self.model, mujoco.mjtObj.mjOBJ_BODY, "body", name)
+
+    # ------------------------------------------------------------------ movements
+
+    def request(self, q0: np.ndarray, qf: np.ndarray, obstacles: Sequence[Obstacle] = (),
+                data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:
+        """Request gesture (or any movement to a given posture): Pb only, nj = 9."""
+        return self._to_posture("request", q0, qf, obstacles, data, T)
+
+    def return_home(self, q0: np.ndarray, q_home: np.ndarray,
+                    obstacles: Sequence[Obstacle] = (), data: mujoco.MjData | None = None,
+                    T: float | None = None) -> MovementPlan:
+        """Return to the home posture: its final posture is given, so Pb decides the path."""
+        return self._to_posture("return_home", q0, q_home, obstacles, data, T)
+
+    def _to_posture(self, kind: str, q0: np.ndarray, qf: np.ndarray,
+                    obstacles: Sequence[Obstacle], data: mujoco.MjData | None,
+                    T: float | None) -> MovementPlan:
+        q0, qf = self._check_posture("q0", q0), self._check_posture("qf", qf)
+        obstacles = list(obstacles)
+        pb = self._bounce_problem(self.arm.n_vars, obstacles, None, False)
+        res = pb.solve(q0, qf, obstacles)
+        phase = self._phase("home" if kind == "return_home" else "request", q0, qf, res.x, T)
+        return self._finish(kind, [res], [phase], data)
+
+    def reach_to_grasp(self, q0: np.ndarray, grasps: Grasp | Sequence[Grasp],
+                       target: Obstacle, obstacles: Sequence[Obstacle] = (),
+                       data: mujoco.MjData | None = None, target_body: str | None = None,
+                       T: float | None = None) -> MovementPlan:
+        """Reach-to-grasp: Pa (final posture, hand open to the grasp) then Pb (nj = 9).
+
+        Args:
+            q0: Initial posture (planner variables) [rad].
+            grasps: Candidate grasps, tried in order; the first whose Pa succeeds is used.
+            target: The object to grasp as an obstacle (the open fingers clear it at the end,
+                the hand clears it by eps(t) on the way); not in ``obstacles``.
+            obstacles: Everything else to avoid.
+            data: Scene state for the verification (None: not verified).
+            target_body: The target's body name, for the verification.
+            T: Duration [s] (default from the settings).
+        """
+        if self.closure is None:
+            raise InvalidInputError(f"arm {self.description.name!r} has no hand to grasp with")
+        q0 = self._check_posture("q0", q0)
+        grasps = [grasps] if isinstance(grasps, Grasp) else list(grasps)
+        if not grasps:
+            raise InvalidInputError("no grasp candidates given")
+        obstacles = [o for o in obstacles if o.name != target.name]
+        pa = self._final_problem(obstacles, target, False, "Pa")
+        results: list[SubproblemResult] = []
+        flo, fhi = self.arm.var_lower[-1], self.arm.var_upper[-1]
+        best = None
+        for g in grasps:
+            closure = self.closure.solve(g.radius, g.grip)
+            if not closure.converged:
+                LOG.info("no finger closure for radius %.3f m (%s)", g.radius, g.grip)
+                continue
+            finger_open = float(np.clip(min(closure.angles) - self.settings.open_margin,
+                                        flo, fhi))
+            hand = np.array([0.0, finger_open])
+            palm = PalmTarget(g.centre - closure.standoff * g.approach, g.approach, g.x_axis)
+            res = pa.solve(q0, palm, hand, obstacles, target)
+            results.append(res)
+            if res.success:
+                best = (res, hand, closure)
+                break
+        if best is None:
+            msg = "no grasp candidate has a feasible final posture" if results else \
+                "no grasp candidate admits a finger closure"
+            return self._finish("reach_to_grasp", results, [], None, msg)
+        res, hand, closure = best
+        qf = np.concatenate([res.x, hand])
+        pb = self._bounce_problem(self.arm.n_vars, obstacles, target, False)
+        rb = pb.solve(q0, qf, obstacles, target)
+        phase = self._phase("reach", q0, qf, rb.x, T)
+        return self._finish("reach_to_grasp", [res, rb], [phase], data, closure=closure,
+                            grip_angle=float(max(closure.angles)),
+                            target_body=self._body_id(target_body))
+
+    def transport(self, q0: np.ndarray, placement: Placement, held: HeldObject,
+                  obstacles: Sequence[Obstacle] = (), data: mujoco.MjData | None = None,
+                  T: float | None = None, T_insert: float | None = None) -> MovementPlan:
+        """Transport-and-place: Pa1 (insertion pose), Pa2 (approach pose behind it), Pb
+        (nj = 7, hand locked) to the approach pose, then a direct movement to insert.
+
+        ``obstacles`` should not contain the held object. Its sphere is checked against
+        them on the way (Pb) and at the approach pose (Pa2), not at the insertion pose.
+        """
+        q0 = self._check_posture("q0", q0)
+        obstacles = [o for o in obstacles if o.name != held.body]
+        n = self.arm.n_arm
+        hand = np.array([held.spread, held.finger])
+        q0 = np.concatenate([q0[:n], hand])
+        rot = np.asarray(placement.rotation)
+        axis_palm = held.rotation[:, 2]
+        common = dict(approach=rot[:, 2], point=held.position, approach_palm=axis_palm)
+        if not placement.symmetric:
+            common.update(x_axis=rot[:, 0], x_axis_palm=held.rotation[:, 0])
+        insert = PalmTarget(placement.position, **common)
+        back = placement.position - self.settings.approach_distance * placement.direction
+        approach = PalmTarget(back, **common)
+        held_sphere = (held.position, held.radius)
+        pa1 = self._final_problem(obstacles, None, False, "Pa1")
+        r1 = pa1.solve(q0, insert, hand, obstacles)
+        results = [r1]
+        if not r1.success:
+            return self._finish("transport", results, [], None)
+        pa2 = self._final_problem(obstacles, None, True, "Pa2")
+        r2 = pa2.solve(r1.x, approach, hand, obstacles, held=held_sphere)
+        results.append(r2)
+        if not r2.success:
+            return self._finish("transport", results, [], None)
+        pb = self._bounce_problem(n, obstacles, None, True)
+        rb = pb.solve(q0[:n], r2.x, obstacles, hand=hand, held=held_sphere)
+        results.append(rb)
+        qa = np.concatenate([r2.x, hand])
+        qi = np.concatenate([r1.x, hand])
+        thetab = np.concatenate([rb.x, hand])
+        phases = [self._phase("approach", q0, qa, thetab, T),
+                  self._phase("insert", qa, qi, None, T_insert)]
+        return self._finish("transport", results, phases, data,
+                            held_body=self._body_id(held.body))

@@ -1,0 +1,109 @@
+"""Planner settings: frozen dataclasses whose defaults reproduce the paper.
+
+Paper constants (Costa e Silva et al.): T = 1 (normalised), tb = 0.5, delta = 1e-2,
+lambda_k = 1, N_T = 10. Body-model radii are HUMP's (shoulder 0.08, elbow 0.07, wrist 0.06,
+hand 0.05 m; fingers: see BodyModelSettings).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from planners.errors import InvalidInputError
+
+SolverMode = Literal["fast", "paper"]
+SOLVER_MODES = ("fast", "paper")
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """IPOPT options.
+
+    Attributes:
+        mode: ``"fast"``: exact Hessian by automatic differentiation, warm starts, tuned
+            barrier options. ``"paper"``: the paper's setting, IPOPT defaults except
+            ``hessian_approximation = limited-memory``, cold start.
+        tol_final: IPOPT ``tol`` for final-posture problems (fast mode).
+        tol_bounce: IPOPT ``tol`` for bounce-posture problems (fast mode).
+        max_iter: Iteration limit.
+        verbose: Let IPOPT print (``print_level 5``) instead of staying quiet.
+    """
+
+    mode: SolverMode = "fast"
+    tol_final: float = 1e-8
+    tol_bounce: float = 1e-6
+    max_iter: int = 300
+    verbose: bool = False
+
+    def __post_init__(self) -> None:
+        if self.mode not in SOLVER_MODES:
+            raise InvalidInputError(f"solver mode {self.mode!r} is unknown. "
+                                    f"Available: {', '.join(SOLVER_MODES)}")
+
+
+@dataclass(frozen=True)
+class BodyModelSettings:
+    """Spheres that stand for the arm and hand in the avoidance constraints [m].
+
+    Attributes:
+        link_points: Spheres per link between consecutive link sites (upper arm, forearm,
+            wrist-to-palm); the last sphere of a link sits on its end site.
+        link_radii: Sphere radius on each link [m].
+        palm_inset: The last wrist-to-palm sphere sits this far behind the palm site [m].
+        finger_radii: Radii of the finger spheres: middle of the proximal link, distal
+            joint, middle of the distal link, fingertip [m]. HUMP uses 0.025 / 0.025 / 0.015
+            / 0.005; these defaults fit ARoS's finger links (0.024 x 0.019 m section), so
+            that flat objects on the table (0.04 m thick) can be pinched.
+        exponent: Sharpness [1/m] of the smooth maximum over box / cylinder faces
+            (conservative by at most ``ln(6) / exponent`` m).
+        sharpness: The constraints of all spheres against one obstacle are aggregated
+            into one by a smooth minimum of this sharpness [1/m] (conservative by at most
+            ``ln(#spheres) / sharpness`` m); 0 keeps one constraint per sphere.
+    """
+
+    link_points: tuple[int, ...] = (4, 5, 4)
+    link_radii: tuple[float, ...] = (0.08, 0.07, 0.06)
+    palm_inset: float = 0.03
+    finger_radii: tuple[float, float, float, float] = (0.016, 0.016, 0.014, 0.008)
+    exponent: float = 300.0
+    sharpness: float = 300.0
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Everything that shapes a plan, with the paper's defaults.
+
+    Attributes:
+        T: Movement duration used in the plans [s] (paper: 1, normalised).
+        tb: Normalised bounce time.
+        delta: Orientation tolerance, ``||c2||^2 <= delta``.
+        lambdas: Joint weights lambda_k (None: all 1).
+        n_t: Trajectory samples N_T (N_T + 1 points, interior ones constrained).
+        target_clearance: Clearance eps(t) from the target object at t = 0 [m]; it shrinks
+            linearly to 0 at t = T.
+        open_margin: How much further open than the closure angle the fingers are at the
+            final posture of a reach [rad].
+        approach_distance: Distance of the approach pose behind the insertion pose [m].
+        thetab_margin: Bounds on thetab: joint limits widened by this much [rad].
+        body: Body-model spheres.
+        solver: IPOPT options.
+    """
+
+    T: float = 1.0
+    tb: float = 0.5
+    delta: float = 1e-2
+    lambdas: tuple[float, ...] | None = None
+    n_t: int = 10
+    target_clearance: float = 0.05
+    open_margin: float = 0.35
+    approach_distance: float = 0.12
+    thetab_margin: float = 0.5
+    body: BodyModelSettings = field(default_factory=BodyModelSettings)
+    solver: SolverSettings = field(default_factory=SolverSettings)
+
+    def __post_init__(self) -> None:
+        if not (self.T > 0 and 0 < self.tb < 1 and self.delta > 0 and self.n_t >= 2):
+            raise InvalidInputError(
+                f"settings out of range: T = {self.T} s (> 0), tb = {self.tb} (in (0, 1)), "
+                f"delta = {self.delta} (> 0), n_t = {self.n_t} (>= 2)")

@@ -1,0 +1,151 @@
+"""What a movement aims at: a palm target, a grasp, a held object, a placement."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from planners.closure import GRIPS
+from planners.errors import InvalidInputError
+from planners.kinematics import name_to_id
+
+E_X = np.array([1.0, 0.0, 0.0])
+E_Z = np.array([0.0, 0.0, 1.0])
+
+
+def _unit(name: str, v: np.ndarray | None) -> np.ndarray | None:
+    if v is None:
+        return None
+    v = np.asarray(v, dtype=float)
+    n = np.linalg.norm(v)
+    if v.shape != (3,) or not np.isfinite(n) or n < 1e-9:
+        raise InvalidInputError(f"{name} = {v.tolist()} is not a finite non-zero 3-vector")
+    return v / n
+
+
+def _finite(name: str, v: np.ndarray) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise InvalidInputError(f"{name} = {np.ravel(v).tolist()} is not a finite 3-vector")
+    return v
+
+
+@dataclass(frozen=True)
+class PalmTarget:
+    """Where the hand must be at the end of a movement (world frame, metres).
+
+    The palm-frame point ``point`` must reach ``position``; the palm-frame axis
+    ``approach_palm`` must point along ``approach``; optionally ``x_axis_palm`` along
+    ``x_axis``. For a grasp these are the palm centre, its z and x axes.
+    """
+
+    position: np.ndarray
+    approach: np.ndarray
+    x_axis: np.ndarray | None = None
+    point: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    approach_palm: np.ndarray = field(default_factory=lambda: E_Z.copy())
+    x_axis_palm: np.ndarray = field(default_factory=lambda: E_X.copy())
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", _finite("target position", self.position))
+        object.__setattr__(self, "approach", _unit("approach", self.approach))
+        object.__setattr__(self, "x_axis", _unit("x_axis", self.x_axis))
+        object.__setattr__(self, "approach_palm", _unit("approach_palm", self.approach_palm))
+        object.__setattr__(self, "x_axis_palm", _unit("x_axis_palm", self.x_axis_palm))
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """One way to grasp an object.
+
+    Attributes:
+        centre: The point the fingers close on [m] (on the approach axis).
+        approach: Palm z axis at the grasp (unit, world).
+        radius: Half the object's width across the closing direction [m].
+        grip: ``"precision"`` (fingertips) or ``"full"`` (wrap).
+        x_axis: Palm x axis (unit, world), or None to leave the rotation about the
+            approach axis free. (The fingers close along the palm y axis.)
+    """
+
+    centre: np.ndarray
+    approach: np.ndarray
+    radius: float
+    grip: str = "precision"
+    x_axis: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centre", _finite("grasp centre", self.centre))
+        object.__setattr__(self, "approach", _unit("approach", self.approach))
+        object.__setattr__(self, "x_axis", _unit("x_axis", self.x_axis))
+        if self.grip not in GRIPS:
+            raise InvalidInputError(f"grip {self.grip!r} is unknown. Available: "
+                                    f"{', '.join(GRIPS)}")
+        if not (self.radius > 0 and np.isfinite(self.radius)):
+            raise InvalidInputError(f"grasp radius {self.radius!r} m must be positive")
+
+
+@dataclass(frozen=True)
+class HeldObject:
+    """An object rigidly held by the hand.
+
+    Attributes:
+        body: Its body name.
+        position: Its frame origin in the palm frame [m].
+        rotation: Its frame axes in the palm frame, 3x3.
+        radius: Radius of the sphere (about its origin) that stands for it [m].
+        finger: Finger variable locked on it [rad].
+        spread: Spread variable [rad].
+    """
+
+    body: str
+    position: np.ndarray
+    rotation: np.ndarray
+    radius: float
+    finger: float
+    spread: float = 0.0
+
+    @classmethod
+    def from_data(cls, model: mujoco.MjModel, data: mujoco.MjData, body: str, palm_site: str,
+                  radius: float, finger: float, spread: float = 0.0) -> HeldObject:
+        """The held object as it is now in ``data`` (kinematics must be current)."""
+        b = name_to_id(model, mujoco.mjtObj.mjOBJ_BODY, "body", body)
+        s = name_to_id(model, mujoco.mjtObj.mjOBJ_SITE, "site", palm_site)
+        rp = data.site_xmat[s].reshape(3, 3)
+        return cls(body, rp.T @ (data.xpos[b] - data.site_xpos[s]),
+                   rp.T @ data.xmat[b].reshape(3, 3), radius, finger, spread)
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where a held object goes.
+
+    Attributes:
+        position: The object's frame origin at the end of the insertion [m].
+        rotation: The object's frame axes at the end of the insertion (columns), 3x3.
+        direction: Insertion direction (unit, world); the approach pose is
+            ``approach_distance`` behind the insertion pose, against this direction.
+        symmetric: The object may turn freely about its z axis (wheels, nuts, columns).
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    direction: np.ndarray
+    symmetric: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", _finite("placement position", self.position))
+        object.__setattr__(self, "direction", _unit("insertion direction", self.direction))
+        rot = np.asarray(self.rotation, dtype=float)
+        if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
+            raise InvalidInputError("placement rotation must be a finite 3x3 matrix")
+
+    @classmethod
+    def from_site(cls, model: mujoco.MjModel, data: mujoco.MjData, site: str,
+                  direction: np.ndarray | None = None, symmetric: bool = True) -> Placement:
+        """Place the object's frame on a site; insertion along ``-site z`` by default."""
+        s = name_to_id(model, mujoco.mjtObj.mjOBJ_SITE, "site", site)
+        rot = data.site_xmat[s].reshape(3, 3).copy()
+        return cls(data.site_xpos[s].copy(), rot, -rot[:, 2] if direction is None
+                   else direction, symmetric)
