@@ -11,7 +11,8 @@ imports ``mujoco`` only inside functions, so importing it is always safe.
 Rendering. ``SceneRenderer`` wraps one ``mujoco.Renderer`` for a camera, an image size and a
 preset; create it once per output (the panel sheet, the video) and reuse it for every frame.
 ``STILLS`` turns shadows, reflections and 8x multisampling on; ``FAST`` turns them off for video
-(multisampling is the largest cost on a software rasteriser, then shadows).
+and tessellates round primitives more coarsely (multisampling is the largest cost on a software
+rasteriser, then shadows, then the vertex count).
 
 Sizes larger than the model's ``<visual><global offwidth offheight>`` are allowed: the off-screen
 buffer is raised for that renderer only (the model is restored right after the GL context is made).
@@ -383,19 +384,28 @@ def validate_size(size: Sequence[int], *, even: bool = False) -> tuple[int, int]
 
 @dataclass(frozen=True)
 class RenderPreset:
-    """Rendering quality settings."""
+    """Rendering quality settings.
+
+    ``multisamples`` and the tessellation counts are read when the GL context is made (they
+    override the model's ``<visual><quality>`` for that renderer only); the flags per frame.
+    """
 
     name: str
     shadows: bool
     reflections: bool
     skybox: bool
     multisamples: int  #: MSAA samples of the off-screen buffer (0 = no anti-aliasing)
+    #: Slices, stacks of round primitives and quads of planes; None keeps the model's values.
+    #: Fewer vertices help llvmpipe, whose vertex stage runs on one thread.
+    tessellation: tuple[int, int, int] | None = None
 
 
-#: Paper figures: shadows, reflections, 8x anti-aliasing.
+#: Paper figures: shadows, reflections, 8x anti-aliasing, the model's tessellation.
 STILLS = RenderPreset("stills", shadows=True, reflections=True, skybox=True, multisamples=8)
-#: Video: no shadows, no reflections, no anti-aliasing.
-FAST = RenderPreset("fast", shadows=False, reflections=False, skybox=True, multisamples=0)
+#: Video: no shadows, no reflections, no anti-aliasing, coarser (still smooth-shaded) primitives.
+FAST = RenderPreset(
+    "fast", shadows=False, reflections=False, skybox=True, multisamples=0, tessellation=(16, 8, 1)
+)
 PRESETS: dict[str, RenderPreset] = {p.name: p for p in (STILLS, FAST)}
 
 
@@ -448,17 +458,20 @@ class SceneRenderer:
         )
 
     def _make_renderer(self) -> mujoco.Renderer:
-        vis = self.model.vis
-        saved = (vis.global_.offwidth, vis.global_.offheight, vis.quality.offsamples)
+        glob, quality = self.model.vis.global_, self.model.vis.quality
+        fields = [(glob, "offwidth"), (glob, "offheight"), (quality, "offsamples")]
+        fields += [(quality, "numslices"), (quality, "numstacks"), (quality, "numquads")]
+        saved = [getattr(obj, name) for obj, name in fields]
+        wanted = [max(saved[0], self.width), max(saved[1], self.height), self.preset.multisamples]
+        wanted += list(self.preset.tessellation or saved[3:])
         if self.width > saved[0] or self.height > saved[1]:
             log.info(
                 "raising the off-screen buffer from %dx%d to %dx%d for this renderer",
-                saved[0], saved[1], max(saved[0], self.width), max(saved[1], self.height),
+                saved[0], saved[1], wanted[0], wanted[1],
             )  # fmt: skip
         try:
-            vis.global_.offwidth = max(saved[0], self.width)
-            vis.global_.offheight = max(saved[1], self.height)
-            vis.quality.offsamples = self.preset.multisamples
+            for (obj, name), value in zip(fields, wanted, strict=True):
+                setattr(obj, name, value)
             return self._mujoco.Renderer(self.model, self.height, self.width)
         except Exception as err:
             raise RenderError(
@@ -467,7 +480,8 @@ class SceneRenderer:
                 "aros_sim.render.ensure_gl_backend() before importing mujoco."
             ) from err
         finally:
-            vis.global_.offwidth, vis.global_.offheight, vis.quality.offsamples = saved
+            for (obj, name), value in zip(fields, saved, strict=True):
+                setattr(obj, name, value)
 
     @property
     def size(self) -> tuple[int, int]:

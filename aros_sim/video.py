@@ -167,7 +167,7 @@ def render_video(
             quality=None,
             macro_block_size=1,
             ffmpeg_log_level="error",
-            output_params=["-crf", str(crf), "-preset", "veryfast", "-movflags", "+faststart"],
+            output_params=["-crf", str(crf), "-preset", "superfast", "-movflags", "+faststart"],
         )
         try:
             writer.send(None)  # start ffmpeg

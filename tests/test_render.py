@@ -129,6 +129,7 @@ def test_size_above_the_offscreen_buffer_is_rendered_and_the_model_restored(mode
     image = render.render_still(model, camera="front", size=(offwidth + 64, 64), preset="fast")
     assert image.shape == (64, offwidth + 64, 3)
     assert (model.vis.global_.offwidth, model.vis.global_.offheight) == (offwidth, offheight)
+    assert model.vis.quality.numslices == 28 and model.vis.quality.offsamples == 4  # defaults
 
 
 def test_unknown_preset_lists_presets() -> None:
