@@ -3,7 +3,7 @@
     min_{thetab}  sum_k lambda_k (theta0_k - thetab_k)^2
     s.t. for every interior sample t_i = i T / N_T, i = 1 .. N_T - 1 (theta(t) from Eq. 1):
          joint limits          lower <= theta(t_i) <= upper
-         obstacle avoidance    g_obstacle(spheres(theta(t_i))) >= 0
+         obstacle avoidance    g_obstacle(spheres(theta(t_i)), r + c sin(pi t_i / T)) >= 0
          target avoidance      g_target(hand spheres(theta(t_i)), r + eps(t_i)) >= 0,
                                eps(t_i) = eps0 (1 - t_i / T)
          bounds on thetab      joint limits widened by a margin
@@ -39,50 +39,71 @@ class BouncePostureProblem:
             ``len(arm.spheres)``).
         target_kind: Kind of the target object to avoid with eps(t), or None.
         held: Whether a held-object sphere is part of the avoidance.
-        settings: Planner settings (tb, N_T, solver).
+        settings: Planner settings (tb, solver).
+        n_t: Trajectory samples N_T (default ``settings.n_t``).
         name: Label for statistics.
     """
 
     def __init__(self, arm: ArmModel, nj: int, obstacle_kinds: tuple[str, ...],
                  pairs: tuple[tuple[int, ...], ...], target_kind: str | None, held: bool,
-                 settings: PlannerSettings, name: str = "Pb") -> None:
+                 settings: PlannerSettings, n_t: int | None = None, name: str = "Pb") -> None:
         self.arm, self.nj, self.settings = arm, nj, settings
+        self.n_t = n_t = n_t or settings.n_t
         self.target_kind, self.held = target_kind, held
         na = arm.n_arm
-        x = ca.SX.sym("thetab", nj)
-        P = Parameters()
+        x = ca.MX.sym("thetab", nj)
+        P = Parameters(ca.MX)
         theta0, thetaf = P.add("theta0", nj), P.add("thetaf", nj)
         v0, a0, T = P.add("v0", nj), P.add("a0", nj), P.add("T", 1)
         lam, hand_fixed, eps0 = P.add("lambdas", nj), P.add("hand", 2), P.add("eps0", 1)
-        held_p = P.add("held", 4) if held else None
-        tgt = P.add("target", N_PARAMS) if target_kind else None
+        held_p = P.add("held", 4) if held else ca.MX.zeros(4)
+        tgt = P.add("target", N_PARAMS) if target_kind else ca.MX.zeros(N_PARAMS)
         obs = [P.add(f"obs{i}", N_PARAMS) for i in range(len(obstacle_kinds))]
-        exp, k = settings.body.exponent, settings.body.sharpness
-        hand_idx = arm.part_index(("finger",)) + [
-            i for i, s in enumerate(arm.spheres) if s.part == "arm"][-2:]
+        clear = self._sample_function(arm, obstacle_kinds, pairs, target_kind, held, settings)
+        obs_all = ca.vertcat(*obs) if obs else ca.MX.zeros(0)
         rows_joint, rows_obs = [], []
-        for i in range(1, settings.n_t):
-            tau = i / settings.n_t
+        for i in range(1, n_t):
+            tau = i / n_t
             q = evaluate_casadi(tau, theta0, thetaf, x, v0, a0, T, settings.tb)[0]
             rows_joint.append(q)
             hand = q[na:na + 2] if nj > na else hand_fixed
-            geo = arm.geometry(q[:na], hand, (held_p[0:3], held_p[3]) if held else None)
-            radii = list(geo.radii)
-            for kind, op, idx in zip(obstacle_kinds, obs, pairs, strict=True):
-                if idx:
-                    rows_obs.append(softmin(implicit(kind, op, geo.centres[:, list(idx)],
-                                                     [radii[j] for j in idx], exp), k))
-            if target_kind:
-                eps = eps0 * (1 - tau)
-                rows_obs.append(softmin(implicit(target_kind, tgt, geo.centres[:, hand_idx],
-                                                 [radii[j] + eps for j in hand_idx], exp), k))
+            margin = settings.body.clearance * np.sin(np.pi * tau)
+            rows_obs.append(clear(q[:na], hand, margin, eps0 * (1 - tau), held_p, tgt, obs_all))
         g = ca.vertcat(*rows_joint, *rows_obs)
-        self.n_joint_rows = nj * (settings.n_t - 1)
+        self.n_joint_rows = nj * (n_t - 1)
         self.n_g = g.shape[0]
         f = ca.sum1(lam * (theta0 - x) ** 2)
         self.params = P
-        self.nlp = NlpStructure(name, x, P.symbol, f, g, [], settings.n_t, settings.solver,
+        self.nlp = NlpStructure(name, x, P.symbol, f, g, [], n_t, settings.solver,
                                 settings.solver.tol_bounce)
+
+    @staticmethod
+    def _sample_function(arm: ArmModel, kinds: tuple[str, ...],
+                         pairs: tuple[tuple[int, ...], ...], target_kind: str | None,
+                         held: bool, settings: PlannerSettings) -> ca.Function:
+        """Avoidance rows at one sample as one SX function, called at every t_i: its
+        derivatives are generated once, not once per sample."""
+        na = arm.n_arm
+        q, hand = ca.SX.sym("q", na), ca.SX.sym("hand", 2)
+        margin, eps = ca.SX.sym("margin"), ca.SX.sym("eps")
+        held_p, tgt = ca.SX.sym("held", 4), ca.SX.sym("target", N_PARAMS)
+        obs = ca.SX.sym("obs", N_PARAMS * len(kinds))
+        exp, k = settings.body.exponent, settings.body.sharpness
+        hand_idx = arm.part_index(("finger",)) + [
+            i for i, s in enumerate(arm.spheres) if s.part == "arm"][-2:]
+        geo = arm.geometry(q, hand, (held_p[0:3], held_p[3]) if held else None)
+        radii = [r + margin for r in geo.radii]
+        rows = []
+        for i, (kind, idx) in enumerate(zip(kinds, pairs, strict=True)):
+            if idx:
+                op = obs[N_PARAMS * i:N_PARAMS * (i + 1)]
+                rows.append(softmin(implicit(kind, op, geo.centres[:, list(idx)],
+                                             [radii[j] for j in idx], exp), k))
+        if target_kind:
+            rows.append(softmin(implicit(target_kind, tgt, geo.centres[:, hand_idx],
+                                         [radii[j] + eps for j in hand_idx], exp), k))
+        return ca.Function("clear", [q, hand, margin, eps, held_p, tgt, obs],
+                           [ca.vertcat(*rows) if rows else ca.SX(0, 1)])
 
     def solve(self, theta0: np.ndarray, thetaf: np.ndarray, obstacles: list[Obstacle],
               target_obstacle: Obstacle | None = None, hand: np.ndarray | None = None,
@@ -112,7 +133,7 @@ class BouncePostureProblem:
             values["held"] = np.append(held[0], held[1])
         p = self.params.pack(**values)
         lo, hi = self.arm.var_lower[:nj], self.arm.var_upper[:nj]
-        nrep = s.n_t - 1
+        nrep = self.n_t - 1
         lbg = np.concatenate([np.tile(lo, nrep), np.zeros(self.n_g - self.n_joint_rows)])
         ubg = np.concatenate([np.tile(hi, nrep), np.full(self.n_g - self.n_joint_rows, np.inf)])
         blo = lo - s.thetab_margin

@@ -1,14 +1,16 @@
 """Finger closure: the finger angle at which the hand closes on an object.
 
 The hand geometry is read from the model through the planner's kinematics: each finger's
-joint anchors and fingertip site, expressed in the palm frame (z = approach axis). The
-object is centred on the approach axis. The contact equation is transcendental in the
-finger angle and solved by Newton-Raphson (derivative by automatic differentiation),
+joint anchors and fingertip site, expressed in the palm frame (z = approach axis), projected
+on the finger's flexion plane (spanned by the approach axis and the finger's closing
+direction ``c = axis_proximal x z``). The object is centred on the approach axis and
+``radius`` is its half width along the closing direction. The contact equation is
+transcendental in the finger angle and solved by Newton-Raphson (derivative by automatic differentiation),
 safeguarded by a bracket found on a grid over the proximal joint's range:
 
-- ``precision`` (fingertip grip): the fingertip site lies at the object's radius from the
-  approach axis, ``rho_tip(theta) = r``. The palm stands off so that the object's centre is
-  level with the fingertips.
+- ``precision`` (fingertip grip): the fingertip site lies at the object's half width from
+  the approach axis along the closing direction, ``|c . p_tip(theta)| = r``. The palm
+  stands off so that the object's centre is level with the fingertips.
 - ``full`` (wrap): the object touches the palm (centre at ``r + palm_clearance`` along the
   approach axis) and the finger closes until its links (segments proximal anchor -> distal
   anchor -> fingertip) are at ``r + pad`` from the centre; ``pad`` is the fingertip site's
@@ -81,25 +83,34 @@ class FingerClosure:
         def local(frame):  # noqa: ANN001, ANN202
             return r_palm.T @ (kin.frame_pose(poses, frame)[0] - p_palm)
 
+        def plane(p, c):  # noqa: ANN001, ANN202
+            return ca.vertcat(ca.dot(p, c), p[2])
+
         radius = ca.SX.sym("r")
         centre_h = ca.SX.sym("h")
-        centre = ca.vertcat(0, 0, centre_h)
         self._precision, self._full, self._tip_height = [], [], []
         self.pads = []
         for f in arm.fingers:
-            prox = local(kin.joint_anchor(f.proximal_joint))
-            dist = local(kin.joint_anchor(f.distal_joint))
-            tip = local(kin.site_frame(f.tip_site))
+            jid = model.joint(f.proximal_joint).id
+            axis = r_palm.T @ poses[int(model.jnt_bodyid[jid])][1] @ ca.DM(model.jnt_axis[jid])
+            c = ca.cross(axis, ca.DM([0, 0, 1]))
+            c = c / ca.norm_2(c)
+            prox = plane(local(kin.joint_anchor(f.proximal_joint)), c)
+            dist = plane(local(kin.joint_anchor(f.distal_joint)), c)
+            tip3 = local(kin.site_frame(f.tip_site))
+            tip = plane(tip3, c)
             sid = model.site(f.tip_site).id
             pad = float(np.linalg.norm(model.site_pos[sid][1:]))
             self.pads.append(pad)
-            rho = ca.norm_2(tip[:2])
-            d = ca.fmin(_segment_distance(centre, prox, dist), _segment_distance(centre, dist, tip))
+            rho = ca.fabs(tip[0])
+            centre2 = ca.vertcat(0, centre_h)
+            d = ca.fmin(_segment_distance(centre2, prox, dist),
+                        _segment_distance(centre2, dist, tip))
             for store, expr, args in ((self._precision, rho - radius, [theta, radius]),
                                       (self._full, d - radius - pad,
                                        [theta, radius, centre_h])):
                 store.append(ca.Function("f", args, [expr, ca.jacobian(expr, theta)]))
-            self._tip_height.append(ca.Function("h", [theta], [tip[2]]))
+            self._tip_height.append(ca.Function("h", [theta], [tip3[2]]))
         jid = model.joint(arm.fingers[0].proximal_joint).id
         self.range = (float(model.jnt_range[jid, 0]), float(model.jnt_range[jid, 1]))
 

@@ -102,8 +102,8 @@ class NlpStructure:
 
     Args:
         name: Label for statistics.
-        x, p: Decision variables and parameters (SX columns).
-        f, g: Objective and constraints (SX).
+        x, p: Decision variables and parameters (SX or MX columns).
+        f, g: Objective and constraints (SX or MX).
         eq_rows: Indices of rows of ``g`` that are equalities.
         n_t: Trajectory samples (statistics only).
         solver: Solver settings.
@@ -161,23 +161,24 @@ class NlpStructure:
 class Parameters:
     """Named slices of an NLP parameter vector: symbols at build time, packing at solve time."""
 
-    def __init__(self) -> None:
-        self._syms: list[ca.SX] = []
+    def __init__(self, sym: type = ca.SX) -> None:
+        self._sym = sym
+        self._syms: list = []
         self._slices: dict[str, slice] = {}
         self._n = 0
 
     def add(self, name: str, n: int) -> ca.SX:
         """A new parameter block of length ``n``."""
-        sym = ca.SX.sym(name, n)
+        sym = self._sym.sym(name, n)
         self._syms.append(sym)
         self._slices[name] = slice(self._n, self._n + n)
         self._n += n
         return sym
 
     @property
-    def symbol(self) -> ca.SX:
+    def symbol(self) -> ca.SX | ca.MX:
         """All parameters as one column."""
-        return ca.vertcat(*self._syms) if self._syms else ca.SX(0, 1)
+        return ca.vertcat(*self._syms) if self._syms else self._sym(0, 1)
 
     def pack(self, **values: object) -> np.ndarray:
         """Numeric parameter vector; every block must be given."""

@@ -60,8 +60,8 @@ class ArmPlanner:
         palm_body = int(model.site_bodyid[model.site(arm.palm_site).id])
         self.verifier = PlanVerifier(model, self.arm.kin.root, palm_body)
         self.variables = arm.arm_joints + (HAND_VARIABLES if self.arm.has_hand else ())
-        self._final: dict[tuple, FinalPostureProblem] = {}
-        self._bounce: dict[tuple, BouncePostureProblem] = {}
+        self._final_cache: dict[tuple, FinalPostureProblem] = {}
+        self._bounce_cache: dict[tuple, BouncePostureProblem] = {}
 
     # ------------------------------------------------------------------ helpers
 
@@ -104,20 +104,35 @@ class ArmPlanner:
         kinds = tuple(o.kind for o in obstacles)
         pairs = self._pairs(obstacles, held)
         key = (kinds, pairs, target.kind if target else None, held, name)
-        if key not in self._final:
-            self._final[key] = FinalPostureProblem(self.model, self.arm, kinds, pairs,
+        if key not in self._final_cache:
+            self._final_cache[key] = FinalPostureProblem(self.model, self.arm, kinds, pairs,
                                                    key[2], held, self.settings, name)
-        return self._final[key]
+        return self._final_cache[key]
 
     def _bounce_problem(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
-                        held: bool) -> BouncePostureProblem:
+                        held: bool, n_t: int) -> BouncePostureProblem:
         kinds = tuple(o.kind for o in obstacles)
         pairs = self._pairs(obstacles, held)
-        key = (nj, kinds, pairs, target.kind if target else None, held)
-        if key not in self._bounce:
-            self._bounce[key] = BouncePostureProblem(self.arm, nj, kinds, pairs, key[3], held,
-                                                     self.settings)
-        return self._bounce[key]
+        key = (nj, kinds, pairs, target.kind if target else None, held, n_t)
+        if key not in self._bounce_cache:
+            self._bounce_cache[key] = BouncePostureProblem(self.arm, nj, kinds, pairs, key[3], held,
+                                                     self.settings, n_t)
+        return self._bounce_cache[key]
+
+    def _bounce(self, kind: str, build, data: mujoco.MjData | None, earlier: list,
+                **verify_kw) -> MovementPlan:
+        """Solve Pb (``build(n_t) -> (result, phases)``) and verify; when the dense check
+        finds a collision between the samples, solve again with twice the samples (the
+        paper's P3b uses N_T = 20)."""
+        plan = None
+        for n_t in (self.settings.n_t, 2 * self.settings.n_t):
+            rb, phases = build(n_t)
+            plan = self._finish(kind, earlier + [rb], phases, data, **verify_kw)
+            v = plan.verification
+            if plan.success or not rb.success or v is None or v.collision_free:
+                break
+            LOG.info("%s: collision between samples at N_T = %d, retrying", kind, n_t)
+        return plan
 
     def _finish(self, kind: str, results: list[SubproblemResult], phases: list[Phase],
                 data: mujoco.MjData | None, message: str = "", **kw) -> MovementPlan:
@@ -146,6 +161,17 @@ class ArmPlanner:
 
     # ------------------------------------------------------------------ movements
 
+    def final_posture(self, q0: np.ndarray, target: PalmTarget,
+                      obstacles: Sequence[Obstacle] = (), hand: np.ndarray | None = None,
+                      name: str = "Pa") -> SubproblemResult:
+        """Pa alone: the arm posture nearest ``q0`` that puts the palm at ``target``, with the
+        hand variables ``hand`` ([spread, finger], default those of ``q0``)."""
+        q0 = self._check_posture("q0", q0)
+        hand = q0[self.arm.n_arm:] if hand is None else np.asarray(hand, dtype=float)
+        obstacles = list(obstacles)
+        return self._final_problem(obstacles, None, False, name).solve(q0, target, hand,
+                                                                        obstacles)
+
     def request(self, q0: np.ndarray, qf: np.ndarray, obstacles: Sequence[Obstacle] = (),
                 data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:
         """Request gesture (or any movement to a given posture): Pb only, nj = 9."""
@@ -162,10 +188,14 @@ class ArmPlanner:
                     T: float | None) -> MovementPlan:
         q0, qf = self._check_posture("q0", q0), self._check_posture("qf", qf)
         obstacles = list(obstacles)
-        pb = self._bounce_problem(self.arm.n_vars, obstacles, None, False)
-        res = pb.solve(q0, qf, obstacles)
-        phase = self._phase("home" if kind == "return_home" else "request", q0, qf, res.x, T)
-        return self._finish(kind, [res], [phase], data)
+        name = "home" if kind == "return_home" else "request"
+
+        def build(n_t: int):  # noqa: ANN202
+            res = self._bounce_problem(self.arm.n_vars, obstacles, None, False, n_t).solve(
+                q0, qf, obstacles)
+            return res, [self._phase(name, q0, qf, res.x, T)]
+
+        return self._bounce(kind, build, data, [])
 
     def reach_to_grasp(self, q0: np.ndarray, grasps: Grasp | Sequence[Grasp],
                        target: Obstacle, obstacles: Sequence[Obstacle] = (),
@@ -214,10 +244,13 @@ class ArmPlanner:
             return self._finish("reach_to_grasp", results, [], None, msg)
         res, hand, closure = best
         qf = np.concatenate([res.x, hand])
-        pb = self._bounce_problem(self.arm.n_vars, obstacles, target, False)
-        rb = pb.solve(q0, qf, obstacles, target)
-        phase = self._phase("reach", q0, qf, rb.x, T)
-        return self._finish("reach_to_grasp", [res, rb], [phase], data, closure=closure,
+
+        def build(n_t: int):  # noqa: ANN202
+            pb = self._bounce_problem(self.arm.n_vars, obstacles, target, False, n_t)
+            rb = pb.solve(q0, qf, obstacles, target)
+            return rb, [self._phase("reach", q0, qf, rb.x, T)]
+
+        return self._bounce("reach_to_grasp", build, data, [res], closure=closure,
                             grip_angle=float(max(closure.angles)),
                             target_body=self._body_id(target_body))
 
@@ -254,13 +287,15 @@ class ArmPlanner:
         results.append(r2)
         if not r2.success:
             return self._finish("transport", results, [], None)
-        pb = self._bounce_problem(n, obstacles, None, True)
-        rb = pb.solve(q0[:n], r2.x, obstacles, hand=hand, held=held_sphere)
-        results.append(rb)
         qa = np.concatenate([r2.x, hand])
         qi = np.concatenate([r1.x, hand])
-        thetab = np.concatenate([rb.x, hand])
-        phases = [self._phase("approach", q0, qa, thetab, T),
-                  self._phase("insert", qa, qi, None, T_insert)]
-        return self._finish("transport", results, phases, data,
+
+        def build(n_t: int):  # noqa: ANN202
+            pb = self._bounce_problem(n, obstacles, None, True, n_t)
+            rb = pb.solve(q0[:n], r2.x, obstacles, hand=hand, held=held_sphere)
+            thetab = np.concatenate([rb.x, hand])
+            return rb, [self._phase("approach", q0, qa, thetab, T),
+                        self._phase("insert", qa, qi, None, T_insert)]
+
+        return self._bounce("transport", build, data, results,
                             held_body=self._body_id(held.body))

@@ -25,14 +25,14 @@ class SolverSettings:
             barrier options. ``"paper"``: the paper's setting, IPOPT defaults except
             ``hessian_approximation = limited-memory``, cold start.
         tol_final: IPOPT ``tol`` for final-posture problems (fast mode).
-        tol_bounce: IPOPT ``tol`` for bounce-posture problems (fast mode).
+        tol_bounce: IPOPT ``tol`` for bounce-posture problems (fast mode; HUMP uses 1e-3).
         max_iter: Iteration limit.
         verbose: Let IPOPT print (``print_level 5``) instead of staying quiet.
     """
 
     mode: SolverMode = "fast"
     tol_final: float = 1e-8
-    tol_bounce: float = 1e-6
+    tol_bounce: float = 1e-3
     max_iter: int = 300
     verbose: bool = False
 
@@ -55,6 +55,9 @@ class BodyModelSettings:
             joint, middle of the distal link, fingertip [m]. HUMP uses 0.025 / 0.025 / 0.015
             / 0.005; these defaults fit ARoS's finger links (0.024 x 0.019 m section), so
             that flat objects on the table (0.04 m thick) can be pinched.
+        clearance: Safety margin added to every sphere radius in Pb's avoidance
+            constraints at t_i, scaled by ``sin(pi t_i / T)`` (largest mid-movement, where
+            the hand moves fastest between the N_T samples) [m].
         exponent: Sharpness [1/m] of the smooth maximum over box / cylinder faces
             (conservative by at most ``ln(6) / exponent`` m).
         sharpness: The constraints of all spheres against one obstacle are aggregated
@@ -66,6 +69,7 @@ class BodyModelSettings:
     link_radii: tuple[float, ...] = (0.08, 0.07, 0.06)
     palm_inset: float = 0.03
     finger_radii: tuple[float, float, float, float] = (0.016, 0.016, 0.014, 0.008)
+    clearance: float = 0.015
     exponent: float = 300.0
     sharpness: float = 300.0
 

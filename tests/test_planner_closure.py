@@ -76,7 +76,8 @@ def test_aros_precision_tips_touch_object(model):
         q = np.concatenate([np.zeros(7), a @ [0.0, ang] + b])
         pos, rot = (np.array(v) for v in fk(q))
         local = rot[:, :3].T @ (pos[:, k + 1] - pos[:, 0])
-        assert np.hypot(local[0], local[1]) == pytest.approx(0.07, abs=1e-9)
+        # Fingers close along the palm y axis on ARoS (fingers 1, 2 opposite finger 3).
+        assert abs(local[1]) == pytest.approx(0.07, abs=1e-9)
 
 
 def test_bad_inputs():
