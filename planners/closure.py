@@ -5,7 +5,8 @@ joint anchors and fingertip site, expressed in the palm frame (z = approach axis
 on the finger's flexion plane (spanned by the approach axis and the finger's closing
 direction ``c = axis_proximal x z``). The object is centred on the approach axis and
 ``radius`` is its half width along the closing direction. The contact equation is
-transcendental in the finger angle and solved by Newton-Raphson (derivative by automatic differentiation),
+transcendental in the finger angle and solved by Newton-Raphson (derivative by automatic
+differentiation),
 safeguarded by a bracket found on a grid over the proximal joint's range:
 
 - ``precision`` (fingertip grip): the fingertip site lies at the object's half width from
