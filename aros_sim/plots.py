@@ -203,13 +203,23 @@ def _save(fig: Figure, path: str | os.PathLike) -> Path:
     return path
 
 
-def _shade_segments(ax: Axes, segments: Sequence[Segment], labels: bool) -> None:
+def _shade_segments(
+    ax: Axes, segments: Sequence[Segment], labels: bool, t_start: float, t_end: float
+) -> None:
+    """Shade the movements in ``[t_start, t_end]`` [s]; label those wide enough to be read."""
+    span = max(t_end - t_start, 1e-9)
     for k, s in enumerate(segments):
-        ax.axvspan(s.t_start, s.t_end, color=_SEGMENT_SHADES[k % 2], zorder=0, lw=0)
+        a, b = max(s.t_start, t_start), min(s.t_end, t_end)
+        if b <= a:  # empty, or outside the plotted time
+            continue
+        ax.axvspan(a, b, color=_SEGMENT_SHADES[k % 2], zorder=0, lw=0)
         if labels:
+            text = (
+                s.label if (b - a) / span >= 0.12 else str(k + 1) if (b - a) / span >= 0.02 else ""
+            )
             ax.text(
-                (s.t_start + s.t_end) / 2, 1.01, s.label, transform=ax.get_xaxis_transform(),
-                ha="center", va="bottom", fontsize=6, rotation=0, clip_on=False,
+                (a + b) / 2, 1.01, text, transform=ax.get_xaxis_transform(),
+                ha="center", va="bottom", fontsize=6, clip_on=False,
             )  # fmt: skip
 
 
@@ -236,7 +246,7 @@ def _joint_axes(
         label = _short(names[j], arm) if j < len(names) else f"joint {j + 1}"
         ax_q.plot(time, np.degrees(q[:, j]), lw=1.2, label=label)
         ax_v.plot(time, np.degrees(qd[:, j]), lw=1.2)
-    ax_q.set_title(f"{arm} arm")
+    ax_q.set_title(f"{arm} arm", pad=12)  # above the movement labels
     ax_q.set_ylabel("joint angle [deg]")
     ax_v.set_ylabel("joint velocity [deg/s]")
     ax_v.set_xlabel("time [s]")
@@ -280,7 +290,7 @@ def plot_joint_profiles(
                 f"{len(time)} samples"
             )
         for row in (0, 1):
-            _shade_segments(axes[row, col], segments, labels=row == 0)
+            _shade_segments(axes[row, col], segments, row == 0, time[0], time[-1])
         _joint_axes(axes, col, time, q[arm], qd[arm], joint_names.get(arm, ()), arm)
     if title:
         fig.suptitle(title)
@@ -434,7 +444,7 @@ def plot_tracking_error(
     per_joint = [label for label, err in errors.items() if err.ndim == 2]
     fig, axes = _new_figure(1 + len(per_joint), 1, 8.0, 2.6 * (1 + len(per_joint)))
     ax_top = axes[0, 0]
-    _shade_segments(ax_top, segments, labels=True)
+    _shade_segments(ax_top, segments, True, time[0], time[-1])
     for label, err in errors.items():
         deg = np.degrees(err)
         if deg.ndim == 1:
@@ -443,7 +453,7 @@ def plot_tracking_error(
             ax_top.plot(time, np.linalg.norm(deg, axis=1), lw=1.4, label=f"{label} (norm)")
     for row, label in enumerate(per_joint, start=1):
         ax = axes[row, 0]
-        _shade_segments(ax, segments, labels=False)
+        _shade_segments(ax, segments, False, time[0], time[-1])
         names = (joint_names or {}).get(label, ())
         deg = np.degrees(errors[label])
         for j in range(deg.shape[1]):
