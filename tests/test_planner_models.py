@@ -87,9 +87,9 @@ def _arm(side, ypos, quat):
     xml += f"""
     <body name="{side}_hand">
       <geom class="collision" type="cylinder" pos="0 0 -0.03" size="0.045 0.03"/>
-      {_finger(side, 1, [0, aw, 0], 3.14159265359, 1)}
-      {_finger(side, 2, [0, -aw, 0], 3.14159265359, -1)}
-      {_finger(side, 3, [0, 0, 0], 0, None)}
+      {_finger(side, 1, [-aw, 0, 0], -1.5707963268, 1)}
+      {_finger(side, 2, [aw, 0, 0], -1.5707963268, -1)}
+      {_finger(side, 3, [0, 0, 0], 1.5707963268, None)}
     </body>"""
     return xml + "</body>" * closes
 
