@@ -1,8 +1,11 @@
 """Write planner demonstrations of ``ARoS/ReachGrasp-v0`` for N seeds to one ``.npz`` dataset.
 
 For each seed the environment is reset, the planner's human-like demonstration is planned for
-that episode (:meth:`aros_sim.envs.reach_grasp.ReachGraspEnv.expert_actions`) and played back
-in physics; every transition is recorded. Episodes whose planning fails are skipped and listed.
+that episode (:meth:`aros_sim.envs.reach_grasp.ReachGraspEnv.expert_demo`) and played back in
+physics; every transition is recorded, and whether the episode succeeded in physics. Episodes
+whose planning fails are skipped and listed; plans that converged but that the planner's
+MuJoCo verification flagged are kept (``plan_verified`` says which) unless
+``--verified-only``.
 
     python scripts/make_demos.py --seeds 0-9 --out demos/reach_grasp.npz
 
@@ -18,7 +21,7 @@ Dataset layout (flat over all transitions, ``episode_id`` says which episode eac
 | terminations, truncations | (N,) | bool |
 | episode_id | (N,) | int32 |
 | stage | (N,) | str: reach, close, lift, hold |
-| seeds, episode_success, episode_length, plan_cpu_s | (episodes,) | |
+| seeds, episode_success, episode_length, plan_cpu_s, plan_verified | (episodes,) | |
 | metadata | () | str, JSON: env id, kwargs, planner settings, versions, skipped seeds |
 """
 
@@ -57,11 +60,13 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
-def record_episode(env: ReachGraspEnv, seed: int, settings: Settings) -> dict | None:
+def record_episode(
+    env: ReachGraspEnv, seed: int, settings: Settings, accept_unverified: bool
+) -> dict | None:
     """One planned demonstration played back; None if it cannot be planned."""
     obs, _ = env.reset(seed=seed)
-    demo = env.expert_demo(settings=settings)
-    if not demo.success:
+    demo = env.expert_demo(settings=settings, accept_unverified=accept_unverified)
+    if not demo.usable:
         log.warning("seed %d: no plan (%s)", seed, demo.message)
         return None
     out = {k: [] for k in ("obs", "next", "act", "rew", "term", "trunc", "stage")}
@@ -81,6 +86,7 @@ def record_episode(env: ReachGraspEnv, seed: int, settings: Settings) -> dict | 
             break
     out["success"] = success
     out["plan_cpu_s"] = demo.plan_cpu_s
+    out["verified"] = demo.verified
     log.info(
         "seed %d: %d steps, success=%s, plan %.2f s CPU, %d saturated actions",
         seed, len(out["act"]), success, demo.plan_cpu_s, demo.saturated,
@@ -95,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--obstacles", type=int, default=0, help="obstacles per episode")
     parser.add_argument("--duration", type=float, default=Settings().duration_s,
                         help="movement duration T [s]")  # fmt: skip
+    parser.add_argument("--verified-only", action="store_true",
+                        help="skip plans that the planner's MuJoCo verification flags")  # fmt: skip
     parser.add_argument("-v", "--verbose", action="store_true")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
@@ -106,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     episodes, seeds, skipped = [], [], []
     t0 = time.perf_counter()
     for seed in args.seeds:
-        ep = record_episode(env, seed, settings)
+        ep = record_episode(env, seed, settings, not args.verified_only)
         if ep is None:
             skipped.append(seed)
             continue
@@ -145,6 +153,7 @@ def main(argv: list[str] | None = None) -> int:
         episode_success=np.array([ep["success"] for ep in episodes]),
         episode_length=lengths,
         plan_cpu_s=np.array([ep["plan_cpu_s"] for ep in episodes]),
+        plan_verified=np.array([ep["verified"] for ep in episodes]),
         metadata=np.array(json.dumps(metadata)),
     )
     n_ok = sum(ep["success"] for ep in episodes)

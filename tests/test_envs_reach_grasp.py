@@ -261,29 +261,46 @@ def test_native_pd_tracks_like_the_python_controller() -> None:
         ReachGraspEnv(controller="pid")
 
 
+def _palm_down_ik(env: ReachGraspEnv, q: np.ndarray, palm: np.ndarray) -> tuple[np.ndarray, float]:
+    """Test helper: damped least squares on MuJoCo's Jacobians for a palm position with the
+    palm z axis pointing down (no obstacles, no human-likeness: fixed test postures only)."""
+    m, d = env.model, mujoco.MjData(env.model)
+    d.qpos[:] = env.data.qpos
+    site, dof = env.arm.palm_site, env.arm.dof
+    jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    q = q.copy()
+    err = np.inf
+    for _ in range(300):
+        d.qpos[env.arm.qpos] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_jacSite(m, d, jp, jr, site)
+        z = d.site_xmat[site].reshape(3, 3)[:, 2]
+        e = np.concatenate([palm - d.site_xpos[site], 0.3 * np.cross(z, (0.0, 0.0, -1.0))])
+        err = float(np.linalg.norm(e))
+        if err < 1e-6:
+            break
+        jac = np.vstack([jp[:, dof], 0.3 * jr[:, dof]])
+        dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(6), e)
+        q = np.clip(q + np.clip(dq, -0.2, 0.2), env.arm.lower, env.arm.upper)
+    return q, err
+
+
 def test_a_scripted_top_grasp_lifts_the_object_and_succeeds() -> None:
-    # Fixed IK postures (pre-grasp 16 cm above the object, grasp 7.5 cm above its centre,
+    # Fixed IK postures (high, pre-grasp 16 cm above the object, grasp 7.5 cm above its centre,
     # palm facing down) tracked through the env's own actions: the physics, the grasp flags,
     # the lift and the success hold must all work for a demonstration to be able to succeed.
     # The joint-space transit to the pre-grasp may brush the table (no planner here), so
     # collisions are checked from the pre-grasp on.
-    ik_seed = pytest.importorskip("planners.ik_seed")
-    from planners.arm_model import ArmModel
-    from planners.description import ArmDescription
-    from planners.settings import BodyModelSettings
-
-    env = ReachGraspEnv(terminate_on_collision=False)
+    env = ReachGraspEnv(object_size=(0.06, 0.12), terminate_on_collision=False)
     env.reset(seed=0, options={"object_xy": (-0.6, 0.5), "object_yaw": 0.0})
-    arm = ArmModel(env.model, ArmDescription.from_prefix(env.model, "right_"), BodyModelSettings())
-    ik = ik_seed.IkSeed(env.model, arm)
     pos, _ = env.object_pose()
-    down, hand = np.array([0.0, 0.0, -1.0]), np.array([0.0, np.radians(20.0)])
-    q0 = env.data.qpos[env.arm.qpos].copy()
-    solutions = [ik.solve(s, hand, pos + (0, 0, 0.16), down, None) for s in (q0, *ik.bank)]
-    q_pre = min((q for q, err in solutions if err < 1e-3), key=lambda q: np.sum((q - q0) ** 2))
-    q_grasp, err_grasp = ik.solve(q_pre, hand, pos + (0, 0, 0.075), down, None)
-    q_lift, err_lift = ik.solve(q_grasp, hand, pos + (0, 0, 0.175), down, None)
-    assert max(err_grasp, err_lift) < 1e-3
+    q0 = np.array((-1.0, -1.0, 1.0, -1.5, -1.5, -1.2, 0.8))  # an IK start, elbow down
+    q_high, err_high = _palm_down_ik(env, q0, pos + (0.1, -0.1, 0.35))
+    q_pre, err_pre = _palm_down_ik(env, q_high, pos + (0, 0, 0.16))
+    q_grasp, err_grasp = _palm_down_ik(env, q_pre, pos + (0, 0, 0.075))
+    q_lift, err_lift = _palm_down_ik(env, q_grasp, pos + (0, 0, 0.175))
+    assert max(err_high, err_pre, err_grasp, err_lift) < 1e-4
 
     def track(q_arm: np.ndarray, fingers: float, steps: int, speed: float = 1.0) -> dict:
         info: dict = {}
@@ -297,7 +314,8 @@ def test_a_scripted_top_grasp_lifts_the_object_and_succeeds() -> None:
         return info
 
     collisions: list[bool] = []
-    track(q_pre, 0.35, 100)
+    track(q_high, 0.35, 100)
+    track(q_pre, 0.35, 60)
     collisions.clear()
     info = track(q_grasp, 0.35, 60)
     assert info["distance"] < 0.04 and not info["finger_contacts"].any()

@@ -1,17 +1,20 @@
 """The planner as an expert for ``ARoS/ReachGrasp-v0``: human-like demonstrations as actions.
 
-For the episode in progress, :class:`PlannerExpert` builds the same situation as a scenario
-world (the object at its pose, the obstacles as static boxes; :mod:`aros_sim.world`) and asks
-the project's planner (:class:`aros_sim.planning.MotionPlanner`, through the executor that
-owns it) for
+For the episode in progress, :class:`PlannerExpert` asks the project's planner
+(:class:`planners.planner.ArmPlanner`, built once per environment on the environment's own
+model) for
 
-1. a reach-to-grasp from the arm's current posture (Pa + Pb, the hand opening on the way),
-2. the finger closing to the planner's contact angle plus the scenario's squeeze,
-3. a transport of the grasped object to ``lift_m`` above where it lies (the lift),
+1. a reach-to-grasp from the arm's current posture (Pa + Pb, nj = 9: the hand opens on the
+   way), with ARoS's grasp frames for the object (:func:`aros_sim.planning.grasp_frames`);
+2. the finger closing to the planner's contact angle plus the scenario squeeze (as the
+   executor does);
+3. a transport of the grasped object to ``lift_m`` straight above where it lies (Pa1 + Pa2 +
+   Pb, nj = 7, then the direct insertion movement, here upwards): the lift;
 
 then samples the joint references at the environment's control rate and turns them into the
-environment's normalised target increments. The plan is open loop: it is computed once from
-the state at the call, and the actions reproduce it as long as the physics follows the plan.
+environment's normalised target increments. The plan is open loop, computed once from the
+state at the call. Obstacles are the environment's: table top, base, its obstacles, the torso
+and head (the welded left arm is far from the right arm's workspace and left out).
 """
 
 from __future__ import annotations
@@ -21,17 +24,24 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 
+from aros_sim import names
 from aros_sim.errors import EnvError
-from aros_sim.scenario import MovementSpec, ObjectSpec, ObstacleSpec, Scenario, Settings
+from aros_sim.scenario import Settings
 
 if TYPE_CHECKING:
     from aros_sim.envs.reach_grasp import ReachGraspEnv
+    from planners.obstacles import Obstacle
+    from planners.planner import ArmPlanner
 
 log = logging.getLogger(__name__)
 
-TARGET = "target"
+SIDE = "right"
+#: The env's hand action order, as model joints.
+HAND_JOINTS = tuple(f"{SIDE}_{j}" for j in ("f1_spread", "f1_prox", "f2_prox", "f3_prox"))
+UP = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass
@@ -39,25 +49,67 @@ class ExpertDemo:
     """A planned demonstration for one episode.
 
     Attributes:
-        actions: (n, 11) normalised actions, float32.
+        actions: (n, 11) normalised actions, float32 (empty if ``usable`` is False).
         references: (n, 11) joint references the actions track [rad].
         labels: (n,) the stage of each step: ``reach``, ``close``, ``lift`` or ``hold``.
-        success: whether every planning problem converged.
-        plan_cpu_s: CPU time of the planner [s].
-        saturated: steps where an action had to be clipped to [-1, 1] (the reference moved
+        usable: every subproblem converged (and, unless accepted without, the plans passed the
+            planner's MuJoCo verification).
+        verified: both plans passed the planner's verification.
+        plan_cpu_s: CPU time of the planner's subproblems [s].
+        saturated: steps whose action had to be clipped to [-1, 1] (the reference moved
             faster than ``max_arm_speed`` / ``max_hand_speed``).
-        message: why planning failed, if it did.
-        subproblems: the planner's statistics per subproblem.
+        message: why a plan failed or was not verified.
+        subproblems: the planner's statistics per subproblem, as dicts.
     """
 
     actions: np.ndarray
     references: np.ndarray
     labels: np.ndarray
-    success: bool
+    usable: bool
+    verified: bool = False
     plan_cpu_s: float = 0.0
     saturated: int = 0
     message: str = ""
     subproblems: list[dict] = field(default_factory=list)
+
+
+def planner_for(env: ReachGraspEnv, settings: Settings) -> ArmPlanner:
+    """The env's right-arm planner for these settings, built once and kept on the env (its
+    NLP structures are cached inside it, so only the first plan pays for building them)."""
+    from planners.description import ArmDescription
+    from planners.planner import ArmPlanner
+    from planners.settings import PlannerSettings, SolverSettings
+
+    cache = env.__dict__.setdefault("_expert_planners", {})
+    if settings not in cache:
+        mode = "paper" if settings.solver == "paper" else "fast"
+        planner_settings = PlannerSettings(
+            T=settings.duration_s, tb=settings.tb, n_t=settings.n_t,
+            solver=SolverSettings(mode=mode),
+        )  # fmt: skip
+        desc = ArmDescription.from_prefix(env.model, f"{SIDE}_")
+        cache[settings] = ArmPlanner(env.model, desc, planner_settings)
+    return cache[settings]
+
+
+def episode_obstacles(env: ReachGraspEnv) -> list[Obstacle]:
+    """The env's obstacles for the planner: every colliding geom that is neither the working
+    arm, the target nor the welded other arm, at its pose now."""
+    from planners.obstacles import from_geom
+
+    m, d = env.model, env.data
+    mujoco.mj_kinematics(m, d)
+    other = next(s for s in names.SIDES if s != SIDE)
+    out = []
+    for g in range(m.ngeom):
+        if not (m.geom_contype[g] or m.geom_conaffinity[g]):
+            continue
+        if env._geom_robot[g] or env._geom_target[g]:
+            continue
+        if m.body(m.geom_bodyid[g]).name.startswith(f"{other}_"):
+            continue
+        out.append(from_geom(m, d, g))
+    return out
 
 
 class PlannerExpert:
@@ -65,11 +117,15 @@ class PlannerExpert:
 
     Args:
         env: the (unwrapped) environment, just reset.
-        settings: planner and execution settings (movement duration, squeeze...).
+        settings: movement duration, tb, N_T, solver mode and squeeze (the scenario settings).
         grip: ``precision`` or ``full``.
-        lift_m: height of the lift above the object's resting pose [m].
+        lift_m: height of the lift above the object's resting pose [m]; default: the
+            planner's approach distance + 2 cm, so that the transport's approach pose is just
+            above the table and the insertion movement is the lift.
         hold_s: hold at the end, beyond the environment's success hold time [s].
         close_s: finger closing time [s].
+        accept_unverified: use plans whose subproblems converged but that the planner's
+            MuJoCo verification flagged (e.g. the open hand grazing the target on arrival).
     """
 
     def __init__(
@@ -77,9 +133,10 @@ class PlannerExpert:
         env: ReachGraspEnv,
         settings: Settings | None = None,
         grip: str = "precision",
-        lift_m: float = 0.10,
+        lift_m: float | None = None,
         hold_s: float = 0.3,
         close_s: float = 0.5,
+        accept_unverified: bool = False,
     ) -> None:
         self.env = env
         self.settings = settings or Settings()
@@ -87,100 +144,70 @@ class PlannerExpert:
         self.lift_m = lift_m
         self.hold_s = hold_s
         self.close_s = close_s
-
-    def scenario(self) -> Scenario:
-        """The episode as a scenario: the object where it lies, obstacles where they stand."""
-        env = self.env
-        pos, quat = env.object_pose()
-        yaw = math.degrees(2.0 * math.atan2(quat[3], quat[0]))
-        shape = env.object_shape
-        size = None
-        if shape.kind in ("box", "cylinder", "sphere"):
-            p = shape.parts[0]
-            size = {
-                "box": tuple(2.0 * s for s in p.size),
-                "cylinder": (2.0 * p.size[0], 2.0 * p.size[1]),
-                "sphere": (2.0 * p.size[0],),
-            }[shape.kind]
-        obj = ObjectSpec(
-            TARGET, shape.kind, tuple(pos), (0.0, 0.0, yaw), size, shape.mass if size else None
-        )
-        obstacles = tuple(
-            ObstacleSpec(
-                f"obstacle{k}",
-                "box",
-                tuple(env.data.mocap_pos[m]),
-                tuple(env.scene_config.obstacle_size),
-            )
-            for k, m in enumerate(env._obstacle_mocap)
-        )
-        movement = MovementSpec(type="reach_to_grasp", object=TARGET, grip=self.grip)
-        return Scenario("reach_grasp_expert", self.settings, (obj,), obstacles, (movement,))
+        self.accept_unverified = accept_unverified
 
     def plan(self) -> ExpertDemo:
-        from aros_sim.execute import Executor
+        from aros_sim.planning import grasp_frames, palm_axes
+        from planners.targets import Grasp, HeldObject, Placement
 
         env = self.env
-        dt = env.dt
-        ex = Executor(self.scenario())
-        side = "right"
-        arm = ex.arms[side]
-        d = ex.data
-        d.qpos[arm.qpos] = env.data.qpos[env.arm.qpos]
-        d.qvel[arm.dof] = env.data.qvel[env.arm.dof]
-        obj = ex.model.body(TARGET).id
+        m, dt = env.model, env.dt
+        planner = planner_for(env, self.settings)
+        obstacles = episode_obstacles(env)
+        d = env.data
+        obj = env._object_body
+        pos, rot = d.xpos[obj].copy(), d.xmat[obj].reshape(3, 3).copy()
         kind = env.object_shape.kind
-        ex.model_forward()
+        size = _full_size(env)
+        grasps = []
+        for frame in grasp_frames(kind, pos, rot, size):
+            _, x_axis = palm_axes(frame)
+            grasps.append(Grasp(frame.centre, frame.approach, frame.radius, self.grip, x_axis))
+        target = _target_obstacle(env)
 
-        q0, v0, a0 = ex.measured_state(side)
-        hand0 = (float(env.joint_targets[7]), float(np.mean(env.joint_targets[8:])))
-        reach = ex.planner.reach_to_grasp(
-            side, d, q0, v0, a0, hand0, obj, kind, self.grip, ex.obstacle_bodies({obj})
+        q0 = planner.variables_from_qpos(d.qpos)
+        q0[7:] = (env.joint_targets[7], np.mean(env.joint_targets[8:]))  # the servo commands
+        reach = planner.reach_to_grasp(
+            q0, grasps, target, obstacles, d, target_body=m.body(obj).name
         )
-        cpu = reach.cpu_s
-        subproblems = list(reach.subproblems)
-        if not reach.success:
-            return self._failed(reach.message or "reach-to-grasp planning failed", cpu, subproblems)
+        stats = [_stat(s) for s in reach.stats]
+        cpu = float(sum(s.cpu_s for s in reach.stats))
+        ok, verified, message = self._judge(reach)
+        if not ok:
+            return self._failed(message, cpu, stats)
         refs, labels = [], []
         self._sample(reach.phases, dt, refs, labels, "reach")
 
-        # Close the fingers on the object, the arm holding its final posture.
-        squeeze = math.radians(self.settings.squeeze_deg)
+        # Close the fingers on the object (contact angle + squeeze), the arm still.
         closed = refs[-1].copy()
-        closed[8:] = reach.grip_angle + squeeze
-        n_close = max(1, round(self.close_s / dt))
+        closed[8:] = reach.grip_angle + math.radians(self.settings.squeeze_deg)
         start = refs[-1].copy()
+        n_close = max(1, round(self.close_s / dt))
         for k in range(n_close):
-            s = _minjerk((k + 1) / n_close)
-            refs.append(start + (closed - start) * s)
+            refs.append(start + (closed - start) * _minjerk((k + 1) / n_close))
             labels.append("close")
 
-        # Lift: the planner's transport of the held object to lift_m above its pose.
-        q_grasp = closed[:7]
-        d.qpos[arm.qpos] = q_grasp
-        d.qvel[arm.dof] = 0.0
-        ex.model_forward()
-        pos, rot = ex.body_pose(obj)
-        seat_pos = pos + np.array([0.0, 0.0, self.lift_m])
-        hand_closed = (float(closed[7]), float(np.mean(closed[8:])))
-        lift = ex.planner.transport(
-            side,
-            d,
-            q_grasp,
-            np.zeros(7),
-            np.zeros(7),
-            hand_closed,
-            obj,
-            kind,
-            seat_pos,
-            rot,
-            reach.grip_angle,
-            ex.obstacle_bodies({obj}),
+        # Lift: transport the held object (as it will sit in the hand at the planned grasp
+        # posture) to lift_m above its pose, inserting upwards.
+        scratch = mujoco.MjData(m)
+        scratch.qpos[:] = d.qpos
+        scratch.qpos[env.arm.qpos] = closed[:7]
+        mujoco.mj_kinematics(m, scratch)
+        spread, finger = float(closed[7]), float(np.mean(closed[8:]))
+        held = HeldObject.from_data(
+            m, scratch, m.body(obj).name, f"{SIDE}_palm", _bounding_radius(env), finger, spread
         )
-        cpu += lift.cpu_s
-        subproblems += list(lift.subproblems)
-        if not lift.success:
-            return self._failed(lift.message or "lift planning failed", cpu, subproblems)
+        lift_m = planner.settings.approach_distance + 0.02 if self.lift_m is None else self.lift_m
+        placement = Placement(pos + lift_m * UP, rot, UP, symmetric=kind != "box")
+        q_grasp = np.concatenate([closed[:7], [spread, finger]])
+        lift = planner.transport(q_grasp, placement, held, obstacles, scratch)
+        stats += [_stat(s) for s in lift.stats]
+        cpu += float(sum(s.cpu_s for s in lift.stats))
+        ok, lift_verified, lift_message = self._judge(lift)
+        if not ok:
+            return self._failed(lift_message, cpu, stats)
+        verified = verified and lift_verified
+        message = "; ".join(msg for msg in (message, lift_message) if msg)
         self._sample(lift.phases, dt, refs, labels, "lift", hand=closed[7:])
         n_hold = math.ceil((env.hold_time + self.hold_s) / dt)
         refs += [refs[-1].copy() for _ in range(n_hold)]
@@ -189,7 +216,7 @@ class PlannerExpert:
         references = np.array(refs)
         actions, saturated = self.to_actions(references)
         return ExpertDemo(
-            actions, references, np.array(labels), True, cpu, saturated, "", subproblems
+            actions, references, np.array(labels), True, verified, cpu, saturated, message, stats
         )
 
     def to_actions(self, references: np.ndarray) -> tuple[np.ndarray, int]:
@@ -210,30 +237,85 @@ class PlannerExpert:
             target = np.clip(target + a * step, lower, upper)
         return actions.astype(np.float32), saturated
 
+    def _judge(self, plan) -> tuple[bool, bool, str]:  # noqa: ANN001 - a MovementPlan
+        """(usable, verified, message) of a plan."""
+        converged = bool(plan.stats) and all(s.success for s in plan.stats) and plan.phases
+        verified = bool(plan.success)
+        if verified:
+            return True, True, ""
+        message = plan.message or f"{plan.kind} failed"
+        if converged and self.accept_unverified:
+            log.info("expert: using an unverified %s plan (%s)", plan.kind, message)
+            return True, False, message
+        return False, False, message
+
     @staticmethod
     def _sample(phases, dt: float, refs: list, labels: list, label: str, hand=None) -> None:  # noqa: ANN001
         for phase in phases:
             n = max(1, round(phase.T / dt))
             s = phase.sample((np.arange(n) + 1) * dt)
-            hand_cmd = s.hand if hand is None else np.broadcast_to(hand, (n, 4))
-            for k in range(n):
-                refs.append(np.concatenate([s.q[k], hand_cmd[k]]))
-                labels.append(label)
+            cols = {j: k for k, j in enumerate(phase.joints)}
+            arm = s.q[:, [cols[j] for j in names.arm_joints(SIDE)]]
+            if hand is None:
+                hand_q = s.q[:, [cols[j] for j in HAND_JOINTS]]
+            else:
+                hand_q = np.broadcast_to(hand, (n, 4))
+            refs.extend(np.hstack([arm, hand_q]))
+            labels.extend([label] * n)
 
     @staticmethod
-    def _failed(message: str, cpu: float, subproblems: list[dict]) -> ExpertDemo:
+    def _failed(message: str, cpu: float, stats: list[dict]) -> ExpertDemo:
         log.warning("expert: %s", message)
         empty = np.zeros((0, 11))
         return ExpertDemo(
-            empty.astype(np.float32),
-            empty,
-            np.array([], dtype=str),
-            False,
-            cpu,
-            0,
-            message,
-            subproblems,
-        )
+            empty.astype(np.float32), empty, np.array([], dtype=str), False, False, cpu, 0,
+            message, stats,
+        )  # fmt: skip
+
+
+def _stat(s) -> dict:  # noqa: ANN001 - planners.nlp.SubproblemStats
+    keys = ("name", "N", "N_T", "M_eq", "M_ineq", "n_eq", "n_ineq", "obj", "cpu_s",
+            "iterations", "status", "success")  # fmt: skip
+    return {k: getattr(s, k) for k in keys if hasattr(s, k)}
+
+
+def _full_size(env: ReachGraspEnv) -> tuple[float, ...] | None:
+    """The object's full extents as scenario files give them (primitives only) [m]."""
+    shape = env.object_shape
+    if shape.kind not in ("box", "cylinder", "sphere"):
+        return None
+    p = shape.parts[0]
+    return {
+        "box": tuple(2.0 * s for s in p.size),
+        "cylinder": (2.0 * p.size[0], 2.0 * p.size[1]),
+        "sphere": (2.0 * p.size[0],),
+    }[shape.kind]
+
+
+def _bounding_radius(env: ReachGraspEnv) -> float:
+    """Radius of a sphere about the object's origin that contains it [m]."""
+    r = 0.0
+    for p in env.object_shape.parts:
+        if p.type == "box":
+            extent = float(np.linalg.norm(p.size))
+        elif p.type == "cylinder":
+            extent = math.hypot(p.size[0], p.size[1])
+        else:
+            extent = p.size[0]
+        r = max(r, float(np.linalg.norm(p.pos)) + extent)
+    return r
+
+
+def _target_obstacle(env: ReachGraspEnv) -> Obstacle:
+    """The target as one primitive (its single geom, or a cylinder bounding a ring)."""
+    from aros_sim.planning import object_obstacle
+    from planners.obstacles import from_geom
+
+    m, d = env.model, env.data
+    geoms = np.flatnonzero(env._geom_target)
+    if len(geoms) == 1:
+        return from_geom(m, d, int(geoms[0]))
+    return object_obstacle(m, d, env._object_body, env.object_shape.kind)
 
 
 def _minjerk(s: float) -> float:
@@ -243,5 +325,5 @@ def _minjerk(s: float) -> float:
 
 def check_demo(demo: ExpertDemo) -> None:
     """Raise :class:`EnvError` if a demonstration could not be planned."""
-    if not demo.success:
+    if not demo.usable:
         raise EnvError(f"the planner found no demonstration: {demo.message}")

@@ -138,7 +138,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self,
         frame_skip: int = 10,
         object_kind: str = "cylinder",
-        object_size: tuple[float, ...] | None = (0.06, 0.12),
+        object_size: tuple[float, ...] | None = (0.06, 0.06),
         object_mass: float | None = 0.15,
         object_region: tuple[tuple[float, float], tuple[float, float]] = (
             (-0.70, -0.50),
