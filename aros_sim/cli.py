@@ -48,6 +48,132 @@ def _info(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _format_tables(result) -> str:
+    """Tables 2 and 3 of the paper (final and bounce postures) for the run's subproblems."""
+    head = (
+        f"{'movement':<18} {'sub':<5} {'N':>3} {'N_T':>4} {'M_eq':>5} {'M_ineq':>7} "
+        f"{'n_eq':>5} {'n_ineq':>7} {'Obj':>10} {'CPU ms':>8} {'it':>4}  status"
+    )
+    rows = [head, "-" * len(head)]
+    for m in result.movements:
+        for s in m.subproblems:
+            rows.append(
+                f"{m.name[:18]:<18} {s['name']:<5} {s['N']:>3} {s['N_T']:>4} {s['M_eq']:>5} "
+                f"{s['M_ineq']:>7} {s['n_eq']:>5} {s['n_ineq']:>7} {s['obj']:>10.4g} "
+                f"{1000 * s['cpu_s']:>8.2f} {s['iterations']:>4}  {s['status']}"
+            )
+    return "\n".join(rows)
+
+
+def _format_summary(result) -> str:
+    head = (
+        f"{'movement':<18} {'type':<15} {'t [s]':>13} {'ok':>3} {'clear mm':>9} "
+        f"{'coll':>4} {'grasp':>5} {'place mm':>8} {'trk max':>7} {'trk end':>7}"
+    )
+    rows = [head, "-" * len(head)]
+    for m in result.movements:
+        clear = "-" if m.min_clearance_m is None else f"{1000 * m.min_clearance_m:.1f}"
+        grasp = "-" if m.grasp_success is None else ("yes" if m.grasp_success else "NO")
+        place = "-" if m.placement_error_m is None else f"{1000 * m.placement_error_m:.1f}"
+        rows.append(
+            f"{m.name[:18]:<18} {m.type:<15} {m.t_start:>6.2f}-{m.t_end:<6.2f} "
+            f"{'yes' if m.success else 'NO':>3} {clear:>9} {len(m.collisions):>4} {grasp:>5} "
+            f"{place:>8} {m.max_tracking_error_deg:>7.3f} {m.settled_tracking_error_deg:>7.3f}"
+        )
+        if m.message:
+            rows.append(f"    {m.message}")
+        for c in m.collisions[:5]:
+            rows.append(
+                f"    collision at {c['time']:.3f} s: {c['geom1']} - {c['geom2']} "
+                f"({1000 * c['depth_m']:.1f} mm)"
+            )
+    rows.append(
+        f"planning {1000 * result.plan_cpu_s:.0f} ms CPU; simulated "
+        f"{result.sim_time_s:.2f} s in {result.sim_wall_s:.2f} s of physics "
+        f"({result.sim_time_s / max(result.sim_wall_s, 1e-9):.0f}x real time); "
+        f"{'SUCCESS' if result.success else 'FAILED'}"
+    )
+    return "\n".join(rows)
+
+
+def _parse_size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--size must be WIDTHxHEIGHT, e.g. 640x480, got {text!r}"
+        ) from None
+    if not (16 <= w <= 1920 and 16 <= h <= 1080) or w % 2 or h % 2:
+        raise argparse.ArgumentTypeError(
+            f"--size {text}: width in [16, 1920] and height in [16, 1080], both even"
+        )
+    return w, h
+
+
+def _run_scenario(scenario, args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    render = not args.no_render
+    if render:
+        from aros_sim.render import ensure_gl_backend
+
+        ensure_gl_backend()
+
+        from aros_sim.render import resolve_camera
+        from aros_sim.world import compile_world
+
+        resolve_camera(compile_world(scenario)[1], args.camera)  # fail before the run
+    from aros_sim.execute import Executor
+    from aros_sim.outputs import write_run
+
+    out = Path(args.out) if args.out else Path("out") / scenario.name
+    executor = Executor(scenario)
+    result = executor.run()
+    print(_format_tables(result))
+    print()
+    print(_format_summary(result))
+    write_run(
+        out,
+        executor,
+        result,
+        render=render,
+        camera=args.camera,
+        size=args.size,
+        progress=sys.stderr.isatty(),
+    )
+    print(f"wrote {out}/")
+    return EXIT_OK if result.success else EXIT_FAILED
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from aros_sim.scenario import default_scenario
+
+    return _run_scenario(default_scenario(), args)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from aros_sim.scenario import load_scenario
+
+    return _run_scenario(load_scenario(args.scenario), args)
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", metavar="DIR", help="output folder (default ./out/<scenario-name>/)")
+    p.add_argument("--no-render", action="store_true", help="skip panels, video and plots")
+    p.add_argument(
+        "--camera",
+        default="front",
+        help="camera for panels and video (default front; see aros info)",
+    )
+    p.add_argument(
+        "--size",
+        type=_parse_size,
+        default=(640, 480),
+        metavar="WxH",
+        help="frame size of panels and video (default 640x480)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="aros",
@@ -60,6 +186,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("info", help="print the model's joints, actuators, limits and the "
                                     "rendering backend found")
     p.set_defaults(func=_info)
+    p = sub.add_parser("demo", help="plan, simulate and judge the embedded toy-vehicle sequence")
+    _add_run_options(p)
+    p.set_defaults(func=_demo)
+    p = sub.add_parser("run", help="plan, simulate and judge a scenario file (TOML)")
+    p.add_argument("scenario", metavar="SCENARIO.toml")
+    _add_run_options(p)
+    p.set_defaults(func=_run)
     return parser
 
 

@@ -1,0 +1,511 @@
+"""Physics execution of a scenario: plan each movement with IPOPT, track it in MuJoCo, judge it.
+
+One continuous simulation from ``home``. Each movement starts from the measured state
+(theta0, v0 and a0 are read from the simulation), is planned by :mod:`aros_sim.planning`
+(the human-like planner of :mod:`planners`), and is tracked at the physics rate (500 Hz) by
+the gravity-compensated PD controller of :mod:`aros_sim.control`. Grasps are by friction
+only: the fingers close to the Newton-Raphson contact angle plus a squeeze, nothing welds the
+object to the hand. The only weld is the human partner's hold, switched off once the robot's
+grip has closed. MuJoCo's contacts give the verdicts (:mod:`aros_sim.verdicts`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import mujoco
+import numpy as np
+
+from aros_sim import model as aros_model
+from aros_sim import names
+from aros_sim.control import ArmController
+from aros_sim.errors import ScenarioError
+from aros_sim.objects import euler_deg_to_quat
+from aros_sim.planning import OPEN_FINGER, MotionPlanner, PlanResult
+from planners.plan import Phase
+from planners.trajectory import Eq1Trajectory
+from aros_sim.scenario import MovementSpec, Scenario
+from aros_sim.verdicts import (
+    ContactMonitor,
+    axis_angle_between,
+    hand_contacts,
+    relative_pose,
+    rotation_angle,
+)
+from aros_sim.world import check_placement, compile_world
+
+LOG = logging.getLogger(__name__)
+
+CLOSE_S = 0.5  # finger closing time [s]
+RELEASE_S = 0.4  # finger opening time at a slot [s]
+HANDOVER_S = 0.4  # the human lets go, then the wheel's weight goes to the hand [s]
+PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
+GRASP_MIN_CONTACTS = 3
+MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
+MAX_PLACE_M, MAX_PLACE_RAD = 0.01, math.radians(10.0)
+
+
+@dataclass
+class MovementResult:
+    """What ``result.json`` reports for one movement."""
+
+    name: str
+    type: str
+    arm: str
+    object: str | None
+    t_start: float
+    t_end: float
+    success: bool = False
+    plan_success: bool = False
+    subproblems: list[dict] = field(default_factory=list)
+    min_clearance_m: float | None = None
+    collisions: list[dict] = field(default_factory=list)
+    grasp_success: bool | None = None
+    grasp_contacts: int | None = None
+    grasp_drift_m: float | None = None
+    grasp_drift_deg: float | None = None
+    placement_error_m: float | None = None
+    placement_error_deg: float | None = None
+    max_tracking_error_deg: float = 0.0
+    rms_tracking_error_deg: float = 0.0
+    settled_tracking_error_deg: float = 0.0
+    plan_cpu_s: float = 0.0
+    message: str = ""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class Recording:
+    """The run at the control rate, in the compiled scene's qpos layout."""
+
+    time: list[float] = field(default_factory=list)
+    qpos: list[np.ndarray] = field(default_factory=list)
+    qvel: list[np.ndarray] = field(default_factory=list)
+    ctrl: list[np.ndarray] = field(default_factory=list)
+    err: list[float] = field(default_factory=list)  # max |arm tracking error| [rad]
+    palm: list[np.ndarray] = field(default_factory=list)  # (2, 3): right, left palm [m]
+    palm_sites: tuple[int, int] = (0, 0)
+
+    def add(self, data: mujoco.MjData, err: float) -> None:
+        self.time.append(data.time)
+        self.qpos.append(data.qpos.copy())
+        self.qvel.append(data.qvel.copy())
+        self.ctrl.append(data.ctrl.copy())
+        self.err.append(err)
+        self.palm.append(data.site_xpos[list(self.palm_sites)].copy())
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "time": np.asarray(self.time),
+            "qpos": np.asarray(self.qpos),
+            "qvel": np.asarray(self.qvel),
+            "ctrl": np.asarray(self.ctrl),
+            "tracking_error": np.asarray(self.err),
+            "palm": np.asarray(self.palm).reshape(-1, 2, 3),
+        }
+
+
+@dataclass
+class RunResult:
+    scenario: str
+    success: bool
+    movements: list[MovementResult]
+    panels: list[tuple[float, str, str]]
+    recording: Recording
+    collisions: list[dict]
+    plan_cpu_s: float
+    sim_wall_s: float
+    sim_time_s: float
+
+    def to_dict(self) -> dict:
+        return {
+            "scenario": self.scenario,
+            "success": self.success,
+            "movements": [m.to_dict() for m in self.movements],
+            "panels": [{"time": t, "letter": k, "caption": c} for t, k, c in self.panels],
+            "collisions": self.collisions,
+            "plan_cpu_s": self.plan_cpu_s,
+            "sim_wall_s": self.sim_wall_s,
+            "sim_time_s": self.sim_time_s,
+            "realtime_factor": self.sim_time_s / self.sim_wall_s if self.sim_wall_s else None,
+        }
+
+
+class Executor:
+    """Runs a scenario's movements one after another in one simulation."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.spec, self.model = compile_world(scenario)
+        self.data = mujoco.MjData(self.model)
+        aros_model.reset_home(self.model, self.data)
+        check_placement(self.model, self.data, scenario)
+        self.arms = {s: aros_model.ArmIndex.build(self.model, s) for s in names.SIDES}
+        self.ctrl = {s: ArmController(self.model, a) for s, a in self.arms.items()}
+        self.home = {s: self.data.qpos[a.qpos].copy() for s, a in self.arms.items()}
+        self.hold_ref = dict(self.home)
+        self.hand_cmd = {s: self.data.ctrl[a.hand_act].copy() for s, a in self.arms.items()}
+        self.hand_geoms = {
+            s: np.array(
+                [
+                    g
+                    for g in range(self.model.ngeom)
+                    if self.model.geom_bodyid[g] in set(a.hand_bodies.tolist())
+                    and self.model.geom_contype[g]
+                ]
+            )
+            for s, a in self.arms.items()
+        }
+        self.monitor = ContactMonitor(self.model)
+        self.object_kinds = {self.model.body(o.name).id: o.kind for o in scenario.objects}
+        self.planner = MotionPlanner(self.model, scenario.settings, self.object_kinds)
+        self.recording = Recording(
+            palm_sites=(self.arms["right"].palm_site, self.arms["left"].palm_site)
+        )
+        self.held: dict[str, int] = {}  # side -> object body held
+        self.grip_angle: dict[str, float] = {}
+        self.released: dict[str, int] = {}  # side -> object just placed (hand may touch it)
+        self.human_weld = mujoco.mj_name2id(
+            self.model, mujoco.mjtObj.mjOBJ_EQUALITY, names.HUMAN_HOLD
+        )
+        self.human_holds: int | None = None
+        for o in scenario.objects:
+            if o.held_by_human:
+                self.human_holds = self.model.body(o.name).id
+        self.panels: list[tuple[float, str, str]] = []
+        self.sim_wall = 0.0
+        self.stop_requested = False
+
+    # ------------------------------------------------------------------ stepping
+
+    def _step(self, side: str, q: np.ndarray | None = None, qd=None, qdd=None) -> float:
+        """One physics step: track (q, qd, qdd) on ``side``, hold the other arm."""
+        d = self.data
+        err = 0.0
+        for s, c in self.ctrl.items():
+            if s == side and q is not None:
+                e = c.apply(d, q, qd, qdd)
+                err = float(np.abs(e).max())
+            else:
+                e = c.hold(d, self.hold_ref[s])
+                if s == side:
+                    err = float(np.abs(e).max())
+            d.ctrl[self.arms[s].hand_act] = self.hand_cmd[s]
+        t0 = time.perf_counter()
+        mujoco.mj_step(self.model, d)
+        self.sim_wall += time.perf_counter() - t0
+        self.monitor.check(d)
+        self.recording.add(d, err)
+        return err
+
+    def _track_phase(self, side: str, phase: Phase, v0: np.ndarray | None = None,
+                     a0: np.ndarray | None = None) -> list[float]:
+        """Track one phase; ``v0``/``a0`` (measured) replace the plan's initial arm rates."""
+        if v0 is not None:
+            tr = phase.trajectory
+            n = len(v0)
+            v = np.zeros_like(tr.theta0)
+            a = np.zeros_like(tr.theta0)
+            v[:n], a[:n] = v0, a0
+            phase = Phase(phase.name, phase.variables, phase.joints,
+                          Eq1Trajectory(tr.theta0, tr.thetaf, tr.thetab, v, a, tr.T, tr.tb),
+                          phase.hand_a, phase.hand_b)
+        cols = self._hand_columns(phase)
+        dt = self.model.opt.timestep
+        n_steps = max(1, int(round(phase.T / dt)))
+        ts = (np.arange(n_steps) + 1) * dt
+        s = phase.sample(ts)
+        hand = s.q[:, cols]
+        errs = []
+        for i in range(n_steps):
+            self.hand_cmd[side] = hand[i]
+            errs.append(self._step(side, s.q[i, :7], s.qd[i, :7], s.qdd[i, :7]))
+        self.hold_ref[side] = s.q[-1, :7].copy()
+        return errs
+
+    def _hand_columns(self, phase: Phase) -> list[int]:
+        """Columns of a phase's samples that feed the servos: spread, f1, f2, f3 proximal."""
+        side = phase.joints[0].split("_")[0]
+        wanted = [f"{side}_f1_spread", f"{side}_f1_prox", f"{side}_f2_prox", f"{side}_f3_prox"]
+        return [phase.joints.index(j) for j in wanted]
+
+    def _hold(self, side: str, seconds: float, hand_to: np.ndarray | None = None) -> list[float]:
+        """Hold the arm still for ``seconds``; optionally move the hand servos to ``hand_to``."""
+        dt = self.model.opt.timestep
+        n = max(1, int(round(seconds / dt)))
+        start = self.hand_cmd[side].copy()
+        errs = []
+        for i in range(n):
+            if hand_to is not None:
+                s = _minjerk((i + 1) / n)
+                self.hand_cmd[side] = start + (hand_to - start) * s
+            errs.append(self._step(side))
+        return errs
+
+    # ------------------------------------------------------------------ state
+
+    def measured_state(self, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Arm joint positions [rad], velocities [rad/s] and accelerations [rad/s^2] now.
+
+        The acceleration is the last step's finite difference of the velocities (``qacc``
+        at the start would be the uncontrolled free fall), zero before the first step.
+        """
+        a = self.arms[side]
+        d = self.data
+        rec = self.recording
+        acc = np.zeros(len(a.dof))
+        if len(rec.qvel) >= 2:
+            acc = (rec.qvel[-1][a.dof] - rec.qvel[-2][a.dof]) / self.model.opt.timestep
+        return d.qpos[a.qpos].copy(), d.qvel[a.dof].copy(), acc
+
+    def hand_state(self, side: str) -> tuple[float, float]:
+        """Current (spread, finger) command of the hand servos [rad]."""
+        cmd = self.hand_cmd[side]
+        return float(cmd[0]), float(np.mean(cmd[1:]))
+
+    def body_pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.data.xpos[body].copy(), self.data.xmat[body].reshape(3, 3).copy()
+
+    # ------------------------------------------------------------------ movements
+
+    def run_movement(self, mv: MovementSpec) -> MovementResult:
+        side = mv.arm
+        self.monitor.begin(mv.name)
+        res = MovementResult(mv.name, mv.type, side, mv.object, self.data.time, self.data.time)
+        obj = self.model.body(mv.object).id if mv.object else None
+        q0, v0, a0 = self.measured_state(side)
+        hand0 = self.hand_state(side)
+        held = self.held.get(side)
+        if mv.type in ("reach_to_grasp",) and held is not None:
+            res.message = f"the {side} hand already holds '{self.model.body(held).name}'"
+            return self._finish(res, [])
+        if mv.type == "transport" and held != obj:
+            res.message = f"the {side} hand does not hold '{mv.object}' (grasp it first)"
+            return self._finish(res, [])
+        exclude = set() if obj is None else {obj}
+        if held is not None:
+            exclude.add(held)
+        if side in self.released:
+            exclude.add(self.released[side])
+        obstacles = self.planner.obstacles(self.data, side, exclude)
+        data = self.data
+        if mv.type == "request":
+            plan = self.planner.request(side, data, q0, hand0, obstacles)
+        elif mv.type == "return_home":
+            plan = self.planner.return_home(side, data, q0, hand0, self.home[side], obstacles)
+        elif mv.type == "reach_to_grasp":
+            spec = self.scenario.object(mv.object)
+            plan = self.planner.reach_to_grasp(side, data, q0, hand0, obj, spec.kind, mv.grip,
+                                               obstacles, spec.size)
+        else:
+            seat_pos, seat_rot = self._seat_pose(mv, obj)
+            plan = self.planner.transport(side, data, q0, hand0, obj,
+                                          self._object_kind(mv.object), seat_pos, seat_rot,
+                                          obstacles)
+        res.subproblems = [s for s in plan.subproblems]
+        res.plan_cpu_s = plan.cpu_s
+        res.plan_success = plan.success
+        res.min_clearance_m = plan.min_clearance_m
+        if not plan.success:
+            res.message = plan.message or "planning failed"
+            return self._finish(res, [])
+        return self._execute(mv, res, plan, side, obj)
+
+    def _execute(
+        self, mv: MovementSpec, res: MovementResult, plan: PlanResult, side: str, obj: int | None
+    ) -> MovementResult:
+        arm = self.arms[side]
+        hand_idx = names.SIDES.index(side)
+        errs_move: list[float] = []
+        errs_settle: list[float] = []
+        phase_ends: list[float] = []
+        if side in self.released and mv.type != "transport":
+            self.monitor.allow(self.released[side], hand_idx)
+        if mv.type == "reach_to_grasp":
+            self.monitor.allow(obj, hand_idx)
+        if mv.type == "transport":
+            self.monitor.carry(obj, self._slot_geoms(mv) | self._resting_geoms(obj))
+        start_rel = None
+        if mv.type == "transport":
+            start_rel = relative_pose(self.data, arm.palm_site, obj)
+        drift_m = drift_rad = 0.0
+        _, v0, a0 = self.measured_state(side)
+        for k, phase in enumerate(plan.phases):
+            errs_move += self._track_phase(side, phase, v0 if k == 0 else None,
+                                           a0 if k == 0 else None)
+            phase_ends.append(self.data.time)
+            if start_rel is not None:
+                p, r = relative_pose(self.data, arm.palm_site, obj)
+                drift_m = max(drift_m, float(np.linalg.norm(p - start_rel[0])))
+                drift_rad = max(drift_rad, rotation_angle(start_rel[1].T @ r))
+        if mv.type == "reach_to_grasp":
+            squeeze = math.radians(self.scenario.settings.squeeze_deg)
+            target = plan.grip_angle + squeeze
+            closed = self.hand_cmd[side].copy()
+            closed[1:] = target
+            errs_settle += self._hold(side, CLOSE_S, closed)
+            res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
+            rel0 = relative_pose(self.data, arm.palm_site, obj)
+            if self.human_holds == obj and self.human_weld >= 0:
+                self.data.eq_active[self.human_weld] = 0  # the human lets go
+                self.human_holds = None
+            errs_settle += self._hold(side, HANDOVER_S)
+            rel1 = relative_pose(self.data, arm.palm_site, obj)
+            drift_m = float(np.linalg.norm(rel1[0] - rel0[0]))
+            drift_rad = rotation_angle(rel0[1].T @ rel1[1])
+            res.grasp_drift_m, res.grasp_drift_deg = drift_m, math.degrees(drift_rad)
+            contacts_now = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
+            res.grasp_success = bool(
+                res.grasp_contacts >= GRASP_MIN_CONTACTS
+                and contacts_now >= GRASP_MIN_CONTACTS
+                and drift_m <= MAX_DRIFT_M
+                and drift_rad <= MAX_DRIFT_RAD
+            )
+            if res.grasp_success:
+                self.held[side] = obj
+                self.grip_angle[side] = plan.grip_angle
+                self.released.pop(side, None)
+        elif mv.type == "transport":
+            p, r = relative_pose(self.data, arm.palm_site, obj)
+            drift_m = max(drift_m, float(np.linalg.norm(p - start_rel[0])))
+            drift_rad = max(drift_rad, rotation_angle(start_rel[1].T @ r))
+            res.grasp_drift_m, res.grasp_drift_deg = drift_m, math.degrees(drift_rad)
+            res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
+            res.grasp_success = bool(
+                drift_m <= MAX_DRIFT_M
+                and drift_rad <= MAX_DRIFT_RAD
+                and res.grasp_contacts >= GRASP_MIN_CONTACTS
+            )
+            opened = self.hand_cmd[side].copy()
+            opened[1:] = OPEN_FINGER
+            self.monitor.release(obj)
+            self.monitor.allow(obj, hand_idx)
+            errs_settle += self._hold(side, RELEASE_S, opened)
+            errs_settle += self._hold(side, PLACE_SETTLE_S)
+            self.held.pop(side, None)
+            self.released[side] = obj
+            seat_pos, seat_rot = self._seat_pose(mv, obj)
+            pos, rot = self.body_pose(obj)
+            res.placement_error_m = float(np.linalg.norm(pos - seat_pos))
+            res.placement_error_deg = math.degrees(axis_angle_between(rot[:, 2], seat_rot[:, 2]))
+        if mv.type != "transport":
+            errs_settle += self._hold(side, self.scenario.settings.settle_s)
+        res.max_tracking_error_deg = math.degrees(max(errs_move, default=0.0))
+        res.rms_tracking_error_deg = math.degrees(
+            float(np.sqrt(np.mean(np.square(errs_move)))) if errs_move else 0.0
+        )
+        res.settled_tracking_error_deg = math.degrees(errs_settle[-1] if errs_settle else 0.0)
+        self._panels(mv, res.t_start, phase_ends, self.data.time)
+        return self._finish(res, errs_move)
+
+    def _finish(self, res: MovementResult, errs: list[float]) -> MovementResult:
+        res.t_end = self.data.time
+        res.collisions = [c.to_dict() for c in self.monitor.for_movement(res.name)]
+        ok = res.plan_success and not res.collisions and not res.message
+        if res.grasp_success is not None:
+            ok = ok and res.grasp_success
+        if res.placement_error_m is not None:
+            ok = (
+                ok
+                and res.placement_error_m <= MAX_PLACE_M
+                and res.placement_error_deg <= math.degrees(MAX_PLACE_RAD)
+            )
+        res.success = bool(ok)
+        return res
+
+    def _panels(self, mv: MovementSpec, t0: float, phase_ends: list[float], t1: float) -> None:
+        """Snapshot times: one panel at the end of each phase, extra ones spread over it."""
+        n = len(mv.panels)
+        if n == 0:
+            return
+        times = list(phase_ends)
+        if mv.type == "reach_to_grasp":
+            times = [t1]  # fingers closed
+        if n > len(times):
+            times = list(np.linspace(t0, times[-1], n + 1)[1:])
+        times = times[-n:] if n < len(times) else times
+        for t, label in zip(times, mv.panels, strict=True):
+            letter, _, caption = label.partition(" ")
+            self.panels.append((float(t), letter, label))
+
+    # ------------------------------------------------------------------ task geometry
+
+    def _object_kind(self, name: str) -> str:
+        return self.scenario.object(name).kind
+
+    def _seat_pose(self, mv: MovementSpec, obj: int) -> tuple[np.ndarray, np.ndarray]:
+        """Where the object must end up: the slot site's frame (z = object axis)."""
+        if mv.slot is not None:
+            sid = self.model.site(mv.slot).id
+            return self.data.site_xpos[sid].copy(), self.data.site_xmat[sid].reshape(3, 3).copy()
+        quat = euler_deg_to_quat(mv.euler_deg or (0, 0, 0))
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        return np.asarray(mv.pos, float), rot.reshape(3, 3)
+
+    def _slot_geoms(self, mv: MovementSpec) -> set[int]:
+        """Geoms a carried object may touch at its slot: the base (plate, axle, socket)."""
+        base = self.model.body("base").id
+        geoms = {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == base}
+        return geoms
+
+    def _resting_geoms(self, obj: int) -> set[int]:
+        """Geoms the object rests on or leans against when it is picked up."""
+        self.model_forward()
+        out = set()
+        d = self.data
+        for c in d.contact[: d.ncon]:
+            b1, b2 = self.model.geom_bodyid[c.geom1], self.model.geom_bodyid[c.geom2]
+            if b1 == obj and not self.monitor.is_robot[c.geom2]:
+                out.add(int(c.geom2))
+            elif b2 == obj and not self.monitor.is_robot[c.geom1]:
+                out.add(int(c.geom1))
+        return out
+
+    def model_forward(self) -> None:
+        mujoco.mj_forward(self.model, self.data)
+
+    # ------------------------------------------------------------------ whole run
+
+    def run(self, progress=None) -> RunResult:
+        results = []
+        for mv in self.scenario.movements:
+            if self.stop_requested:
+                break
+            LOG.info("movement %s (%s, %s arm)", mv.name, mv.type, mv.arm)
+            r = self.run_movement(mv)
+            results.append(r)
+            if progress is not None:
+                progress(r)
+        plan_cpu = sum(r.plan_cpu_s for r in results)
+        return RunResult(
+            scenario=self.scenario.name,
+            success=bool(results)
+            and all(r.success for r in results)
+            and len(results) == len(self.scenario.movements),
+            movements=results,
+            panels=sorted(self.panels),
+            recording=self.recording,
+            collisions=[c.to_dict() for c in self.monitor.events],
+            plan_cpu_s=plan_cpu,
+            sim_wall_s=self.sim_wall,
+            sim_time_s=float(self.data.time),
+        )
+
+
+def _minjerk(s: float) -> float:
+    s = min(max(s, 0.0), 1.0)
+    return s**3 * (10 - 15 * s + 6 * s * s)
+
+
+def run_scenario(scenario: Scenario) -> tuple[Executor, RunResult]:
+    """Plan and execute every movement of ``scenario``."""
+    if not scenario.movements:
+        raise ScenarioError("movements: a scenario needs at least one movement")
+    ex = Executor(scenario)
+    return ex, ex.run()

@@ -1,0 +1,133 @@
+"""Writing a run's output folder: ``result.json``, ``trajectory.npz``, ``scene.xml`` and,
+unless rendering is off, ``panels.png`` (+ one PNG per panel), ``video.mp4`` and plots.
+
+Everything is written into a hidden sibling folder first and moved into place at the end, so
+an error or Ctrl-C never leaves a half-written output folder.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from aros_sim import names
+
+LOG = logging.getLogger(__name__)
+
+
+def _clean(value):
+    """JSON-safe values: numpy scalars to Python, NaN/inf to None."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def result_document(executor, result) -> dict:
+    doc = result.to_dict()
+    doc["settings"] = {
+        k: getattr(executor.scenario.settings, k)
+        for k in executor.scenario.settings.__dataclass_fields__
+    }
+    return _clean(doc)
+
+
+def write_run(
+    out_dir: Path,
+    executor,
+    result,
+    *,
+    render: bool = True,
+    camera: str = "front",
+    size: tuple[int, int] = (640, 480),
+    progress: bool = True,
+) -> Path:
+    """Write the run's files into ``out_dir`` (replaced as a whole) and return it."""
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        rec = result.recording.arrays()
+        (tmp / "result.json").write_text(json.dumps(result_document(executor, result), indent=2))
+        np.savez_compressed(
+            tmp / "trajectory.npz",
+            time=rec["time"],
+            qpos=rec["qpos"],
+            qvel=rec["qvel"],
+            ctrl=rec["ctrl"],
+            tracking_error=rec["tracking_error"],
+            palm=rec["palm"],
+        )
+        (tmp / "scene.xml").write_text(executor.spec.to_xml())
+        if render and len(rec["time"]):
+            _render(tmp, executor, result, rec, camera, size, progress)
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir
+
+
+def _render(tmp: Path, executor, result, rec: dict, camera: str, size, progress: bool) -> None:
+    from aros_sim.panels import render_panels
+    from aros_sim.plots import obstacles_from_model, write_plots
+    from aros_sim.video import render_video
+
+    model = executor.model
+    segments = [(m.t_start, m.t_end, m.name) for m in result.movements]
+    if result.panels:
+        render_panels(model, rec["time"], rec["qpos"], result.panels, tmp, camera=camera, size=size)
+    render_video(
+        model,
+        rec["time"],
+        rec["qpos"],
+        tmp / "video.mp4",
+        segments=segments,
+        panels=result.panels,
+        camera=camera,
+        size=size,
+        progress=progress,
+    )
+    joint_names = {side: names.arm_joints(side) for side in names.SIDES}
+    used = sorted({m.arm for m in result.movements}) or ["right"]
+    palm = {side: rec["palm"][:, names.SIDES.index(side)] for side in used}
+    err = {side: rec["tracking_error"] for side in used[:1]}
+    import mujoco
+
+    start = mujoco.MjData(model)
+    start.qpos[:] = rec["qpos"][0]
+    mujoco.mj_forward(model, start)
+    drawn = [
+        "table",
+        "base",
+        *(o.name for o in executor.scenario.obstacles),
+        *(o.name for o in executor.scenario.objects),
+    ]
+    write_plots(
+        model,
+        rec["time"],
+        rec["qpos"],
+        rec["qvel"],
+        {s: joint_names[s] for s in used},
+        tmp,
+        segments=segments,
+        palm=palm,
+        obstacles=obstacles_from_model(model, start, drawn),
+        tracking_error=err,
+    )

@@ -1,0 +1,322 @@
+"""ARoS's side of planning: obstacles from the scene, grasp frames from objects, and calls
+into the robot-agnostic planner (:mod:`planners`).
+
+What lives here is task knowledge that the planner must not have: how to grasp a wheel, a
+nut or a column, which bodies of the scene are obstacles and which primitive stands for each,
+the request posture. The movement plans themselves (Pa, Pb, Eq. 1) come from :mod:`planners`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from aros_sim import model as aros_model
+from aros_sim import names
+from aros_sim.objects import (
+    COLUMN_LENGTH,
+    COLUMN_RADIUS,
+    NUT_CIRCUMRADIUS,
+    NUT_THICKNESS,
+    WHEEL_RADIUS,
+    WHEEL_THICKNESS,
+)
+from planners.description import ArmDescription
+from planners.obstacles import Obstacle, from_geom
+from planners.plan import MovementPlan, Phase
+from planners.planner import ArmPlanner
+from planners.settings import PlannerSettings, SolverSettings
+from planners.targets import Grasp, HeldObject, Placement
+
+OPEN_FINGER = math.radians(20.0)  # finger angle of an open hand [rad]
+UP = np.array([0.0, 0.0, 1.0])
+HOME_FINGER = math.radians(70.0)  # the park posture's fingers [rad]
+# Request gesture (panel A), the given final posture: the open hand held out toward the
+# partner, palm centre at (-0.50, +-0.30, 1.20) m, approach (-1, 0, 0.4). Found with the
+# planner's Pa by scripts/request_posture.py [deg].
+REQUEST_POSTURE_DEG = {
+    "right": (-108.79, -95.0, 84.3, -101.41, -8.87, -30.59, 47.97),
+    "left": (108.79, -95.0, -84.3, -101.41, 8.87, -30.59, 132.03),
+}
+
+
+@dataclass
+class PlanResult:
+    """A movement plan as the executor uses it."""
+
+    success: bool
+    phases: list[Phase] = field(default_factory=list)
+    subproblems: list[dict] = field(default_factory=list)
+    cpu_s: float = 0.0
+    min_clearance_m: float | None = None
+    grip_angle: float = OPEN_FINGER
+    message: str = ""
+    plan: MovementPlan | None = None
+
+
+# ---------------------------------------------------------------------------- obstacles
+
+
+def _cylinder(name: str, pos, rot, radius: float, half_len: float, geoms=()) -> Obstacle:
+    return Obstacle(
+        name,
+        "cylinder",
+        np.asarray(pos, float),
+        np.asarray(rot, float),
+        np.array([radius, radius, half_len]),
+        tuple(geoms),
+    )
+
+
+def body_geoms(model: mujoco.MjModel, body: int) -> list[int]:
+    start, n = model.body_geomadr[body], model.body_geomnum[body]
+    return [
+        g for g in range(start, start + n) if model.geom_contype[g] or model.geom_conaffinity[g]
+    ]
+
+
+def object_obstacle(model: mujoco.MjModel, data: mujoco.MjData, body: int, kind: str) -> Obstacle:
+    """One primitive bounding a task object (a wheel's ring of boxes is one cylinder)."""
+    pos, rot = data.xpos[body].copy(), data.xmat[body].reshape(3, 3).copy()
+    name = model.body(body).name
+    geoms = body_geoms(model, body)
+    if kind == "wheel":
+        return _cylinder(name, pos, rot, WHEEL_RADIUS, 0.5 * WHEEL_THICKNESS, geoms)
+    if kind == "nut":
+        return _cylinder(name, pos, rot, NUT_CIRCUMRADIUS, 0.5 * NUT_THICKNESS, geoms)
+    if kind == "column":
+        return _cylinder(name, pos, rot, COLUMN_RADIUS, 0.5 * COLUMN_LENGTH, geoms)
+    return from_geom(model, data, geoms[0])
+
+
+def scene_obstacles(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    side: str,
+    object_kinds: dict[int, str],
+    exclude: set[int],
+) -> list[Obstacle]:
+    """Obstacles for the ``side`` arm: table, base, human, objects, torso, the other arm.
+
+    Sockets (rings of boxes) and objects are one primitive each; the other arm is its
+    link geoms and one box around its hand.
+    """
+    mujoco.mj_kinematics(model, data)
+    out: list[Obstacle] = []
+    robot = set(aros_model.robot_body_ids(model).tolist())
+    other = names.SIDES[1 - names.SIDES.index(side)]
+    other_idx = aros_model.ArmIndex.build(model, other)
+    other_hand = set(other_idx.hand_bodies.tolist())
+    sockets: dict[str, list[int]] = {}
+    for b in range(model.nbody):
+        if b in exclude:
+            continue
+        if b in object_kinds:
+            out.append(object_obstacle(model, data, b, object_kinds[b]))
+            continue
+        if b in robot:
+            continue
+        for g in body_geoms(model, b):
+            gname = model.geom(g).name
+            if "_socket" in gname:
+                sockets.setdefault(gname.split("_socket")[0], []).append(g)
+            elif "table_leg" in gname or gname in ("floor", "human_legs", "human_head"):
+                continue
+            else:
+                out.append(from_geom(model, data, g))
+    for slot, geoms in sockets.items():
+        centre = data.geom_xpos[geoms].mean(axis=0)
+        reach = max(np.linalg.norm(data.geom_xpos[g][:2] - centre[:2]) + 0.012 for g in geoms)
+        out.append(
+            _cylinder(
+                f"{slot}_socket", centre, np.eye(3), reach, model.geom_size[geoms[0]][2], geoms
+            )
+        )
+    torso = model.body("torso").id
+    for g in body_geoms(model, torso):
+        if model.geom(g).name in ("torso", "pedestal", "head"):
+            out.append(from_geom(model, data, g))
+    # The other arm: its upper arm and forearm as they are, its hand as one box.
+    for b in other_idx.arm_bodies[[2, 4]]:
+        for g in body_geoms(model, int(b)):
+            out.append(from_geom(model, data, g))
+    hand_geoms = [g for b in other_hand for g in body_geoms(model, b)]
+    pts = np.array([data.geom_xpos[g] for g in hand_geoms])
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    half = 0.5 * (pts.max(axis=0) - pts.min(axis=0)) + 0.03
+    out.append(Obstacle(f"{other}_hand", "box", centre, np.eye(3), half, tuple(hand_geoms)))
+    return out
+
+
+# ---------------------------------------------------------------------------- grasp frames
+
+
+@dataclass(frozen=True)
+class GraspFrame:
+    """A palm pose that grasps an object.
+
+    Attributes:
+        centre: The point between the fingers the grip closes on [m].
+        approach: Palm z axis (unit).
+        closing: Palm y axis, the direction fingers 1/2 and 3 close along (unit), or None
+            when any direction perpendicular to ``approach`` will do.
+        radius: Half the object's width along ``closing`` [m].
+    """
+
+    centre: np.ndarray
+    approach: np.ndarray
+    closing: np.ndarray | None
+    radius: float
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list[GraspFrame]:
+    """Candidate top grasps of an object (best first), palm approaching downward."""
+    axis = rot[:, 2]
+    down = -UP
+    vertical = abs(axis @ UP) > 0.9
+    if kind in ("wheel", "nut"):
+        r_out = WHEEL_RADIUS if kind == "wheel" else NUT_CIRCUMRADIUS * math.cos(math.pi / 6)
+        half_t = 0.5 * (WHEEL_THICKNESS if kind == "wheel" else NUT_THICKNESS)
+        if vertical:  # lying flat: close on the rim across a diameter
+            return [GraspFrame(pos.copy(), down, None, r_out)]
+        # standing (held upright): pinch the two faces near the top of the rim
+        centre = pos + (r_out - 0.025) * UP
+        return [GraspFrame(centre, down, s * _unit(axis), half_t) for s in (1.0, -1.0)]
+    if kind == "column":
+        if vertical:
+            return [GraspFrame(pos + 0.1 * axis, down, None, COLUMN_RADIUS)]
+        across = _unit(np.cross(axis, UP))
+        return [GraspFrame(pos.copy(), down, s * across, COLUMN_RADIUS) for s in (1.0, -1.0)]
+    half = 0.5 * np.asarray(size if size is not None else (0.05, 0.05, 0.05), float)
+    if kind == "box":
+        frames = []
+        for k in (0, 1):
+            frames.append(GraspFrame(pos.copy(), down, _unit(rot[:, k]), float(half[k])))
+        return sorted(frames, key=lambda f: f.radius)
+    return [GraspFrame(pos.copy(), down, None, float(half[0]))]
+
+
+def palm_axes(frame: GraspFrame) -> tuple[np.ndarray, np.ndarray | None]:
+    """Palm (z, x) axes for a grasp frame (x = y cross z, with y the closing direction)."""
+    if frame.closing is None:
+        return frame.approach, None
+    return frame.approach, _unit(np.cross(frame.closing, frame.approach))
+
+
+# ---------------------------------------------------------------------------- planning
+
+
+def _stats(plan: MovementPlan) -> list[dict]:
+    return [
+        {"name": st.name, "N": st.N, "N_T": st.N_T, "M_eq": st.M_eq, "M_ineq": st.M_ineq,
+         "n_eq": st.n_eq, "n_ineq": st.n_ineq, "obj": st.obj, "cpu_s": st.cpu_s,
+         "wall_s": st.wall_s, "iterations": st.iterations, "status": st.status,
+         "success": st.success}
+        for st in plan.stats
+    ]
+
+
+def _result(plan: MovementPlan) -> PlanResult:
+    v = plan.verification
+    return PlanResult(
+        success=plan.success, phases=list(plan.phases), subproblems=_stats(plan),
+        cpu_s=float(sum(st.cpu_s for st in plan.stats)),
+        min_clearance_m=None if v is None else v.min_clearance,
+        grip_angle=OPEN_FINGER if plan.grip_angle is None else plan.grip_angle,
+        message=plan.message, plan=plan)
+
+
+class MotionPlanner:
+    """One :class:`planners.planner.ArmPlanner` per arm, fed with ARoS's task knowledge."""
+
+    def __init__(self, model: mujoco.MjModel, settings, object_kinds: dict[int, str]) -> None:
+        self.model = model
+        mode = "paper" if settings.solver == "paper" else "fast"
+        self.settings = PlannerSettings(T=settings.duration_s, tb=settings.tb,
+                                        n_t=settings.n_t, solver=SolverSettings(mode=mode))
+        self.bounce = settings.bounce
+        self.object_kinds = object_kinds
+        self._arms: dict[str, ArmPlanner] = {}
+        self._request: dict[str, np.ndarray] = {}
+
+    def arm(self, side: str) -> ArmPlanner:
+        if side not in self._arms:
+            desc = ArmDescription.from_prefix(self.model, f"{side}_")
+            self._arms[side] = ArmPlanner(self.model, desc, self.settings)
+        return self._arms[side]
+
+    def finger_offset(self, side: str) -> float:
+        """Distance of finger 1's base from the palm's approach axis [m] (from the model)."""
+        return float(np.linalg.norm(self.model.body(f"{side}_f1_base").pos[:2]))
+
+    def obstacles(self, data: mujoco.MjData, side: str, exclude: set[int]) -> list[Obstacle]:
+        return scene_obstacles(self.model, data, side, self.object_kinds, exclude)
+
+    def _direct(self, plan: MovementPlan) -> MovementPlan:
+        """Fault injection (``bounce = false``): the same plan without its bounce."""
+        if self.bounce or not plan.success:
+            return plan
+        phases = tuple(
+            type(p)(p.name, p.variables, p.joints,
+                    type(p.trajectory)(p.theta0, p.thetaf, None, p.trajectory.v0,
+                                       p.trajectory.a0, p.T, p.trajectory.tb),
+                    p.hand_a, p.hand_b)
+            for p in plan.phases)
+        return type(plan)(plan.kind, plan.success, phases, plan.stats, plan.closure,
+                          plan.grip_angle, plan.verification, plan.message, plan.extras)
+
+    def request_posture(self, side: str) -> np.ndarray:
+        """The request gesture's final posture: arm and an open hand [rad]."""
+        return np.concatenate([np.radians(REQUEST_POSTURE_DEG[side]), [0.0, OPEN_FINGER]])
+
+    def request(self, side, data, q0, hand0, obstacles) -> PlanResult:
+        planner = self.arm(side)
+        qf = self.request_posture(side)
+        plan = planner.request(np.concatenate([q0, hand0]), qf, obstacles, data)
+        return _result(self._direct(plan))
+
+    def return_home(self, side, data, q0, hand0, q_home, obstacles) -> PlanResult:
+        planner = self.arm(side)
+        home = np.concatenate([q_home, [0.0, HOME_FINGER]])
+        plan = planner.return_home(np.concatenate([q0, hand0]), home, obstacles, data)
+        return _result(self._direct(plan))
+
+    def reach_to_grasp(self, side, data, q0, hand0, obj: int, kind: str, grip: str,
+                       obstacles, size=None) -> PlanResult:
+        planner = self.arm(side)
+        pos = data.xpos[obj].copy()
+        rot = data.xmat[obj].reshape(3, 3).copy()
+        grasps = []
+        offset = self.finger_offset(side)
+        for fr in grasp_frames(kind, pos, rot, size):
+            _, x_axis = palm_axes(fr)
+            radius = fr.radius
+            if fr.closing is not None and radius < offset:
+                # Fingers 1 and 2 sit ``offset`` off the approach axis (across the closing
+                # direction): on a slab thinner than that, their tips touch its face at
+                # this distance from the axis.
+                radius = math.hypot(offset, radius)
+            grasps.append(Grasp(fr.centre, fr.approach, radius, grip, x_axis))
+        target = object_obstacle(self.model, data, obj, kind)
+        plan = planner.reach_to_grasp(np.concatenate([q0, hand0]), grasps, target, obstacles,
+                                      data, target_body=self.model.body(obj).name)
+        return _result(self._direct(plan))
+
+    def transport(self, side, data, q0, hand0, obj: int, kind: str, seat_pos, seat_rot,
+                  obstacles) -> PlanResult:
+        planner = self.arm(side)
+        radius = {"wheel": WHEEL_RADIUS, "nut": NUT_CIRCUMRADIUS,
+                  "column": 0.5 * COLUMN_LENGTH}.get(kind, 0.06)
+        held = HeldObject.from_data(self.model, data, self.model.body(obj).name,
+                                    f"{side}_palm", radius, finger=hand0[1], spread=hand0[0])
+        placement = Placement(seat_pos, seat_rot, -seat_rot[:, 2],
+                              symmetric=kind in ("wheel", "nut", "column", "cylinder"))
+        plan = planner.transport(np.concatenate([q0, hand0]), placement, held, obstacles, data)
+        return _result(self._direct(plan))
