@@ -80,6 +80,16 @@ def test_bad_mujoco_gl_gives_one_clear_error(value: str) -> None:
     assert "Traceback" not in proc.stderr
 
 
+def test_a_missing_backend_library_gives_the_clear_error_too() -> None:
+    # With MUJOCO_GL=osmesa and no libOSMesa, importing mujoco's GL layer itself fails inside
+    # PyOpenGL; the probe runs it in a subprocess, so here it is one RenderError.
+    if render.probe_gl_backend("osmesa")[0]:
+        pytest.skip("OSMesa is installed here")
+    proc = _run_python(_CHECK_BACKEND, MUJOCO_GL="osmesa")
+    assert proc.returncode == 3, proc.stderr
+    assert "MUJOCO_GL='osmesa' does not work here" in proc.stdout and "libosmesa6" in proc.stdout
+
+
 def test_disabled_mujoco_gl_is_an_error_only_when_rendering_is_required() -> None:
     proc = _run_python(_CHECK_BACKEND, MUJOCO_GL="disable")
     assert proc.returncode == 3 and "disables rendering" in proc.stdout
