@@ -174,15 +174,23 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit code 2) instead of usage plus error."""
+
+    def error(self, message: str):  # noqa: D401
+        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(EXIT_INVALID)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="aros",
         description="ARoS in MuJoCo: human-like movements planned with IPOPT, checked in physics.",
     )
     parser.add_argument("--version", action="version", version=f"aros-sim {__version__}")
     parser.add_argument("-v", "--verbose", action="count", default=0,
                         help="more log output (-v info, -vv debug)")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     p = sub.add_parser("info", help="print the model's joints, actuators, limits and the "
                                     "rendering backend found")
     p.set_defaults(func=_info)

@@ -354,6 +354,7 @@ class Executor:
             if self.human_holds == obj and self.human_weld >= 0:
                 self.data.eq_active[self.human_weld] = 0  # the human lets go
                 self.human_holds = None
+                self._wake(obj)
             errs_settle += self._hold(side, HANDOVER_S)
             rel1 = relative_pose(self.data, arm.palm_site, obj)
             drift_m = float(np.linalg.norm(rel1[0] - rel0[0]))
@@ -466,6 +467,10 @@ class Executor:
             elif b2 == obj and not self.monitor.is_robot[c.geom1]:
                 out.add(int(c.geom1))
         return out
+
+    def _wake(self, body: int) -> None:
+        """Wake a sleeping body (a negligible force does it): a released weld alone does not."""
+        self.data.xfrc_applied[body, 2] = 1e-9
 
     def model_forward(self) -> None:
         mujoco.mj_forward(self.model, self.data)
