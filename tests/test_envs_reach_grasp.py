@@ -326,3 +326,29 @@ def test_a_scripted_top_grasp_lifts_the_object_and_succeeds() -> None:
     assert not any(collisions)
     assert info["reward_success"] == env.success_reward and info["reward_lift"] == env.lift_weight
     env.close()
+
+
+@pytest.mark.slow
+def test_the_planner_expert_demonstration_succeeds_in_physics() -> None:
+    # The first plan builds the planner's NLP structures (about a minute here); the second
+    # reuses them. An object out of reach has no plan and expert_actions says so.
+    env = gymnasium.make(REACH_GRASP_ID)
+    env.reset(seed=0)
+    demo = env.unwrapped.expert_demo()
+    assert demo.usable, demo.message
+    assert demo.actions.shape == demo.references.shape and demo.actions.shape[1] == 11
+    assert demo.actions.dtype == np.float32 and np.abs(demo.actions).max() <= 1.0
+    assert {"reach", "close", "lift", "hold"} == set(demo.labels.tolist())
+    assert demo.subproblems and all(s["success"] for s in demo.subproblems)
+    info: dict = {}
+    for action in demo.actions:
+        _, _, terminated, truncated, info = env.step(action)
+        assert not info["collision"]
+        if terminated or truncated:
+            break
+    assert info["is_success"], info
+
+    env.reset(seed=0, options={"object_xy": (-1.0, 0.9)})  # beyond the arm's reach
+    with pytest.raises(EnvError, match="no demonstration"):
+        env.unwrapped.expert_actions()
+    env.close()
