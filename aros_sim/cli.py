@@ -6,6 +6,7 @@ Errors are one line on stderr and an exit code (2: invalid input), never a trace
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import math
 import sys
@@ -157,6 +158,34 @@ def _run(args: argparse.Namespace) -> int:
     return _run_scenario(load_scenario(args.scenario), args)
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from aros_sim.sweep import run_sweep, write_sweep
+
+    use_ray = args.ray is not None
+    doc = run_sweep(args.n, seed=args.seed, workers=args.workers,
+                    ray_address=args.ray or None, use_ray=use_ray,
+                    progress=sys.stderr.isatty())
+    out = Path(args.out) if args.out else Path("out") / "sweep"
+    write_sweep(out, doc)
+    s = doc["summary"]
+    print(json.dumps(s, indent=2))
+    print(f"wrote {out}/sweep.json and {out}/sweep.png")
+    ok = (s["reachable_success_rate_pct"] or 0.0) >= 95.0 and s["verified_free_but_collided"] == 0
+    return EXIT_OK if ok else EXIT_FAILED
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", help="output folder (default ./out/<scenario-name>/)")
     p.add_argument("--no-render", action="store_true", help="skip panels, video and plots")
@@ -201,6 +230,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", metavar="SCENARIO.toml")
     _add_run_options(p)
     p.set_defaults(func=_run)
+    p = sub.add_parser("sweep", help="randomised scenes planned, executed and judged in "
+                                     "parallel")
+    p.add_argument("--n", type=_positive_int, required=True, help="number of scenes")
+    p.add_argument("--seed", type=int, default=0, help="sweep seed (default 0)")
+    p.add_argument("--workers", type=_positive_int, default=1,
+                   help="local worker processes (default 1)")
+    p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                   help="run on Ray (a local instance, or the cluster at ADDRESS)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default ./out/sweep/)")
+    p.set_defaults(func=_sweep)
     return parser
 
 

@@ -1,0 +1,323 @@
+"""Randomised sweeps: many scenes planned, executed and judged in physics, in parallel.
+
+Each scene puts one object on the table within the right arm's reach (or in the human
+partner's hand), adds box and cylinder obstacles between the robot and it, and asks for
+reach-to-grasp, transport to a free spot on the table and return home. Scenes come from
+``numpy.random.default_rng([seed, index])``, so a sweep is deterministic for its seed,
+whatever the number of workers. Workers are local processes, or Ray tasks with ``ray``.
+
+Human-likeness per movement: the normalised jerk of the palm path,
+``sqrt(0.5 * T^5 / L^2 * integral |d^3 p / dt^3|^2 dt)`` (dimensionless; a minimum-jerk
+straight line has sqrt(360) ~ 19, ~17 after the light smoothing applied here), and the
+number of peaks of the palm's speed profile (one for a human-like reach).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+from aros_sim.errors import ArosError, ScenarioError
+from aros_sim.scenario import MovementSpec, ObjectSpec, ObstacleSpec, Scenario, Settings
+
+LOG = logging.getLogger(__name__)
+
+TABLE_TOP = 0.900
+# Where targets go: the right half of the table, clear of the base [m].
+TARGET_X, TARGET_Y = (-0.78, -0.50), (0.30, 0.62)
+PLACE_X, PLACE_Y = (-0.62, -0.45), (0.45, 0.70)
+HANDOVER_X, HANDOVER_Y, HANDOVER_Z = (-0.66, -0.55), (0.30, 0.45), (1.18, 1.28)
+SHOULDER = np.array([0.0, 0.39, 1.5])
+
+
+def _target(rng: np.random.Generator) -> ObjectSpec:
+    kind = str(rng.choice(["wheel", "nut", "box", "cylinder"]))
+    x, y = rng.uniform(*TARGET_X), rng.uniform(*TARGET_Y)
+    if kind == "wheel":
+        return ObjectSpec("target", "wheel", (x, y, TABLE_TOP + 0.02))
+    if kind == "nut":
+        return ObjectSpec("target", "nut", (x, y, TABLE_TOP + 0.02))
+    if kind == "box":
+        w, h = rng.uniform(0.045, 0.065), rng.uniform(0.05, 0.08)
+        yaw = float(rng.uniform(0, 90))
+        return ObjectSpec("target", "box", (x, y, TABLE_TOP + h / 2), (0, 0, yaw), (w, w, h),
+                          0.2)
+    d, h = rng.uniform(0.045, 0.065), rng.uniform(0.05, 0.08)
+    return ObjectSpec("target", "cylinder", (x, y, TABLE_TOP + h / 2), size=(d, h), mass=0.2)
+
+
+def random_scenario(seed: int, index: int) -> Scenario:
+    """Scene ``index`` of the sweep with ``seed``."""
+    rng = np.random.default_rng([seed, index])
+    handover = rng.uniform() < 0.25
+    if handover:
+        pos = (rng.uniform(*HANDOVER_X), rng.uniform(*HANDOVER_Y), rng.uniform(*HANDOVER_Z))
+        target = ObjectSpec("target", "wheel", pos, (90.0, 0.0, float(rng.uniform(-150, -110))),
+                            held_by_human=True)
+    else:
+        target = _target(rng)
+    obstacles = []
+    tpos = np.array(target.pos)
+    for k in range(int(rng.integers(0, 3))):
+        # Between the shoulder and the target, on the table, off the straight line a bit.
+        s = rng.uniform(0.35, 0.65)
+        p = SHOULDER + s * (tpos - SHOULDER)
+        p[:2] += rng.normal(0.0, 0.05, 2)
+        if np.linalg.norm(p[:2] - tpos[:2]) < 0.14 or p[0] > -0.40:
+            continue
+        h = rng.uniform(0.08, 0.22)
+        if rng.uniform() < 0.5:
+            w = rng.uniform(0.04, 0.08)
+            obstacles.append(ObstacleSpec(f"obstacle{k}", "box", (p[0], p[1], TABLE_TOP + h / 2),
+                                          (w, w, h), (0, 0, float(rng.uniform(0, 90)))))
+        else:
+            d = rng.uniform(0.04, 0.07)
+            obstacles.append(ObstacleSpec(f"obstacle{k}", "cylinder",
+                                          (p[0], p[1], TABLE_TOP + h / 2), (d, h)))
+    place_h = 0.5 * (target.size[2] if target.kind == "box" else
+                     target.size[1] if target.kind == "cylinder" else 0.04)
+    place = (rng.uniform(*PLACE_X), rng.uniform(*PLACE_Y), TABLE_TOP + place_h + 0.004)
+    movements = (
+        MovementSpec("reach_to_grasp", "right", "target", "precision", name="grasp"),
+        MovementSpec("transport", "right", "target", pos=place, euler_deg=(0.0, 0.0, 0.0),
+                     name="place"),
+        MovementSpec("return_home", "right", name="home"),
+    )
+    if handover:  # the wheel goes down flat, its axis up
+        movements = (MovementSpec("request", "right", name="request"), *movements)
+    return Scenario(f"sweep_{seed}_{index}", Settings(), (target,), tuple(obstacles), movements)
+
+
+def palm_metrics(time_s: np.ndarray, palm: np.ndarray) -> tuple[float, int]:
+    """Normalised jerk and number of speed peaks of a palm path (n x 3)."""
+    if len(time_s) < 10:
+        return float("nan"), 0
+    dt = float(np.median(np.diff(time_s)))
+    # Decimate to 100 Hz and smooth lightly before differentiating thrice.
+    step = max(1, int(round(0.01 / dt)))
+    p = palm[::step]
+    h = dt * step
+    kernel = np.ones(3) / 3
+    p = np.column_stack([np.convolve(p[:, k], kernel, mode="same") for k in range(3)])[1:-1]
+    if len(p) < 8:
+        return float("nan"), 0
+    v = np.gradient(p, h, axis=0)
+    speed = np.linalg.norm(v, axis=1)
+    length = float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+    duration = h * (len(p) - 1)
+    jerk = np.gradient(np.gradient(v, h, axis=0), h, axis=0)
+    if length < 1e-3:
+        return float("nan"), 0
+    nj = math.sqrt(0.5 * duration**5 / length**2 * float(np.sum(np.sum(jerk**2, axis=1)) * h))
+    top = speed.max()
+    peaks = sum(1 for i in range(1, len(speed) - 1)
+                if speed[i] >= speed[i - 1] and speed[i] > speed[i + 1] and speed[i] > 0.1 * top)
+    return nj, peaks
+
+
+def run_one(seed: int, index: int) -> dict:
+    """Plan, execute and judge one scene; never raises for a bad scene (it is reported)."""
+    from aros_sim.execute import Executor
+
+    t0 = time.perf_counter()
+    scenario = random_scenario(seed, index)
+    out: dict = {"index": index, "seed": seed, "movements": [], "error": None}
+    try:
+        ex = Executor(scenario)
+        result = ex.run()
+    except ScenarioError as exc:  # e.g. a random object overlapping an obstacle
+        out.update(success=False, reachable=False, error=str(exc), wall_s=0.0)
+        return out
+    rec = result.recording.arrays()
+    for m in result.movements:
+        sel = (rec["time"] >= m.t_start) & (rec["time"] <= m.t_end)
+        nj, peaks = palm_metrics(rec["time"][sel], rec["palm"][sel, 0])
+        finals = [s for s in m.subproblems if s["name"].startswith("Pa")]
+        out["movements"].append({
+            "name": m.name, "type": m.type, "success": m.success,
+            "plan_success": m.plan_success, "reachable": all(s["success"] for s in finals),
+            "verified_free": bool(m.plan_success and m.min_clearance_m is not None
+                                  and m.min_clearance_m >= 0),
+            "collisions": len(m.collisions), "grasp_success": m.grasp_success,
+            "placement_error_m": m.placement_error_m, "plan_cpu_s": m.plan_cpu_s,
+            "normalized_jerk": nj, "velocity_peaks": peaks, "message": m.message,
+        })
+    out["success"] = result.success
+    out["reachable"] = all(mv["reachable"] for mv in out["movements"])
+    out["wall_s"] = time.perf_counter() - t0
+    return out
+
+
+def _pct(values: list[bool]) -> float | None:
+    return None if not values else 100.0 * sum(values) / len(values)
+
+
+def summarise(runs: list[dict]) -> dict:
+    moves = [m for r in runs for m in r["movements"]]
+    types = sorted({m["type"] for m in moves})
+    plan_ms = np.array([1000 * m["plan_cpu_s"] for m in moves if m["plan_cpu_s"] > 0])
+    reachable = [r for r in runs if r.get("reachable")]
+    disagreements = sum(1 for m in moves if m["verified_free"] and m["collisions"] > 0)
+    nj = [m["normalized_jerk"] for m in moves
+          if m["success"] and m["normalized_jerk"] == m["normalized_jerk"]]
+    peaks = [m["velocity_peaks"] for m in moves if m["success"]]
+    return {
+        "runs": len(runs),
+        "success_rate_pct": _pct([bool(r.get("success")) for r in runs]),
+        "reachable_runs": len(reachable),
+        "reachable_success_rate_pct": _pct([bool(r["success"]) for r in reachable]),
+        "success_rate_by_type_pct": {t: _pct([m["success"] for m in moves if m["type"] == t])
+                                     for t in types},
+        "collision_rate_pct": _pct([m["collisions"] > 0 for m in moves]),
+        "grasp_success_pct": _pct([bool(m["grasp_success"]) for m in moves
+                                   if m["type"] == "reach_to_grasp" and m["plan_success"]]),
+        "placement_success_pct": _pct([m["placement_error_m"] is not None and m["success"]
+                                       for m in moves if m["type"] == "transport"
+                                       and m["plan_success"]]),
+        "planning_ms": {
+            "median": float(np.median(plan_ms)) if plan_ms.size else None,
+            "p90": float(np.percentile(plan_ms, 90)) if plan_ms.size else None,
+            "max": float(plan_ms.max()) if plan_ms.size else None,
+        },
+        "normalized_jerk_median": float(np.median(nj)) if nj else None,
+        "velocity_peaks_mean": float(np.mean(peaks)) if peaks else None,
+        "verified_free_but_collided": disagreements,
+        "errors": sum(1 for r in runs if r.get("error")),
+    }
+
+
+def _local(seed: int, n: int, workers: int, progress: Callable[[], None]) -> list[dict]:
+    if workers <= 1:
+        runs = []
+        for i in range(n):
+            runs.append(run_one(seed, i))
+            progress()
+        return runs
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")
+    runs = []
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = [pool.submit(run_one, seed, i) for i in range(n)]
+        try:
+            for f in as_completed(futures):
+                runs.append(f.result())
+                progress()
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+    return runs
+
+
+def _ray(seed: int, n: int, address: str | None, progress: Callable[[], None]) -> list[dict]:
+    try:
+        import ray
+    except ImportError:
+        raise ArosError("--ray needs Ray: pip install 'aros-sim[ray]'") from None
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address or None, include_dashboard=False, log_to_driver=False,
+                 ignore_reinit_error=True)
+    try:
+        remote = ray.remote(run_one)
+        pending = [remote.remote(seed, i) for i in range(n)]
+        runs = []
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            runs.extend(ray.get(done))
+            progress()
+        return runs
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def run_sweep(n: int, seed: int = 0, workers: int = 1, ray_address: str | None = None,
+              use_ray: bool = False, progress: bool = False) -> dict:
+    """Run ``n`` scenes; returns ``{"summary": ..., "runs": [...]}`` sorted by index."""
+    if n < 1:
+        raise ScenarioError(f"--n must be at least 1, got {n}")
+    if workers < 1:
+        raise ScenarioError(f"--workers must be at least 1, got {workers}")
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n, desc="sweep", unit="scene")
+
+    def tick() -> None:
+        if bar is not None:
+            bar.update(1)
+
+    t0 = time.perf_counter()
+    try:
+        if use_ray:
+            runs = _ray(seed, n, ray_address, tick)
+        else:
+            runs = _local(seed, n, workers, tick)
+    finally:
+        if bar is not None:
+            bar.close()
+    runs.sort(key=lambda r: r["index"])
+    summary = summarise(runs)
+    summary.update(seed=seed, workers=workers, engine="ray" if use_ray else "processes",
+                   wall_s=time.perf_counter() - t0)
+    return {"summary": summary, "runs": runs}
+
+
+def write_sweep(out_dir: Path, doc: dict) -> Path:
+    """Write ``sweep.json`` and ``sweep.png`` into ``out_dir`` atomically."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = out_dir / f".sweep.json.partial-{os.getpid()}"
+    tmp.write_text(json.dumps(_json_safe(doc), indent=2))
+    tmp.replace(out_dir / "sweep.json")
+    _plot(out_dir / "sweep.png", doc)
+    return out_dir
+
+
+def _json_safe(value):
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _plot(path: Path, doc: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = doc["summary"]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    rates = {k: v for k, v in s["success_rate_by_type_pct"].items() if v is not None}
+    axes[0].bar(list(rates), list(rates.values()), color="tab:green")
+    axes[0].set_ylim(0, 100)
+    axes[0].set_ylabel("success [%]")
+    axes[0].set_title(f"{s['runs']} scenes, seed {s['seed']}")
+    ms = [1000 * m["plan_cpu_s"] for r in doc["runs"] for m in r["movements"]
+          if m["plan_cpu_s"] > 0]
+    if ms:
+        axes[1].hist(ms, bins=30, color="tab:blue")
+    axes[1].set_xlabel("planning time per movement [ms CPU]")
+    axes[1].set_ylabel("movements")
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.name}.partial.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+

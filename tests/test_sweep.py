@@ -1,0 +1,47 @@
+"""Randomised sweeps: deterministic, valid scenes; human-likeness measures."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from aros_sim import model as aros_model
+from aros_sim.sweep import palm_metrics, random_scenario, summarise
+from aros_sim.world import check_placement, compile_world
+
+
+def test_scenes_are_deterministic_and_valid() -> None:
+    assert random_scenario(3, 7) == random_scenario(3, 7)
+    assert random_scenario(3, 7) != random_scenario(3, 8)
+    kinds = set()
+    for i in range(20):
+        s = random_scenario(1, i)
+        kinds.add(s.objects[0].kind)
+        _, model = compile_world(s)
+        data = mujoco.MjData(model)
+        aros_model.reset_home(model, data)
+        check_placement(model, data, s)  # nothing starts inside anything
+    assert {"wheel", "box"} <= kinds
+
+
+def test_minimum_jerk_reach_is_smooth_and_single_peaked() -> None:
+    t = np.linspace(0.0, 1.5, 751)
+    tau = t / 1.5
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    path = np.outer(s, [-0.3, 0.1, -0.2]) + [-0.2, 0.4, 1.0]
+    nj, peaks = palm_metrics(t, path)
+    assert 15.0 < nj < 21.0 and peaks == 1  # sqrt(360) = 19 for the exact profile
+    wobbly = path + 0.01 * np.sin(2 * np.pi * 4 * t)[:, None]
+    nj2, peaks2 = palm_metrics(t, wobbly)
+    assert nj2 > 2 * nj and peaks2 > 1
+
+
+def test_summary_counts_disagreements() -> None:
+    move = {"type": "reach_to_grasp", "success": False, "plan_success": True,
+            "reachable": True, "verified_free": True, "collisions": 1, "grasp_success": False,
+            "placement_error_m": None, "plan_cpu_s": 0.01, "normalized_jerk": 20.0,
+            "velocity_peaks": 1}
+    runs = [{"index": 0, "success": False, "reachable": True, "movements": [move]}]
+    s = summarise(runs)
+    assert s["verified_free_but_collided"] == 1 and s["collision_rate_pct"] == 100.0
+    assert s["reachable_success_rate_pct"] == 0.0
