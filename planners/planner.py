@@ -127,7 +127,10 @@ class ArmPlanner:
         plan = None
         for n_t in (self.settings.n_t, 2 * self.settings.n_t):
             rb, phases = build(n_t)
-            plan = self._finish(kind, earlier + [rb], phases, data, **verify_kw)
+            retry = self._finish(kind, earlier + [rb], phases, data, **verify_kw)
+            if plan is not None and not rb.success:
+                break  # keep the first answer: its NLP converged, its check explains why not
+            plan = retry
             v = plan.verification
             if plan.success or not rb.success or v is None or v.collision_free:
                 break
@@ -256,10 +259,12 @@ class ArmPlanner:
 
     def transport(self, q0: np.ndarray, placement: Placement, held: HeldObject,
                   obstacles: Sequence[Obstacle] = (), data: mujoco.MjData | None = None,
-                  T: float | None = None, T_insert: float | None = None) -> MovementPlan:
+                  T: float | None = None, T_insert: float | None = None,
+                  approach_distance: float | None = None) -> MovementPlan:
         """Transport-and-place: Pa1 (insertion pose), Pa2 (approach pose behind it), Pb
         (nj = 7, hand locked) to the approach pose, then a direct movement to insert.
 
+        ``approach_distance`` [m] overrides the settings' distance of the approach pose.
         ``obstacles`` should not contain the held object. Its sphere is checked against
         them on the way (Pb) and at the approach pose (Pa2), not at the insertion pose.
         """
@@ -274,16 +279,18 @@ class ArmPlanner:
         if not placement.symmetric:
             common.update(x_axis=rot[:, 0], x_axis_palm=held.rotation[:, 0])
         insert = PalmTarget(placement.position, **common)
-        back = placement.position - self.settings.approach_distance * placement.direction
+        dist = self.settings.approach_distance if approach_distance is None else approach_distance
+        back = placement.position - dist * placement.direction
         approach = PalmTarget(back, **common)
         held_sphere = (held.position, held.radius)
         pa1 = self._final_problem(obstacles, None, False, "Pa1")
-        r1 = pa1.solve(q0, insert, hand, obstacles)
+        r1 = pa1.solve(q0, insert, hand, obstacles, delta=self.settings.place_delta)
         results = [r1]
         if not r1.success:
             return self._finish("transport", results, [], None)
         pa2 = self._final_problem(obstacles, None, True, "Pa2")
-        r2 = pa2.solve(r1.x, approach, hand, obstacles, held=held_sphere)
+        r2 = pa2.solve(r1.x, approach, hand, obstacles, held=held_sphere,
+                       delta=self.settings.place_delta)
         results.append(r2)
         if not r2.success:
             return self._finish("transport", results, [], None)

@@ -89,6 +89,8 @@ class PlannerSettings:
         open_margin: How much further open than the closure angle the fingers are at the
             final posture of a reach [rad].
         approach_distance: Distance of the approach pose behind the insertion pose [m].
+        place_delta: Orientation tolerance of the insertion and approach poses (tighter
+            than ``delta``: the insertion is a straight slide along the axis).
         thetab_margin: Bounds on thetab: joint limits widened by this much [rad].
         body: Body-model spheres.
         solver: IPOPT options.
@@ -102,6 +104,7 @@ class PlannerSettings:
     target_clearance: float = 0.05
     open_margin: float = 0.35
     approach_distance: float = 0.12
+    place_delta: float = 1e-4
     thetab_margin: float = 0.5
     body: BodyModelSettings = field(default_factory=BodyModelSettings)
     solver: SolverSettings = field(default_factory=SolverSettings)
