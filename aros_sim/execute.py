@@ -40,6 +40,7 @@ from aros_sim.world import check_placement, compile_world
 LOG = logging.getLogger(__name__)
 
 CLOSE_S = 0.5  # finger closing time [s]
+GRIP_SETTLE_S = 0.15  # after closing, before the grip is measured [s]
 RELEASE_S = 0.4  # finger opening time at a slot [s]
 HANDOVER_S = 0.4  # the human lets go, then the wheel's weight goes to the hand [s]
 PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
@@ -58,6 +59,7 @@ class MovementResult:
     object: str | None
     t_start: float
     t_end: float
+    t_motion_end: float | None = None  # end of the planned motion (before closing/settling)
     success: bool = False
     plan_success: bool = False
     subproblems: list[dict] = field(default_factory=list)
@@ -343,12 +345,14 @@ class Executor:
                 p, r = relative_pose(self.data, arm.palm_site, obj)
                 drift_m = max(drift_m, float(np.linalg.norm(p - start_rel[0])))
                 drift_rad = max(drift_rad, rotation_angle(start_rel[1].T @ r))
+        res.t_motion_end = self.data.time
         if mv.type == "reach_to_grasp":
             squeeze = math.radians(self.scenario.settings.squeeze_deg)
             target = plan.grip_angle + squeeze
             closed = self.hand_cmd[side].copy()
             closed[1:] = target
             errs_settle += self._hold(side, CLOSE_S, closed)
+            errs_settle += self._hold(side, GRIP_SETTLE_S)  # the squeeze settles
             res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
             rel0 = relative_pose(self.data, arm.palm_site, obj)
             if self.human_holds == obj and self.human_weld >= 0:
@@ -371,6 +375,8 @@ class Executor:
                 self.held[side] = obj
                 self.grip_angle[side] = plan.grip_angle
                 self.released.pop(side, None)
+            else:  # the hand is still around the object: leaving may touch it
+                self.released[side] = obj
         elif mv.type == "transport":
             p, r = relative_pose(self.data, arm.palm_site, obj)
             drift_m = max(drift_m, float(np.linalg.norm(p - start_rel[0])))

@@ -31,9 +31,9 @@ from aros_sim.scenario import MovementSpec, ObjectSpec, ObstacleSpec, Scenario, 
 LOG = logging.getLogger(__name__)
 
 TABLE_TOP = 0.900
-# Where targets go: the right half of the table, clear of the base [m].
-TARGET_X, TARGET_Y = (-0.78, -0.50), (0.30, 0.62)
-PLACE_X, PLACE_Y = (-0.62, -0.45), (0.45, 0.70)
+# Where targets go: the right half of the table, clear of the base and its axles [m].
+TARGET_X, TARGET_Y = (-0.72, -0.48), (0.38, 0.65)
+PLACE_X, PLACE_Y = (-0.66, -0.46), (0.40, 0.70)
 HANDOVER_X, HANDOVER_Y, HANDOVER_Z = (-0.66, -0.55), (0.30, 0.45), (1.18, 1.28)
 SHOULDER = np.array([0.0, 0.39, 1.5])
 
@@ -84,7 +84,11 @@ def random_scenario(seed: int, index: int) -> Scenario:
                                           (p[0], p[1], TABLE_TOP + h / 2), (d, h)))
     place_h = 0.5 * (target.size[2] if target.kind == "box" else
                      target.size[1] if target.kind == "cylinder" else 0.04)
-    place = (rng.uniform(*PLACE_X), rng.uniform(*PLACE_Y), TABLE_TOP + place_h + 0.004)
+    for _ in range(20):  # a free spot: away from the obstacles and from the start
+        place = (rng.uniform(*PLACE_X), rng.uniform(*PLACE_Y), TABLE_TOP + place_h + 0.004)
+        clear = all(np.hypot(place[0] - o.pos[0], place[1] - o.pos[1]) > 0.13 for o in obstacles)
+        if clear and np.hypot(place[0] - tpos[0], place[1] - tpos[1]) > 0.08:
+            break
     movements = (
         MovementSpec("reach_to_grasp", "right", "target", "precision", name="grasp"),
         MovementSpec("transport", "right", "target", pos=place, euler_deg=(0.0, 0.0, 0.0),
@@ -138,7 +142,8 @@ def run_one(seed: int, index: int) -> dict:
         return out
     rec = result.recording.arrays()
     for m in result.movements:
-        sel = (rec["time"] >= m.t_start) & (rec["time"] <= m.t_end)
+        end = m.t_motion_end if m.t_motion_end is not None else m.t_end
+        sel = (rec["time"] >= m.t_start) & (rec["time"] <= end)
         nj, peaks = palm_metrics(rec["time"][sel], rec["palm"][sel, 0])
         finals = [s for s in m.subproblems if s["name"].startswith("Pa")]
         out["movements"].append({
