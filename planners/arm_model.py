@@ -107,15 +107,17 @@ class ArmModel:
         return np.hstack([x[:, :self.n_arm], hand])
 
     def geometry(self, x_arm: Any, hand: Any, held: Any | None = None) -> Geometry:
-        """Palm frame and sphere centres; ``held = (offset in palm frame (3), radius)`` adds
-        a sphere for a held object."""
+        """Palm frame and sphere centres; ``held`` (a column ``[c1, r1, c2, r2, ...]`` of
+        sphere centres in the palm frame [m] and radii [m]) adds spheres for a held object."""
         poses = self.kin.body_poses(self.model_q(x_arm, hand))
         pos, rot = self.kin.frame_pose(poses, self.palm)
         centres = sphere_centres(self.kin, poses, self.spheres)
         radii: Any = self.radii
-        if held is not None:
-            centres = ca.horzcat(centres, pos + rot @ held[0])
-            radii = list(self.radii) + [held[1]]
+        if held is not None and held.shape[0]:
+            k = held.shape[0] // 4
+            cols = [pos + rot @ held[4 * i:4 * i + 3] for i in range(k)]
+            centres = ca.horzcat(centres, *cols)
+            radii = list(self.radii) + [held[4 * i + 3] for i in range(k)]
         return Geometry(pos, rot, centres, radii)
 
     def pairs(self, obstacles: Sequence[Obstacle], idx: Sequence[int] | None = None,

@@ -35,17 +35,17 @@ class BouncePostureProblem:
         arm: The arm model.
         nj: 9 (arm + spread + finger) or 7 (arm only).
         obstacle_kinds: Kinds of the obstacles, in order.
-        pairs: Per obstacle, the sphere indices checked against it (held sphere: index
-            ``len(arm.spheres)``).
+        pairs: Per obstacle, the sphere indices checked against it (held-object spheres
+            follow the arm's, from index ``len(arm.spheres)``).
         target_kind: Kind of the target object to avoid with eps(t), or None.
-        held: Whether a held-object sphere is part of the avoidance.
+        held: Number of held-object spheres in the avoidance (0: none).
         settings: Planner settings (tb, solver).
         n_t: Trajectory samples N_T (default ``settings.n_t``).
         name: Label for statistics.
     """
 
     def __init__(self, arm: ArmModel, nj: int, obstacle_kinds: tuple[str, ...],
-                 pairs: tuple[tuple[int, ...], ...], target_kind: str | None, held: bool,
+                 pairs: tuple[tuple[int, ...], ...], target_kind: str | None, held: int,
                  settings: PlannerSettings, n_t: int | None = None, name: str = "Pb") -> None:
         self.arm, self.nj, self.settings = arm, nj, settings
         self.n_t = n_t = n_t or settings.n_t
@@ -56,7 +56,7 @@ class BouncePostureProblem:
         theta0, thetaf = P.add("theta0", nj), P.add("thetaf", nj)
         v0, a0, T = P.add("v0", nj), P.add("a0", nj), P.add("T", 1)
         lam, hand_fixed, eps0 = P.add("lambdas", nj), P.add("hand", 2), P.add("eps0", 1)
-        held_p = P.add("held", 4) if held else ca.MX.zeros(4)
+        held_p = P.add("held", 4 * held) if held else ca.MX.zeros(0)
         tgt = P.add("target", N_PARAMS) if target_kind else ca.MX.zeros(N_PARAMS)
         obs = [P.add(f"obs{i}", N_PARAMS) for i in range(len(obstacle_kinds))]
         clear = self._sample_function(arm, obstacle_kinds, pairs, target_kind, held, settings)
@@ -80,18 +80,18 @@ class BouncePostureProblem:
     @staticmethod
     def _sample_function(arm: ArmModel, kinds: tuple[str, ...],
                          pairs: tuple[tuple[int, ...], ...], target_kind: str | None,
-                         held: bool, settings: PlannerSettings) -> ca.Function:
+                         held: int, settings: PlannerSettings) -> ca.Function:
         """Avoidance rows at one sample as one SX function, called at every t_i: its
         derivatives are generated once, not once per sample."""
         na = arm.n_arm
         q, hand = ca.SX.sym("q", na), ca.SX.sym("hand", 2)
         margin, eps = ca.SX.sym("margin"), ca.SX.sym("eps")
-        held_p, tgt = ca.SX.sym("held", 4), ca.SX.sym("target", N_PARAMS)
+        held_p, tgt = ca.SX.sym("held", 4 * held), ca.SX.sym("target", N_PARAMS)
         obs = ca.SX.sym("obs", N_PARAMS * len(kinds))
         exp, k = settings.body.exponent, settings.body.sharpness
         hand_idx = arm.part_index(("finger",)) + [
             i for i, s in enumerate(arm.spheres) if s.part == "arm"][-2:]
-        geo = arm.geometry(q, hand, (held_p[0:3], held_p[3]) if held else None)
+        geo = arm.geometry(q, hand, held_p)
         radii = [r + margin for r in geo.radii]
         rows = []
         for i, (kind, idx) in enumerate(zip(kinds, pairs, strict=True)):
@@ -107,7 +107,7 @@ class BouncePostureProblem:
 
     def solve(self, theta0: np.ndarray, thetaf: np.ndarray, obstacles: list[Obstacle],
               target_obstacle: Obstacle | None = None, hand: np.ndarray | None = None,
-              held: tuple[np.ndarray, float] | None = None, v0: np.ndarray | None = None,
+              held: np.ndarray | None = None, v0: np.ndarray | None = None,
               a0: np.ndarray | None = None, eps0: float | None = None,
               x0: np.ndarray | None = None) -> SubproblemResult:
         """Solve Pb; starts from the direct movement (thetab = theta0) unless ``x0``.
@@ -130,7 +130,7 @@ class BouncePostureProblem:
         if self.target_kind:
             values["target"] = target_obstacle.params()
         if self.held:
-            values["held"] = np.append(held[0], held[1])
+            values["held"] = held
         p = self.params.pack(**values)
         lo, hi = self.arm.var_lower[:nj], self.arm.var_upper[:nj]
         nrep = self.n_t - 1

@@ -5,7 +5,7 @@
            ||c2||^2 <= delta,  c2 = [R_palm u1 - z_t; w (R_palm u2 - x_t)]
            g_obstacle(spheres(x)) >= 0                  (every sphere, every obstacle)
            g_target(finger spheres(x)) >= 0             (open fingers clear the target)
-           g_held(held sphere(x)) >= 0                  (held object clears obstacles)
+           g_held(held spheres(x)) >= 0                 (held object clears obstacles)
            joint limits
 
 ``x`` holds the arm joints; the hand variables ``[spread, finger]`` are parameters (the
@@ -36,16 +36,16 @@ class FinalPostureProblem:
         model: The MuJoCo model (for the IK seeds).
         arm: The arm model.
         obstacle_kinds: Kinds of the obstacles, in order.
-        pairs: Per obstacle, the sphere indices checked against it (the held-object
-            sphere, if any, is index ``len(arm.spheres)``).
+        pairs: Per obstacle, the sphere indices checked against it (held-object spheres
+            follow the arm's, from index ``len(arm.spheres)``).
         target_kind: Kind of the target object the open fingers must clear, or None.
-        held: Whether a held-object sphere is part of the avoidance.
+        held: Number of held-object spheres in the avoidance (0: none).
         settings: Planner settings.
         name: Label for statistics.
     """
 
     def __init__(self, model: mujoco.MjModel, arm: ArmModel, obstacle_kinds: tuple[str, ...],
-                 pairs: tuple[tuple[int, ...], ...], target_kind: str | None, held: bool,
+                 pairs: tuple[tuple[int, ...], ...], target_kind: str | None, held: int,
                  settings: PlannerSettings, name: str = "Pa") -> None:
         self.arm = arm
         self.kinds = obstacle_kinds
@@ -60,10 +60,10 @@ class FinalPostureProblem:
         o, u1, u2 = P.add("point", 3), P.add("approach_palm", 3), P.add("x_axis_palm", 3)
         w_x, delta = P.add("x_weight", 1), P.add("delta", 1)
         hand = P.add("hand", 2)
-        held_p = P.add("held", 4) if held else None
+        held_p = P.add("held", 4 * held) if held else None
         tgt = P.add("target", N_PARAMS) if target_kind else None
         obs = [P.add(f"obs{i}", N_PARAMS) for i in range(len(obstacle_kinds))]
-        geo = arm.geometry(x, hand, (held_p[0:3], held_p[3]) if held else None)
+        geo = arm.geometry(x, hand, held_p)
         body = geo.centres
         radii = list(geo.radii)
         rot = geo.palm_rot
@@ -88,7 +88,7 @@ class FinalPostureProblem:
 
     def solve(self, theta0: np.ndarray, target: PalmTarget, hand: np.ndarray,
               obstacles: list[Obstacle], target_obstacle: Obstacle | None = None,
-              held: tuple[np.ndarray, float] | None = None, x0: np.ndarray | None = None,
+              held: np.ndarray | None = None, x0: np.ndarray | None = None,
               delta: float | None = None) -> SubproblemResult:
         """Solve Pa from ``x0``, or else from IK seeds (:class:`IkSeed`): the seed from
         theta0 first, further seeds only while the solves fail. The statistics of the
@@ -107,7 +107,7 @@ class FinalPostureProblem:
         if self.target_kind:
             values["target"] = target_obstacle.params()
         if self.held:
-            values["held"] = np.append(held[0], held[1])
+            values["held"] = held
         p = self.params.pack(**values)
         lbg = np.concatenate([np.zeros(3), [-np.inf], np.zeros(self.n_g - 4)])
         ubg = np.concatenate([np.zeros(4), np.full(self.n_g - 4, np.inf)])

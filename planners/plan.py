@@ -77,6 +77,8 @@ class Verification:
         where: ``(phase, t [s], geom, geom)`` of that minimum.
         target_clearance: Smallest distance to the grasp target before the intended contact
             window at the end of a reach [m] (None without a target).
+        intended_clearance: Smallest distance over the intended contacts (a held object
+            during the insertion), reported, not counted [m] (None if there are none).
         samples: Samples checked.
         collision_free: ``min_clearance >= 0`` (and ``target_clearance >= 0``).
     """
@@ -84,6 +86,7 @@ class Verification:
     min_clearance: float
     where: tuple[str, float, str, str]
     target_clearance: float | None
+    intended_clearance: float | None
     samples: int
     collision_free: bool
 

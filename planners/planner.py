@@ -92,15 +92,13 @@ class ArmPlanner:
         return Phase(name, self.variables, self.description.driven_joints, traj,
                      self.arm.hand_a, self.arm.hand_b)
 
-    def _pairs(self, obstacles: Sequence[Obstacle], held: bool) -> tuple[tuple[int, ...], ...]:
+    def _pairs(self, obstacles: Sequence[Obstacle], held: int) -> tuple[tuple[int, ...], ...]:
         pairs = self.arm.pairs(obstacles)
-        if held:
-            n = len(self.arm.spheres)
-            pairs = tuple(p + (n,) for p in pairs)
-        return pairs
+        n = len(self.arm.spheres)
+        return tuple(p + tuple(range(n, n + held)) for p in pairs)
 
     def _final_problem(self, obstacles: Sequence[Obstacle], target: Obstacle | None,
-                       held: bool, name: str) -> FinalPostureProblem:
+                       held: int, name: str) -> FinalPostureProblem:
         kinds = tuple(o.kind for o in obstacles)
         pairs = self._pairs(obstacles, held)
         key = (kinds, pairs, target.kind if target else None, held, name)
@@ -110,7 +108,7 @@ class ArmPlanner:
         return self._final_cache[key]
 
     def _bounce_problem(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
-                        held: bool, n_t: int) -> BouncePostureProblem:
+                        held: int, n_t: int) -> BouncePostureProblem:
         kinds = tuple(o.kind for o in obstacles)
         pairs = self._pairs(obstacles, held)
         key = (nj, kinds, pairs, target.kind if target else None, held, n_t)
@@ -146,10 +144,12 @@ class ArmPlanner:
             message = "; ".join(f"{s.name}: {s.status}" for s in bad)
         target_body = kw.pop("target_body", None)
         held_body = kw.pop("held_body", None)
+        window = kw.pop("contact_window", 0.1)
         verification = None
         if ok and self.verify and data is not None and phases:
             verification = self.verifier.verify(data, phases, self.settings.n_t,
-                                                target_body=target_body, held_body=held_body)
+                                                target_body=target_body, held_body=held_body,
+                                                contact_window=window)
             if not verification.collision_free:
                 ok = False
                 message = (f"verification: clearance {verification.min_clearance:.4f} m at "
@@ -172,7 +172,7 @@ class ArmPlanner:
         q0 = self._check_posture("q0", q0)
         hand = q0[self.arm.n_arm:] if hand is None else np.asarray(hand, dtype=float)
         obstacles = list(obstacles)
-        return self._final_problem(obstacles, None, False, name).solve(q0, target, hand,
+        return self._final_problem(obstacles, None, 0, name).solve(q0, target, hand,
                                                                         obstacles)
 
     def request(self, q0: np.ndarray, qf: np.ndarray, obstacles: Sequence[Obstacle] = (),
@@ -194,7 +194,7 @@ class ArmPlanner:
         name = "home" if kind == "return_home" else "request"
 
         def build(n_t: int):  # noqa: ANN202
-            res = self._bounce_problem(self.arm.n_vars, obstacles, None, False, n_t).solve(
+            res = self._bounce_problem(self.arm.n_vars, obstacles, None, 0, n_t).solve(
                 q0, qf, obstacles)
             return res, [self._phase(name, q0, qf, res.x, T)]
 
@@ -223,7 +223,7 @@ class ArmPlanner:
         if not grasps:
             raise InvalidInputError("no grasp candidates given")
         obstacles = [o for o in obstacles if o.name != target.name]
-        pa = self._final_problem(obstacles, target, False, "Pa")
+        pa = self._final_problem(obstacles, target, 0, "Pa")
         results: list[SubproblemResult] = []
         flo, fhi = self.arm.var_lower[-1], self.arm.var_upper[-1]
         best = None
@@ -249,7 +249,7 @@ class ArmPlanner:
         qf = np.concatenate([res.x, hand])
 
         def build(n_t: int):  # noqa: ANN202
-            pb = self._bounce_problem(self.arm.n_vars, obstacles, target, False, n_t)
+            pb = self._bounce_problem(self.arm.n_vars, obstacles, target, 0, n_t)
             rb = pb.solve(q0, qf, obstacles, target)
             return rb, [self._phase("reach", q0, qf, rb.x, T)]
 
@@ -264,8 +264,12 @@ class ArmPlanner:
         """Transport-and-place: Pa1 (insertion pose), Pa2 (approach pose behind it), Pb
         (nj = 7, hand locked) to the approach pose, then a direct movement to insert.
 
+        The insert phase is a direct movement in joint space (as in the paper): its hand
+        path is not exactly the straight insertion line, so the held object's contacts
+        during it are the intended ones (reported as ``verification.intended_clearance``).
+
         ``approach_distance`` [m] overrides the settings' distance of the approach pose.
-        ``obstacles`` should not contain the held object. Its sphere is checked against
+        ``obstacles`` should not contain the held object. Its spheres are checked against
         them on the way (Pb) and at the approach pose (Pa2), not at the insertion pose.
         """
         q0 = self._check_posture("q0", q0)
@@ -282,14 +286,15 @@ class ArmPlanner:
         dist = self.settings.approach_distance if approach_distance is None else approach_distance
         back = placement.position - dist * placement.direction
         approach = PalmTarget(back, **common)
-        held_sphere = (held.position, held.radius)
-        pa1 = self._final_problem(obstacles, None, False, "Pa1")
+        spheres = held.palm_spheres()
+        nh = len(spheres) // 4
+        pa1 = self._final_problem(obstacles, None, 0, "Pa1")
         r1 = pa1.solve(q0, insert, hand, obstacles, delta=self.settings.place_delta)
         results = [r1]
         if not r1.success:
             return self._finish("transport", results, [], None)
-        pa2 = self._final_problem(obstacles, None, True, "Pa2")
-        r2 = pa2.solve(r1.x, approach, hand, obstacles, held=held_sphere,
+        pa2 = self._final_problem(obstacles, None, nh, "Pa2")
+        r2 = pa2.solve(r1.x, approach, hand, obstacles, held=spheres,
                        delta=self.settings.place_delta)
         results.append(r2)
         if not r2.success:
@@ -298,11 +303,11 @@ class ArmPlanner:
         qi = np.concatenate([r1.x, hand])
 
         def build(n_t: int):  # noqa: ANN202
-            pb = self._bounce_problem(n, obstacles, None, True, n_t)
-            rb = pb.solve(q0[:n], r2.x, obstacles, hand=hand, held=held_sphere)
+            pb = self._bounce_problem(n, obstacles, None, nh, n_t)
+            rb = pb.solve(q0[:n], r2.x, obstacles, hand=hand, held=spheres)
             thetab = np.concatenate([rb.x, hand])
             return rb, [self._phase("approach", q0, qa, thetab, T),
                         self._phase("insert", qa, qi, None, T_insert)]
 
         return self._bounce("transport", build, data, results,
-                            held_body=self._body_id(held.body))
+                            held_body=self._body_id(held.body), contact_window=1.0)

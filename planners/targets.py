@@ -94,7 +94,7 @@ class HeldObject:
         body: Its body name.
         position: Its frame origin in the palm frame [m].
         rotation: Its frame axes in the palm frame, 3x3.
-        radius: Radius of the sphere (about its origin) that stands for it [m].
+        spheres: Spheres that stand for it in its own frame, rows ``(x, y, z, r)`` [m].
         finger: Finger variable locked on it [rad].
         spread: Spread variable [rad].
     """
@@ -102,19 +102,41 @@ class HeldObject:
     body: str
     position: np.ndarray
     rotation: np.ndarray
-    radius: float
+    spheres: np.ndarray
     finger: float
     spread: float = 0.0
 
+    def palm_spheres(self) -> np.ndarray:
+        """The spheres in the palm frame, flattened ``[c1, r1, c2, r2, ...]``."""
+        sp = np.atleast_2d(self.spheres)
+        centres = self.position + sp[:, :3] @ self.rotation.T
+        return np.hstack([centres, sp[:, 3:4]]).ravel()
+
     @classmethod
     def from_data(cls, model: mujoco.MjModel, data: mujoco.MjData, body: str, palm_site: str,
-                  radius: float, finger: float, spread: float = 0.0) -> HeldObject:
-        """The held object as it is now in ``data`` (kinematics must be current)."""
+                  spheres: np.ndarray, finger: float, spread: float = 0.0) -> HeldObject:
+        """The held object as it is now in ``data`` (kinematics must be current);
+        ``spheres`` in its frame, rows ``(x, y, z, r)`` (see :func:`disc_spheres`)."""
         b = name_to_id(model, mujoco.mjtObj.mjOBJ_BODY, "body", body)
         s = name_to_id(model, mujoco.mjtObj.mjOBJ_SITE, "site", palm_site)
         rp = data.site_xmat[s].reshape(3, 3)
         return cls(body, rp.T @ (data.xpos[b] - data.site_xpos[s]),
-                   rp.T @ data.xmat[b].reshape(3, 3), radius, finger, spread)
+                   rp.T @ data.xmat[b].reshape(3, 3), np.atleast_2d(spheres), finger, spread)
+
+
+def disc_spheres(radius: float, thickness: float, count: int = 8) -> np.ndarray:
+    """Spheres covering a disc (axis z) of ``radius`` and ``thickness`` [m]: a ring of
+    ``count`` spheres at ``radius - thickness / 2`` whose radius reaches the rim's edges
+    and half way to their neighbours, and one sphere at the centre (for a ring of
+    ``count >= 6`` it covers the hub)."""
+    rs = thickness / 2
+    ring = radius - rs
+    gap = ring * np.sin(np.pi / count)
+    r = float(np.sqrt(2 * rs**2 + gap**2))
+    ang = 2 * np.pi * np.arange(count) / count
+    rows = [(ring * np.cos(a), ring * np.sin(a), 0.0, r) for a in ang]
+    rows.append((0.0, 0.0, 0.0, max(r, ring - r)))
+    return np.array(rows)
 
 
 @dataclass(frozen=True)

@@ -73,6 +73,7 @@ class PlanVerifier:
             held_body: A held object (free joint) carried rigidly with the palm; its
                 contacts with the robot, and with anything in the last ``contact_window``
                 of the last phase (the insertion), are intended.
+            contact_window: Fraction of the last phase where those contacts are intended.
         """
         m, d = self.model, self.data
         d.qpos[:] = data.qpos
@@ -98,6 +99,7 @@ class PlanVerifier:
         pairs_ok = {(int(a), int(b)) for a in movers for b in scene if self._allowed(a, b)}
         best = (np.inf, ("", 0.0, "", ""))
         tbest = np.inf
+        ibest = np.inf
         fromto = np.zeros(6)
         count = 0
         for k, ph in enumerate(phases):
@@ -119,9 +121,10 @@ class PlanVerifier:
                     if (g1, g2) not in pairs_ok:
                         continue
                     is_held = g1 in held_geoms
-                    if is_held and window:
-                        continue
                     dist = mujoco.mj_geomDistance(m, d, g1, g2, RANGE, fromto)
+                    if is_held and window:
+                        ibest = min(ibest, dist)
+                        continue
                     if g2 in target_geoms:
                         if not window:
                             tbest = min(tbest, dist)
@@ -132,7 +135,8 @@ class PlanVerifier:
         clearance = min(best[0], RANGE)
         target = None if target_body is None else float(min(tbest, RANGE))
         ok = clearance >= 0 and (target is None or target >= 0)
-        return Verification(float(clearance), best[1], target, count, bool(ok))
+        intended = None if not np.isfinite(ibest) else float(min(ibest, RANGE))
+        return Verification(float(clearance), best[1], target, intended, count, bool(ok))
 
     def _near(self, movers: np.ndarray, scene: np.ndarray) -> list[tuple[int, int]]:
         m, d = self.model, self.data
