@@ -8,6 +8,7 @@ import warnings
 import gymnasium
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env
 
 from aros_sim.envs import TOY_VEHICLE_ID
 from aros_sim.envs.toy_vehicle import STATUSES, ToyVehicleEnv, task_primitives
@@ -102,4 +103,55 @@ def test_an_impossible_primitive_is_penalised_without_moving() -> None:
     assert "does not hold" in info["movement"]["message"]
     np.testing.assert_array_equal(obs2, obs)
     np.testing.assert_array_equal(env.executor.data.qpos, q)
+    env.close()
+
+
+@pytest.mark.slow
+def test_check_env_and_step_semantics() -> None:
+    env = gymnasium.make(TOY_VEHICLE_ID).unwrapped
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    assert [str(w.message) for w in caught] == []
+    env.reset(seed=0)
+    names = env.primitive_names
+    for name in ("request", "grasp_wheel1"):
+        _, reward, _, _, info = env.step(names.index(name))
+        mv = info["movement"]
+        assert reward == pytest.approx(
+            info["reward_insertion"] + info["reward_failure"] + info["reward_collision"]
+        )
+        assert (info["reward_failure"] == 0.0) == mv["success"]
+        assert info["reward_collision"] == -env.collision_penalty * len(mv["collisions"])
+    # The wheel is in the hand exactly when the executor judged the grasp a success.
+    assert (info["status"]["wheel1"] == "in_hand") == bool(mv["grasp_success"])
+    env.close()
+
+
+@pytest.mark.slow
+def test_async_vector_env_with_two_envs() -> None:
+    envs = gymnasium.make_vec(TOY_VEHICLE_ID, num_envs=2, vectorization_mode="async")
+    try:
+        obs, _ = envs.reset(seed=[0, 1])
+        assert obs.shape == (2, 21)
+        np.testing.assert_array_equal(obs[0], obs[1])  # no jitter: the same scenario
+        transport = ToyVehicleEnv().primitive_names.index("transport_nut1")  # fails at once
+        obs, reward, terminated, truncated, info = envs.step(np.array([transport, transport]))
+        np.testing.assert_allclose(reward, [-0.5, -0.5])
+    finally:
+        envs.close()
+
+
+def test_rgb_array_render() -> None:
+    from aros_sim.errors import RenderError
+    from aros_sim.render import ensure_gl_backend
+
+    try:
+        ensure_gl_backend()
+    except RenderError:
+        pytest.skip("no off-screen OpenGL here")
+    env = ToyVehicleEnv(render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 0
     env.close()

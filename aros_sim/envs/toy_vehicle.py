@@ -114,7 +114,10 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     ``insertion_reward`` (1) for each object newly inserted by a step, minus
     ``failure_penalty`` when the step's movement fails (planning, grasp, placement or a
-    collision), minus ``collision_penalty`` per colliding geom pair. Each term is in ``info``.
+    collision), minus ``collision_penalty`` per colliding geom pair. Each term is in ``info``,
+    with the primitive's name, the objects' statuses and the executor's verdict on the movement
+    (``info["movement"]``: success, grasp, placement, collisions, message; its wall-clock
+    timings are in ``env.unwrapped.last_result``).
 
     ## Episode end
 
@@ -182,6 +185,8 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
             self._obs_low.astype(np.float32), self._obs_high.astype(np.float32)
         )
         self.executor = None
+        #: The executor's full result of the last step (with timings, which ``info`` omits).
+        self.last_result = None
         self._renderer = None
         self._viewer = None
         self._step_count = 0
@@ -225,6 +230,7 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
         self._step_count += 1
         movement = replace(primitive.movement, name=f"{self._step_count}:{primitive.name}")
         result = self.executor.run_movement(movement)
+        self.last_result = result
         obs, status = self._observe()
         inserted = np.array([s == "inserted" for s in status])
         newly = int(np.sum(inserted & ~self._inserted))
@@ -240,7 +246,7 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
             **terms,
             "primitive": primitive.name,
             "status": dict(zip(self.objects, status, strict=True)),
-            "movement": result.to_dict(),
+            "movement": _deterministic(result.to_dict()),
             "is_success": terminated,
         }
         log.info(
@@ -365,3 +371,12 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
         obs[4 * k + 7], obs[4 * k + 8] = spread, finger
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         return obs.astype(np.float32), status
+
+
+#: Wall-clock measurements of a movement result; left out of ``info`` so that the same seed and
+#: actions give the same ``info`` (``env.unwrapped.last_result`` keeps them).
+_TIMINGS = ("plan_cpu_s", "subproblems")
+
+
+def _deterministic(result: dict) -> dict:
+    return {k: v for k, v in result.items() if k not in _TIMINGS}
