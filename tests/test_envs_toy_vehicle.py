@@ -155,3 +155,20 @@ def test_rgb_array_render() -> None:
     frame = env.render()
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 0
     env.close()
+
+
+def test_object_jitter_is_seeded() -> None:
+    env = ToyVehicleEnv(object_jitter=0.02)
+
+    def nut_xy(seed: int) -> np.ndarray:
+        env.reset(seed=seed)
+        return env.executor.data.xpos[env.executor.model.body("nut1").id][:2].copy()
+
+    a, b, c = nut_xy(1), nut_xy(2), nut_xy(1)
+    np.testing.assert_array_equal(a, c)
+    assert not np.allclose(a, b)
+    nominal = np.array(default_scenario().object("nut1").pos[:2])
+    assert np.abs(a - nominal).max() <= 0.02 + 1e-9
+    with pytest.raises(EnvError, match="object_jitter"):
+        ToyVehicleEnv(object_jitter=-1.0)
+    env.close()
