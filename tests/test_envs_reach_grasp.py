@@ -218,7 +218,6 @@ def test_finger_contact_flags_see_the_object(env: ReachGraspEnv) -> None:
     np.testing.assert_array_equal(env._flags, (0.0, 0.0, 1.0))
 
 
-@pytest.mark.slow
 def test_async_vector_env_with_two_envs() -> None:
     envs = gymnasium.make_vec(REACH_GRASP_ID, num_envs=2, vectorization_mode="async")
     try:
