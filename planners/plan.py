@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from planners.closure import GraspClosure
 from planners.nlp import SubproblemStats
+from planners.targets import PalmTarget
 from planners.trajectory import Eq1Trajectory, JointSamples
 
 
@@ -105,6 +106,7 @@ class MovementPlan:
             of the per-finger angles), for grasps.
         verification: The MuJoCo check, if run.
         message: Why it failed, when it did.
+        palm_targets: The targets of the final-posture problems solved (Pa, or Pa1, Pa2).
     """
 
     kind: str
@@ -115,7 +117,7 @@ class MovementPlan:
     grip_angle: float | None = None
     verification: Verification | None = None
     message: str = ""
-    extras: dict = field(default_factory=dict)
+    palm_targets: tuple[PalmTarget, ...] = ()
 
     @property
     def duration(self) -> float:

@@ -239,13 +239,13 @@ class ArmPlanner:
             res = pa.solve(q0, palm, hand, obstacles, target)
             results.append(res)
             if res.success:
-                best = (res, hand, closure)
+                best = (res, hand, closure, palm)
                 break
         if best is None:
             msg = "no grasp candidate has a feasible final posture" if results else \
                 "no grasp candidate admits a finger closure"
             return self._finish("reach_to_grasp", results, [], None, msg)
-        res, hand, closure = best
+        res, hand, closure, palm = best
         qf = np.concatenate([res.x, hand])
 
         def build(n_t: int):  # noqa: ANN202
@@ -254,7 +254,7 @@ class ArmPlanner:
             return rb, [self._phase("reach", q0, qf, rb.x, T)]
 
         return self._bounce("reach_to_grasp", build, data, [res], closure=closure,
-                            grip_angle=float(max(closure.angles)),
+                            grip_angle=float(max(closure.angles)), palm_targets=(palm,),
                             target_body=self._body_id(target_body))
 
     def transport(self, q0: np.ndarray, placement: Placement, held: HeldObject,
@@ -310,4 +310,5 @@ class ArmPlanner:
                         self._phase("insert", qa, qi, None, T_insert)]
 
         return self._bounce("transport", build, data, results,
-                            held_body=self._body_id(held.body), contact_window=1.0)
+                            held_body=self._body_id(held.body), contact_window=1.0,
+                            palm_targets=(insert, approach))

@@ -1,0 +1,101 @@
+"""The paper's problems P1-P4 in the ARoS scene, re-checked in MuJoCo; failures as answers.
+
+The scenario (scripts/bench_planner.py) is planned once per module: request gesture (P1),
+reach-to-grasp of the wheel handed over by the human (P2), transport onto the wheel 1 axle
+(P3) and return home (P4).
+"""
+
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+from test_planner_models import REPO, SCENE
+
+from planners.errors import InvalidInputError
+from planners.targets import Grasp, PalmTarget
+
+sys.path.insert(0, str(REPO / "scripts"))
+bench = pytest.importorskip("bench_planner") if SCENE.exists() else None
+
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(not SCENE.exists(), reason="assets/scene.xml not built")]
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    sc = bench.scenario()
+    return sc, bench.run_all(sc)
+
+
+def _final_state(sc, phase):
+    d = mujoco.MjData(sc.model)
+    d.qpos[:] = sc.data.qpos
+    d.qpos[[sc.model.joint(j).qposadr[0] for j in phase.joints]] = phase.sample(phase.T).q[0]
+    mujoco.mj_kinematics(sc.model, d)
+    return d
+
+
+@pytest.mark.parametrize("name", ["P1", "P2", "P3", "P4"])
+def test_paper_problem_succeeds_and_is_collision_free(scenario, name):
+    _, plans = scenario
+    plan = plans[name]
+    assert plan.success, plan.message
+    assert all(s.success for s in plan.stats)
+    # Independent MuJoCo check: no penetration anywhere (intended contacts excepted).
+    assert plan.verification is not None and plan.verification.min_clearance >= 0.0
+    assert plan.verification.samples >= 10 * plan.stats[-1].N_T * len(plan.phases)
+
+
+@pytest.mark.parametrize("name", ["P2", "P3"])
+def test_final_postures_reach_their_targets_in_mujoco(scenario, name):
+    sc, plans = scenario
+    plan = plans[name]
+    site = sc.model.site("right_palm").id
+    # Pa's target is the end of the reach; Pa1's the end of the insert, Pa2's the approach.
+    phases = [plan.phases[0]] if name == "P2" else [plan.phases[1], plan.phases[0]]
+    for phase, target in zip(phases, plan.palm_targets, strict=True):
+        d = _final_state(sc, phase)
+        rot = d.site_xmat[site].reshape(3, 3)
+        point = d.site_xpos[site] + rot @ target.point
+        # Issue 3: hand position error <= 1 mm, orientation within delta.
+        assert np.linalg.norm(point - target.position) <= 1e-3
+        err = np.sum((rot @ target.approach_palm - target.approach) ** 2)
+        delta = sc.planner.settings.delta if name == "P2" else sc.planner.settings.place_delta
+        assert err <= delta + 1e-6  # IPOPT's constraint tolerance (tol 1e-8) on top
+
+
+def test_statistics_are_reported(scenario):
+    _, plans = scenario
+    pa, pb = plans["P2"].stats
+    assert (pa.N, pa.M_eq, pb.N, pb.M_eq) == (7, 3, 9, 0)
+    assert pa.n_eq > 0 and pa.n_ineq > 0 and pb.n_ineq > pb.M_ineq
+    assert pb.N_T == 10 and pa.cpu_s > 0 and pa.iterations > 0
+    assert plans["P3"].stats[-1].N == 7  # transport: arm only, hand locked
+
+
+def test_unreachable_target_is_a_failure_not_an_exception(scenario):
+    sc, _ = scenario
+    far = PalmTarget([-2.0, 0.3, 1.1], [0, 0, -1.0])
+    res = sc.planner.final_posture(sc.q_home, far, bench.obstacles(sc))
+    assert not res.success and res.stats.status != "Solve_Succeeded"
+    assert res.x.shape == (7,) and np.all(np.isfinite(res.x))  # best iterate kept
+    wheel = bench.cylinder(sc.model, sc.data, "wheel1")
+    plan = sc.planner.reach_to_grasp(sc.q_home, Grasp([-2.0, 0.3, 1.1], [0, 0, -1.0], 0.03),
+                                     wheel, bench.obstacles(sc), sc.data)
+    assert not plan.success and plan.message and plan.stats
+
+
+def test_target_inside_an_obstacle_is_a_failure(scenario):
+    sc, _ = scenario
+    inside = PalmTarget([-0.55, 0.025, 1.0], [0, 0, -1.0])  # the base's pedestal
+    assert not sc.planner.final_posture(sc.q_home, inside, bench.obstacles(sc)).success
+
+
+def test_invalid_inputs_raise(scenario):
+    sc, _ = scenario
+    wheel = bench.cylinder(sc.model, sc.data, "wheel1")
+    with pytest.raises(InvalidInputError, match="nan"):
+        Grasp([np.nan, 0, 1], [0, 0, -1.0], 0.03)
+    with pytest.raises(InvalidInputError, match="q0"):
+        sc.planner.reach_to_grasp(np.zeros(3), bench.wheel_grasps(sc), wheel)
