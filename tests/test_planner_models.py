@@ -71,8 +71,8 @@ def _arm(side, ypos, quat):
         lo, hi = (math.radians(v) for v in lim[i])
         nxt = DH_D[i + 1] if i < 6 else 0.0
         geom = ""
-        if i in (1, 3, 5):  # links along the next frame's z axis: upper arm, forearm, wrist
-            geom = (f'<geom class="collision" type="capsule" fromto="0 0 0 0 {-nxt} 0" '
+        if i in (1, 3, 5):  # upper arm, forearm, wrist: towards the next frame (+y here)
+            geom = (f'<geom class="collision" type="capsule" fromto="0 0 0 0 {nxt} 0" '
                     f'size="{LINK_RADIUS[i]}"/>')
         xml += f"""
     <body name="{side}_link{i + 1}" pos="{_v(pos)}" quat="{_v(q)}">
