@@ -33,7 +33,11 @@ _DPI = 150
 #: An arm is drawn in a movement's figure if one of its joints moves more than this [deg].
 _MOVING_DEG = 0.5
 _SEGMENT_SHADES = ("#e8eef7", "#f7f1e6")
-_OBSTACLE_COLOURS = ("#b0b0b0", "#d8c3a0", "#a9bfd8", "#c8b0d8", "#b5d3b0", "#d8aeae")
+#: Obstacle fills: grey for the first (the table, as context), then tab20's light shades.
+_OBSTACLE_COLOURS = (
+    "#c7c7c7", "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5",
+    "#c49c94", "#f7b6d2", "#dbdb8d", "#9edae5",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -358,6 +362,14 @@ def _hull(points: np.ndarray) -> np.ndarray:
     return np.array(lower[:-1] + upper[:-1])
 
 
+def _in_window(ob: Obstacle, axes: tuple[int, int], lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether the obstacle's bounding box overlaps the view window on axes ``(i, j)``."""
+    pts = np.vstack(ob.parts)[:, list(axes)]
+    return bool(
+        np.all(pts.min(axis=0) <= hi[list(axes)]) and np.all(pts.max(axis=0) >= lo[list(axes)])
+    )
+
+
 def plot_palm_paths(
     palm: Mapping[str, np.ndarray],
     path: str | os.PathLike,
@@ -369,7 +381,8 @@ def plot_palm_paths(
 
     Args:
         palm: Arm name -> palm positions in the world frame [m], ``(n, 3)``.
-        obstacles: Drawn as the convex hull of their points projected on each view's plane.
+        obstacles: Drawn as the convex hull of their points projected on each view's plane;
+            those outside both views' windows are left out (and out of the legend).
     """
     paths = {arm: np.asarray(p, dtype=float) for arm, p in palm.items()}
     for arm, p in paths.items():
@@ -384,8 +397,14 @@ def plot_palm_paths(
     lo, hi = centre - half, centre + half
     fig, axes = _new_figure(1, 2, 11.0, 5.0)
     views = ((axes[0, 0], (0, 1), "top view"), (axes[0, 1], (0, 2), "side view"))
+    # Colours by position in the list; obstacles wholly outside both windows are left out.
+    shown = [
+        (k, ob)
+        for k, ob in enumerate(obstacles)
+        if any(_in_window(ob, (i, j), lo, hi) for _, (i, j), _ in views)
+    ]
     for ax, (i, j), name in views:
-        for k, ob in enumerate(obstacles):
+        for k, ob in shown:
             colour = ob.color or _OBSTACLE_COLOURS[k % len(_OBSTACLE_COLOURS)]
             for n, part in enumerate(ob.parts):
                 hull = _hull(part[:, [i, j]])
