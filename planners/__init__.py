@@ -1,14 +1,70 @@
 """Robot-agnostic human-like motion planner (Eq. 1 of Costa e Silva et al., Pa/Pb NLPs, IPOPT).
 
-Public API (more is added as the planner grows):
+``planners`` never imports ``aros_sim``: robot names come from the caller through an
+:class:`ArmDescription`. Units: metres, radians, seconds.
 
-- :mod:`planners.trajectory`: Eq. (1) in numpy (:func:`planners.trajectory.evaluate`, vectorised
-  over time, returns q, qd, qdd) and in CasADi (:func:`planners.trajectory.evaluate_casadi`).
-- :mod:`planners.errors`: :class:`PlannerError` and its subclasses.
+Public API
+----------
+- :mod:`planners.trajectory`: Eq. (1). ``evaluate(t, theta0, thetaf, thetab=None, v0, a0, T,
+  tb)`` (numpy, vectorised over ``t``) returns ``JointSamples(q, qd, qdd)``;
+  ``evaluate_casadi`` is the same formula for CasADi; ``Eq1Trajectory`` holds one movement.
+- :class:`ArmDescription` (``from_prefix(model, "right_")`` for the ARoS naming contract):
+  arm joints, palm and link sites, fingers, hand coupling (read from joint equalities).
+- :class:`ArmPlanner` ``(model, arm, settings=PlannerSettings(), verify=True)``, built once
+  and reused. Postures are planner variables ``[arm joints..., spread, finger]``
+  (``planner.variables``; ``planner.variables_from_qpos(qpos)`` reads them from a state).
+  Methods, each returning a :class:`MovementPlan`:
 
-``planners`` never imports ``aros_sim``: robot names are passed in by the caller.
+  - ``request(q0, qf, obstacles, data)``: Pb only, final posture given;
+  - ``reach_to_grasp(q0, grasps, target, obstacles, data, target_body)``: Pa + Pb;
+  - ``transport(q0, placement, held, obstacles, data, approach_distance=None)``:
+    Pa1 + Pa2 + Pb, phases ``approach`` (bounce) and ``insert`` (direct);
+  - ``return_home(q0, q_home, obstacles, data)``: Pb to the home posture;
+  - ``final_posture(q0, palm_target, obstacles, hand)``: Pa alone (a ``SubproblemResult``).
+
+- :class:`MovementPlan`: ``success``, ``message``, ``phases`` (each a :class:`Phase`:
+  ``joints`` it drives (arm + hand model joints), ``theta0``, ``thetaf``, ``thetab`` or
+  None, ``T``, ``sample(t)`` -> model joint q, qd, qdd with the finger coupling applied,
+  ``with_duration(T)``), ``grip_angle`` and ``closure`` for grasps, ``stats`` (one
+  :class:`SubproblemStats` per NLP: N, N_T, M_eq, M_ineq, n_eq, n_ineq, obj, cpu_s,
+  iterations, status) and ``verification`` (:class:`Verification`: min clearance and where).
+- :mod:`planners.obstacles`: :class:`Obstacle` (box, cylinder, sphere, ellipsoid, plane),
+  ``from_geom``, ``from_body`` (merge a body's geoms into one box), ``from_names``; poses
+  are read from an ``MjData`` and passed to the NLPs as parameters.
+- :mod:`planners.targets`: :class:`Grasp`, :class:`PalmTarget`, :class:`HeldObject`
+  (``from_data``, spheres from ``disc_spheres``), :class:`Placement` (``from_site``).
+- :class:`FingerClosure` (the closure angle by Newton-Raphson), :class:`PlannerSettings`,
+  :class:`SolverSettings` (``mode="fast"`` exact Hessian, or ``"paper"`` L-BFGS).
+- Errors: :class:`PlannerError`, :class:`UnknownNameError`, :class:`InvalidInputError`.
+  Unreachable targets and non-converged solves are not errors: ``success=False``.
+
+Example::
+
+    arm = ArmDescription.from_prefix(model, "right_")
+    planner = ArmPlanner(model, arm)
+    q0 = planner.variables_from_qpos(data.qpos)
+    obstacles = from_names(model, data, ["table_top", "base_plate", "torso"])
+    grasp = Grasp(centre=wheel_pos + [0, 0, 0.045], approach=[0, 0, -1], radius=0.02)
+    plan = planner.reach_to_grasp(q0, grasp, wheel_obstacle, obstacles, data, "wheel1")
+    if plan.success:
+        for phase in plan.phases:
+            s = phase.with_duration(2.0).sample(np.arange(0, 2.0, 0.002))  # s.q: (m, 15)
 """
 
+from planners.closure import FingerClosure, GraspClosure
+from planners.description import ArmDescription, FingerDescription, HandCoupling
 from planners.errors import InvalidInputError, PlannerError, UnknownNameError
+from planners.nlp import SubproblemResult, SubproblemStats
+from planners.obstacles import Obstacle, from_body, from_geom, from_names
+from planners.plan import MovementPlan, Phase, Verification
+from planners.planner import ArmPlanner
+from planners.settings import BodyModelSettings, PlannerSettings, SolverSettings
+from planners.targets import Grasp, HeldObject, PalmTarget, Placement, disc_spheres
 
-__all__ = ["InvalidInputError", "PlannerError", "UnknownNameError"]
+__all__ = [
+    "ArmDescription", "ArmPlanner", "BodyModelSettings", "FingerClosure", "FingerDescription",
+    "Grasp", "GraspClosure", "HandCoupling", "HeldObject", "InvalidInputError", "MovementPlan",
+    "Obstacle", "PalmTarget", "Phase", "Placement", "PlannerError", "PlannerSettings",
+    "SolverSettings", "SubproblemResult", "SubproblemStats", "UnknownNameError", "Verification",
+    "disc_spheres", "from_body", "from_geom", "from_names",
+]
