@@ -33,8 +33,7 @@ from aros_sim.scenario import Settings
 
 if TYPE_CHECKING:
     from aros_sim.envs.reach_grasp import ReachGraspEnv
-    from planners.obstacles import Obstacle
-    from planners.planner import ArmPlanner
+    from planners import ArmPlanner, MovementPlan, Obstacle
 
 log = logging.getLogger(__name__)
 
@@ -42,6 +41,8 @@ SIDE = "right"
 #: The env's hand action order, as model joints.
 HAND_JOINTS = tuple(f"{SIDE}_{j}" for j in ("f1_spread", "f1_prox", "f2_prox", "f3_prox"))
 UP = np.array([0.0, 0.0, 1.0])
+#: Height of the lift's approach pose above the object's resting pose [m].
+LIFT_APPROACH_CLEARANCE = 0.02
 
 
 @dataclass
@@ -76,9 +77,7 @@ class ExpertDemo:
 def planner_for(env: ReachGraspEnv, settings: Settings) -> ArmPlanner:
     """The env's right-arm planner for these settings, built once and kept on the env (its
     NLP structures are cached inside it, so only the first plan pays for building them)."""
-    from planners.description import ArmDescription
-    from planners.planner import ArmPlanner
-    from planners.settings import PlannerSettings, SolverSettings
+    from planners import ArmDescription, ArmPlanner, PlannerSettings, SolverSettings
 
     cache = env.__dict__.setdefault("_expert_planners", {})
     if settings not in cache:
@@ -95,7 +94,7 @@ def planner_for(env: ReachGraspEnv, settings: Settings) -> ArmPlanner:
 def episode_obstacles(env: ReachGraspEnv) -> list[Obstacle]:
     """The env's obstacles for the planner: every colliding geom that is neither the working
     arm, the target nor the welded other arm, at its pose now."""
-    from planners.obstacles import from_geom
+    from planners import from_geom
 
     m, d = env.model, env.data
     mujoco.mj_kinematics(m, d)
@@ -119,9 +118,9 @@ class PlannerExpert:
         env: the (unwrapped) environment, just reset.
         settings: movement duration, tb, N_T, solver mode and squeeze (the scenario settings).
         grip: ``precision`` or ``full``.
-        lift_m: height of the lift above the object's resting pose [m]; default: the
-            planner's approach distance + 2 cm, so that the transport's approach pose is just
-            above the table and the insertion movement is the lift.
+        lift_m: height of the lift above the object's resting pose [m]. The transport's
+            approach pose is put 2 cm above the resting pose (its approach distance is
+            ``lift_m - 0.02``), so that its direct insertion movement is the lift.
         hold_s: hold at the end, beyond the environment's success hold time [s].
         close_s: finger closing time [s].
         accept_unverified: use plans whose subproblems converged but that the planner's
@@ -133,7 +132,7 @@ class PlannerExpert:
         env: ReachGraspEnv,
         settings: Settings | None = None,
         grip: str = "precision",
-        lift_m: float | None = None,
+        lift_m: float = 0.10,
         hold_s: float = 0.3,
         close_s: float = 0.5,
         accept_unverified: bool = False,
@@ -148,7 +147,7 @@ class PlannerExpert:
 
     def plan(self) -> ExpertDemo:
         from aros_sim.planning import grasp_frames, palm_axes
-        from planners.targets import Grasp, HeldObject, Placement
+        from planners import Grasp, HeldObject, Placement
 
         env = self.env
         m, dt = env.model, env.dt
@@ -194,13 +193,16 @@ class PlannerExpert:
         scratch.qpos[env.arm.qpos] = closed[:7]
         mujoco.mj_kinematics(m, scratch)
         spread, finger = float(closed[7]), float(np.mean(closed[8:]))
+        spheres = np.array([[0.0, 0.0, 0.0, _bounding_radius(env)]])  # in the object frame
         held = HeldObject.from_data(
-            m, scratch, m.body(obj).name, f"{SIDE}_palm", _bounding_radius(env), finger, spread
+            m, scratch, m.body(obj).name, f"{SIDE}_palm", spheres, finger, spread
         )
-        lift_m = planner.settings.approach_distance + 0.02 if self.lift_m is None else self.lift_m
-        placement = Placement(pos + lift_m * UP, rot, UP, symmetric=kind != "box")
+        placement = Placement(pos + self.lift_m * UP, rot, UP, symmetric=kind != "box")
         q_grasp = np.concatenate([closed[:7], [spread, finger]])
-        lift = planner.transport(q_grasp, placement, held, obstacles, scratch)
+        approach = self.lift_m - LIFT_APPROACH_CLEARANCE
+        lift = planner.transport(
+            q_grasp, placement, held, obstacles, scratch, approach_distance=approach
+        )
         stats += [_stat(s) for s in lift.stats]
         cpu += float(sum(s.cpu_s for s in lift.stats))
         ok, lift_verified, lift_message = self._judge(lift)
@@ -237,7 +239,7 @@ class PlannerExpert:
             target = np.clip(target + a * step, lower, upper)
         return actions.astype(np.float32), saturated
 
-    def _judge(self, plan) -> tuple[bool, bool, str]:  # noqa: ANN001 - a MovementPlan
+    def _judge(self, plan: MovementPlan) -> tuple[bool, bool, str]:
         """(usable, verified, message) of a plan."""
         converged = bool(plan.stats) and all(s.success for s in plan.stats) and plan.phases
         verified = bool(plan.success)
@@ -309,7 +311,7 @@ def _bounding_radius(env: ReachGraspEnv) -> float:
 def _target_obstacle(env: ReachGraspEnv) -> Obstacle:
     """The target as one primitive (its single geom, or a cylinder bounding a ring)."""
     from aros_sim.planning import object_obstacle
-    from planners.obstacles import from_geom
+    from planners import from_geom
 
     m, d = env.model, env.data
     geoms = np.flatnonzero(env._geom_target)
