@@ -11,6 +11,20 @@ so ``gymnasium.make("ARoS/ReachGrasp-v0")`` needs ``import aros_sim`` (or
 ``import aros_sim.envs``) first, or the module-qualified id
 ``gymnasium.make("aros_sim.envs:ARoS/ReachGrasp-v0")``, which imports this package itself.
 Environment modules are imported only when an environment is made.
+
+Usage::
+
+    import gymnasium
+    import aros_sim.envs  # registers the ids
+
+    env = gymnasium.make("ARoS/ReachGrasp-v0", render_mode="rgb_array")
+    obs, info = env.reset(seed=0)
+    demo = env.unwrapped.expert_demo()  # the planner's demonstration for this episode
+    for action in demo.actions:
+        obs, reward, terminated, truncated, info = env.step(action)
+
+Datasets of demonstrations: ``scripts/make_demos.py``; steps per second:
+``scripts/bench_env.py``.
 """
 
 from __future__ import annotations

@@ -130,6 +130,18 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     position in ``object_region`` and yaw in ``object_yaw_range``; obstacles (``n_obstacles``)
     at random positions in ``obstacle_region`` at least ``obstacle_clearance`` from the object.
     ``options`` may fix ``object_xy`` [m] and ``object_yaw`` [rad].
+
+    ## Expert
+
+    :meth:`expert_demo` / :meth:`expert_actions` plan the project planner's human-like
+    reach-to-grasp, closing and lift for the current episode and return it as actions
+    (:mod:`aros_sim.envs.expert`).
+
+    ## Control and speed
+
+    ``frame_skip`` physics steps of 2 ms per action (10: 50 Hz; 25: 20 Hz). ``controller``:
+    ``"native"`` (default, the PD inside MuJoCo) or ``"python"`` (ArmController); see the
+    module docstring.
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 50}
