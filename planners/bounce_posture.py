@@ -10,7 +10,8 @@
 
 The end samples are not constrained: theta(0) = theta0 and theta(T) = thetaf do not depend
 on thetab (the final posture was checked by Pa). ``thetab = theta0`` is the direct movement,
-so ``Obj ~ 0`` when the direct movement is already collision-free.
+so ``Obj ~ 0`` when the direct movement is already collision-free. In fast mode that case
+is detected before IPOPT runs: thetab = theta0 with Obj = 0 is then the global optimum.
 
 nj = 9: ``thetab = [arm, spread, finger]`` (spread fixed at 0 by its bounds) for reaching;
 nj = 7: the arm only, the hand locked on a held object (hand variables are parameters).
@@ -26,6 +27,9 @@ from planners.nlp import NlpStructure, Parameters, SubproblemResult
 from planners.obstacles import N_PARAMS, Obstacle, implicit, softmin
 from planners.settings import PlannerSettings
 from planners.trajectory import evaluate_casadi
+
+#: Largest constraint violation of the direct movement for which Pb is warm-started there.
+NEARLY_DIRECT = 5e-3
 
 
 class BouncePostureProblem:
@@ -141,4 +145,10 @@ class BouncePostureProblem:
         if nj > self.arm.n_arm:  # the paper's theta8 = 0: spread fixed during the movement
             blo[self.arm.n_arm] = bhi[self.arm.n_arm] = 0.0
         start = np.clip(theta0 if x0 is None else x0, blo, bhi)
-        return self.nlp.solve(start, p, blo, bhi, lbg, ubg)
+        warm = None
+        if s.solver.mode == "fast" and x0 is None:
+            direct, viol = self.nlp.check_point(start, p, blo, bhi, lbg, ubg)
+            if direct is not None:
+                return direct
+            warm = viol < NEARLY_DIRECT  # the direct movement almost clears: stay near it
+        return self.nlp.solve(start, p, blo, bhi, lbg, ubg, warm=warm)

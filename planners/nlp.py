@@ -83,18 +83,24 @@ def combine_tries(tries: list[SubproblemResult]) -> SubproblemResult:
     return replace(best, stats=stats)
 
 
-def ipopt_options(solver: SolverSettings, tol: float) -> dict:
-    """IPOPT options for ``solver.mode`` (see :class:`~planners.settings.SolverSettings`)."""
+def ipopt_options(solver: SolverSettings, tol: float, warm: bool = False) -> dict:
+    """IPOPT options for ``solver.mode`` (see :class:`~planners.settings.SolverSettings`).
+
+    Fast mode: exact Hessian, adaptive barrier; ``warm`` (bounce problems, which start at
+    the direct movement, often already optimal) also keeps the start point where it is
+    (``warm_start_init_point``, small bound pushes, small initial barrier)."""
     quiet = {"ipopt.print_level": 5 if solver.verbose else 0, "print_time": 0, "ipopt.sb": "yes"}
     if solver.mode == "paper":
         return {**quiet, "ipopt.hessian_approximation": "limited-memory",
                 "ipopt.max_iter": 3000}
-    return {**quiet, "ipopt.tol": tol, "ipopt.max_iter": solver.max_iter,
-            "ipopt.mu_strategy": "adaptive", "ipopt.mu_oracle": "quality-function",
+    fast = {**quiet, "ipopt.tol": tol, "ipopt.max_iter": solver.max_iter,
             "ipopt.acceptable_tol": max(tol, 1e-6), "ipopt.acceptable_iter": 5,
-            "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
-            "ipopt.warm_start_mult_bound_push": 1e-6,
-            "ipopt.fixed_variable_treatment": "make_constraint"}
+            "ipopt.mu_strategy": "adaptive"}
+    if warm:
+        fast.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+                     "ipopt.warm_start_slack_bound_push": 1e-6,
+                     "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4})
+    return {**fast, **dict(solver.extra)}
 
 
 class NlpStructure:
@@ -108,15 +114,18 @@ class NlpStructure:
         n_t: Trajectory samples (statistics only).
         solver: Solver settings.
         tol: IPOPT ``tol`` in fast mode.
+        warm: Warm-start options in fast mode by default (see :func:`ipopt_options`).
     """
 
     def __init__(self, name: str, x: ca.SX, p: ca.SX, f: ca.SX, g: ca.SX, eq_rows: list[int],
-                 n_t: int, solver: SolverSettings, tol: float) -> None:
+                 n_t: int, solver: SolverSettings, tol: float, warm: bool = False) -> None:
         self.name = name
         self.settings = solver
         t0 = time.perf_counter()
-        self.solver = ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f, "g": g},
-                                ipopt_options(solver, tol))
+        self._nlp = {"x": x, "p": p, "f": f, "g": g}
+        self._tol = tol
+        self._solvers: dict[bool, ca.Function] = {}
+        self.solver = self._solver(warm)
         self.g_fun = ca.Function(f"{name}_g", [x, p], [g, f])
         jac = ca.jacobian(g, x).sparsity()
         rows = np.array(jac.get_triplet()[0], dtype=int)
@@ -132,18 +141,43 @@ class NlpStructure:
         LOG.debug("built %s: N=%d M_eq=%d M_ineq=%d in %.3f s", name, self.n, self.m_eq,
                   self.m_ineq, time.perf_counter() - t0)
 
+    def _solver(self, warm: bool) -> ca.Function:
+        """The IPOPT instance for cold or warm-start options, built on first use."""
+        if warm not in self._solvers:
+            self._solvers[warm] = ca.nlpsol(self.name, "ipopt", self._nlp,
+                                            ipopt_options(self.settings, self._tol, warm))
+        return self._solvers[warm]
+
+    def check_point(self, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+                    lbg: np.ndarray, ubg: np.ndarray) -> tuple[SubproblemResult | None, float]:
+        """``(result, violation)`` at ``x``: a result if ``x`` is feasible and its objective
+        is 0 (then it is a global minimum of a sum of squares), else None. Costs one
+        evaluation of ``g``."""
+        c0, w0 = time.process_time(), time.perf_counter()
+        g, f = (np.array(v).ravel() for v in self.g_fun(x, p))
+        viol = float(np.max(np.concatenate([[0.0], lbg - g, g - ubg, lbx - x, x - ubx])))
+        if viol > 0 or f[0] > 1e-14:
+            return None, viol
+        stats = SubproblemStats(self.name, self.n, self.n_t, self.m_eq, self.m_ineq,
+                                self.nnz_eq, self.nnz_ineq, float(f[0]),
+                                time.process_time() - c0, time.perf_counter() - w0, 0,
+                                "Feasible_Start_Optimal", True, viol)
+        return SubproblemResult(x.copy(), np.zeros(len(g)), np.zeros(len(x)), stats), viol
+
     def solve(self, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
               lbg: np.ndarray, ubg: np.ndarray, lam_g0: np.ndarray | None = None,
-              lam_x0: np.ndarray | None = None) -> SubproblemResult:
-        """Solve from ``x0``; multipliers warm-start only in fast mode."""
+              lam_x0: np.ndarray | None = None, warm: bool | None = None) -> SubproblemResult:
+        """Solve from ``x0``; multipliers warm-start only in fast mode. ``warm`` picks the
+        warm-start options (fast mode) for this solve."""
         args = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
         if self.warm and lam_g0 is not None:
             args["lam_g0"] = lam_g0
             args["lam_x0"] = lam_x0
         c0, w0 = time.process_time(), time.perf_counter()
-        sol = self.solver(**args)
+        solver = self.solver if warm is None or not self.warm else self._solver(warm)
+        sol = solver(**args)
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-        st = self.solver.stats()
+        st = solver.stats()
         x = np.array(sol["x"]).ravel()
         g, f = (np.array(v).ravel() for v in self.g_fun(x, p))
         viol = float(np.max(np.concatenate([[0.0], lbg - g, g - ubg, lbx - x, x - ubx])))

@@ -28,6 +28,7 @@ class SolverSettings:
         tol_bounce: IPOPT ``tol`` for bounce-posture problems (fast mode; HUMP uses 1e-3).
         max_iter: Iteration limit.
         verbose: Let IPOPT print (``print_level 5``) instead of staying quiet.
+        extra: Further IPOPT options for fast mode, as ``(name, value)`` pairs.
     """
 
     mode: SolverMode = "fast"
@@ -35,6 +36,7 @@ class SolverSettings:
     tol_bounce: float = 1e-3
     max_iter: int = 300
     verbose: bool = False
+    extra: tuple[tuple[str, object], ...] = ()
 
     def __post_init__(self) -> None:
         if self.mode not in SOLVER_MODES:
