@@ -125,7 +125,7 @@ class ArmPlanner:
         plan = None
         for n_t in (self.settings.n_t, 2 * self.settings.n_t):
             rb, phases = build(n_t)
-            retry = self._finish(kind, earlier + [rb], phases, data, **verify_kw)
+            retry = self._finish(kind, earlier + [rb], phases, data, n_t=n_t, **verify_kw)
             if plan is not None and not rb.success:
                 break  # keep the first answer: its NLP converged, its check explains why not
             plan = retry
@@ -136,7 +136,8 @@ class ArmPlanner:
         return plan
 
     def _finish(self, kind: str, results: list[SubproblemResult], phases: list[Phase],
-                data: mujoco.MjData | None, message: str = "", **kw) -> MovementPlan:
+                data: mujoco.MjData | None, message: str = "", n_t: int | None = None,
+                **kw) -> MovementPlan:
         stats = tuple(r.stats for r in results)
         ok = all(r.success for r in results) and not message
         if not ok and not message:
@@ -147,7 +148,7 @@ class ArmPlanner:
         window = kw.pop("contact_window", 0.1)
         verification = None
         if ok and self.verify and data is not None and phases:
-            verification = self.verifier.verify(data, phases, self.settings.n_t,
+            verification = self.verifier.verify(data, phases, n_t or self.settings.n_t,
                                                 target_body=target_body, held_body=held_body,
                                                 contact_window=window)
             if not verification.collision_free:

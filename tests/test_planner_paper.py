@@ -70,7 +70,8 @@ def test_statistics_are_reported(scenario):
     pa, pb = plans["P2"].stats
     assert (pa.N, pa.M_eq, pb.N, pb.M_eq) == (7, 3, 9, 0)
     assert pa.n_eq > 0 and pa.n_ineq > 0 and pb.n_ineq > pb.M_ineq
-    assert pb.N_T == 10 and pa.cpu_s > 0 and pa.iterations > 0
+    assert pb.N_T in (10, 20)  # 20 when the dense check asked for a denser Pb
+    assert pa.cpu_s > 0 and pa.iterations > 0
     assert plans["P3"].stats[-1].N == 7  # transport: arm only, hand locked
 
 
