@@ -20,7 +20,9 @@ Public API
   - ``transport(q0, placement, held, obstacles, data, approach_distance=None)``:
     Pa1 + Pa2 + Pb, phases ``approach`` (bounce) and ``insert`` (direct);
   - ``return_home(q0, q_home, obstacles, data)``: Pb to the home posture;
-  - ``final_posture(q0, palm_target, obstacles, hand)``: Pa alone (a ``SubproblemResult``).
+  - ``final_posture(q0, palm_target, obstacles, hand)``: Pa alone (a ``SubproblemResult``);
+  - ``phase(name, theta0, thetaf, thetab=None, T=None)``: an Eq. (1) phase (e.g. a direct
+    retraction after an insertion).
 
 - :class:`MovementPlan`: ``success``, ``message``, ``phases`` (each a :class:`Phase`:
   ``joints`` it drives (arm + hand model joints), ``theta0``, ``thetaf``, ``thetab`` or

@@ -84,8 +84,12 @@ class ArmPlanner:
                 f"({', '.join(self.variables)})")
         return q
 
-    def _phase(self, name: str, theta0: np.ndarray, thetaf: np.ndarray,
-               thetab: np.ndarray | None, T: float | None) -> Phase:
+    def phase(self, name: str, theta0: np.ndarray, thetaf: np.ndarray,
+              thetab: np.ndarray | None = None, T: float | None = None) -> Phase:
+        """An Eq. (1) phase over the planner variables (``thetab = None``: direct; ``T``
+        [s] defaults to the settings'), e.g. a retraction after an insertion."""
+        theta0 = self._check_posture("theta0", theta0)
+        thetaf = self._check_posture("thetaf", thetaf)
         zeros = np.zeros_like(theta0)
         traj = Eq1Trajectory(theta0, thetaf, thetab, zeros, zeros, T or self.settings.T,
                              self.settings.tb)
@@ -197,7 +201,7 @@ class ArmPlanner:
         def build(n_t: int):  # noqa: ANN202
             res = self._bounce_problem(self.arm.n_vars, obstacles, None, 0, n_t).solve(
                 q0, qf, obstacles)
-            return res, [self._phase(name, q0, qf, res.x, T)]
+            return res, [self.phase(name, q0, qf, res.x, T)]
 
         return self._bounce(kind, build, data, [])
 
@@ -252,7 +256,7 @@ class ArmPlanner:
         def build(n_t: int):  # noqa: ANN202
             pb = self._bounce_problem(self.arm.n_vars, obstacles, target, 0, n_t)
             rb = pb.solve(q0, qf, obstacles, target)
-            return rb, [self._phase("reach", q0, qf, rb.x, T)]
+            return rb, [self.phase("reach", q0, qf, rb.x, T)]
 
         return self._bounce("reach_to_grasp", build, data, [res], closure=closure,
                             grip_angle=float(max(closure.angles)), palm_targets=(palm,),
@@ -307,8 +311,8 @@ class ArmPlanner:
             pb = self._bounce_problem(n, obstacles, None, nh, n_t)
             rb = pb.solve(q0[:n], r2.x, obstacles, hand=hand, held=spheres)
             thetab = np.concatenate([rb.x, hand])
-            return rb, [self._phase("approach", q0, qa, thetab, T),
-                        self._phase("insert", qa, qi, None, T_insert)]
+            return rb, [self.phase("approach", q0, qa, thetab, T),
+                        self.phase("insert", qa, qi, None, T_insert)]
 
         return self._bounce("transport", build, data, results,
                             held_body=self._body_id(held.body), contact_window=1.0,

@@ -40,7 +40,7 @@ def test_planted_obstacle_avoided_by_bounce_and_direct_collides():
     planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), PlannerSettings())
     obstacles = ob.from_names(model, data, ["planted_box", "torso_geom", "table_top",
                                             "base_plate_geom", "base_pedestal"])
-    direct = planner._phase("direct", Q0, QF, None, None)
+    direct = planner.phase("direct", Q0, QF, None, None)
     check = planner.verifier.verify(data, [direct], planner.settings.n_t)
     assert not check.collision_free and check.min_clearance < -0.01  # the direct path hits it
     assert check.where[3] == "planted_box"
