@@ -58,12 +58,14 @@ class SubproblemStats:
 
 @dataclass(frozen=True)
 class SubproblemResult:
-    """A solved (or not) subproblem: the point, multipliers for warm starts, statistics."""
+    """A solved (or not) subproblem: the point, multipliers for warm starts, statistics,
+    and the constraint values ``g`` at the point (for diagnosis)."""
 
     x: np.ndarray
     lam_g: np.ndarray
     lam_x: np.ndarray
     stats: SubproblemStats
+    g: np.ndarray | None = None
 
     @property
     def success(self) -> bool:
@@ -162,7 +164,7 @@ class NlpStructure:
                                 self.nnz_eq, self.nnz_ineq, float(f[0]),
                                 time.process_time() - c0, time.perf_counter() - w0, 0,
                                 "Feasible_Start_Optimal", True, viol)
-        return SubproblemResult(x.copy(), np.zeros(len(g)), np.zeros(len(x)), stats), viol
+        return SubproblemResult(x.copy(), np.zeros(len(g)), np.zeros(len(x)), stats, g), viol
 
     def solve(self, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
               lbg: np.ndarray, ubg: np.ndarray, lam_g0: np.ndarray | None = None,
@@ -189,7 +191,7 @@ class NlpStructure:
         if not ok:
             LOG.info("%s did not converge: %s (violation %.2e)", self.name, status, viol)
         return SubproblemResult(x, np.array(sol["lam_g"]).ravel(),
-                                np.array(sol["lam_x"]).ravel(), stats)
+                                np.array(sol["lam_x"]).ravel(), stats, g)
 
 
 class Parameters:
