@@ -68,12 +68,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wrapped", action="store_true", help="use gymnasium.make's wrappers")
     parser.add_argument("--core", type=int, default=0, help="CPU core to pin to (-1: no pin)")
     parser.add_argument("--policy", choices=("random", "zero"), default="random")
+    parser.add_argument("--controller", choices=("native", "python"), default="native")
     parser.add_argument("--demos", type=Path, help="replay this demonstration dataset instead")
     args = parser.parse_args(argv)
 
     if args.core >= 0 and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {args.core})
-    kwargs = {"frame_skip": args.frame_skip, "n_obstacles": args.obstacles}
+    kwargs = {
+        "frame_skip": args.frame_skip,
+        "n_obstacles": args.obstacles,
+        "controller": args.controller,
+    }
     if args.wrapped:
         env = gymnasium.make(REACH_GRASP_ID, **kwargs)
         dt = env.unwrapped.dt
@@ -93,7 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     cpu_best, cpu_median = max(cpu_rates), statistics.median(cpu_rates)
     sys.stdout.write(
         f"{REACH_GRASP_ID} frame_skip={args.frame_skip} ({1 / dt:.0f} Hz control), "
-        f"obstacles={args.obstacles}, wrapped={args.wrapped}, core={args.core}, "
+        f"controller={args.controller}, obstacles={args.obstacles}, wrapped={args.wrapped}, "
+        f"core={args.core}, "
         f"actions: {policy}, {args.repeats} x {steps} steps: wall clock best {best:,.0f} "
         f"median {median:,.0f} steps/s; per CPU second (time not taken by other processes) "
         f"best {cpu_best:,.0f} median {cpu_median:,.0f} steps/s "
