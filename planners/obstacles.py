@@ -104,18 +104,24 @@ def from_geom(model: mujoco.MjModel, data: mujoco.MjData, geom: int | str) -> Ob
     return Obstacle(name, kind, data.geom_xpos[g] + rot @ off, rot, half, (g,))
 
 
-def colliding_geoms(model: mujoco.MjModel, body: int, subtree: bool = False) -> list[int]:
-    """Geoms of ``body`` (and its subtree) that take part in collisions."""
-    bodies = {body}
-    if subtree:
-        for b in range(model.nbody):
-            a = b
-            while a != 0 and a not in bodies:
-                a = int(model.body_parentid[a])
-            if a in bodies:
-                bodies.add(b)
+def subtree_bodies(model: mujoco.MjModel, root: int) -> set[int]:
+    """``root`` and all its descendants."""
+    out = {root}
+    for b in range(root + 1, model.nbody):  # parents come before children
+        if int(model.body_parentid[b]) in out:
+            out.add(b)
+    return out
+
+
+def geoms_of(model: mujoco.MjModel, bodies: set[int]) -> list[int]:
+    """The geoms of ``bodies`` that take part in collisions (contype or conaffinity set)."""
     return [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in bodies
             and (model.geom_contype[g] or model.geom_conaffinity[g])]
+
+
+def colliding_geoms(model: mujoco.MjModel, body: int, subtree: bool = False) -> list[int]:
+    """Geoms of ``body`` (and its subtree) that take part in collisions."""
+    return geoms_of(model, subtree_bodies(model, body) if subtree else {body})
 
 
 def from_body(model: mujoco.MjModel, data: mujoco.MjData, body: int | str,
@@ -216,11 +222,6 @@ def obstacle_distance_bound(obstacle: Obstacle, point: np.ndarray) -> float:
     if obstacle.kind == "plane":
         return float(max(y[2], 0.0))
     return float(np.linalg.norm(np.maximum(np.abs(y) - obstacle.half_sizes, 0.0)))
-
-
-def stack_params(obstacles: Sequence[Obstacle]) -> np.ndarray:
-    """Concatenated parameters of a list of obstacles."""
-    return np.concatenate([o.params() for o in obstacles]) if obstacles else np.zeros(0)
 
 
 def softmin(values: Any, sharpness: float) -> Any:

@@ -13,25 +13,14 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from planners.obstacles import geoms_of, subtree_bodies
 from planners.plan import Phase, Verification
 
 RANGE = 0.05  # distances beyond this are reported as this [m]
 
 
-def _subtree(model: mujoco.MjModel, roots: Sequence[int]) -> set[int]:
-    out = set(roots)
-    for b in range(model.nbody):
-        a = b
-        while a != 0 and a not in out:
-            a = int(model.body_parentid[a])
-        if a in out:
-            out.add(b)
-    return out
-
-
 def _colliding(model: mujoco.MjModel, bodies: set[int]) -> np.ndarray:
-    return np.array([g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in bodies
-                     and (model.geom_contype[g] or model.geom_conaffinity[g])], dtype=int)
+    return np.array(geoms_of(model, bodies), dtype=int)
 
 
 class PlanVerifier:
@@ -47,7 +36,7 @@ class PlanVerifier:
         self.model = model
         self.palm_body = palm_body
         self.data = mujoco.MjData(model)
-        self.arm_bodies = _subtree(model, [arm_root_body])
+        self.arm_bodies = subtree_bodies(model, arm_root_body)
         self.robot = _colliding(model, self.arm_bodies)
         excl = {int(s) for s in model.exclude_signature}
         self._excluded = excl
