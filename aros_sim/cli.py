@@ -254,6 +254,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return EXIT_INVALID
     try:
+        # Before anything imports mujoco: pick (or check the user's) off-screen GL backend.
+        from aros_sim.render import ensure_gl_backend
+
+        renders = args.command in ("demo", "run") and not args.no_render
+        ensure_gl_backend(required=renders)
         return args.func(args)
     except ArosError as exc:
         print(f"aros: error: {exc}", file=sys.stderr)

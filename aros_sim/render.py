@@ -81,6 +81,7 @@ def probe_gl_backend(backend: str, timeout_s: float = 60.0) -> tuple[bool, str]:
         ``(False, the last line of the subprocess's error)``. Cached per process.
     """
     env = dict(os.environ, MUJOCO_GL=backend)
+    env.pop("PYOPENGL_PLATFORM", None)  # let the probed backend choose its own platform
     try:
         proc = subprocess.run(
             [sys.executable, "-c", _PROBE_SCRIPT],

@@ -30,9 +30,9 @@
     <light name="sun" pos="-0.5 1.5 3.5" dir="0.1 -0.4 -1" directional="true" castshadow="true" diffuse="0.6 0.6 0.6"/>
     <light name="fill" pos="-2 -1 3" dir="0.6 0.3 -1" castshadow="false" diffuse="0.3 0.3 0.3"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="floor"/>
-    <camera name="front" pos="-1.45 1.95 1.9" xyaxes="-0.8818 -0.4716 0 0.1664 -0.3113 0.9356" fovy="45"/>
     <camera name="front_left" pos="-1.75 -1.55 1.95" xyaxes="0.7482 -0.6634 0 0.2641 0.2979 0.9173" fovy="45"/>
     <camera name="side" pos="-0.55 2.2 1.45" xyaxes="-0.9997 -0.0227 0 0.0036 -0.157 0.9876" fovy="45"/>
+    <camera name="front" pos="-1.45 1.95 1.9" xyaxes="-0.9412 -0.3379 0 0.1282 -0.3572 0.9252" fovy="50"/>
     <camera name="top" pos="-0.6 0 3.1" xyaxes="0 -1 0 1 0 0" fovy="45"/>
     <!-- Table: top surface at z = 0.900. -->
     <body name="table" pos="-0.700 -0.025 0.850">

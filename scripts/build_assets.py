@@ -463,12 +463,15 @@ def scene_xml() -> str:
     L.append('    <light name="fill" pos="-2 -1 3" dir="0.6 0.3 -1" castshadow="false" diffuse="0.3 0.3 0.3"/>')
     L.append('    <geom name="floor" type="plane" size="0 0 0.05" material="floor"/>')
     cams = {  # name: (eye, target)
-        "front": ((-1.45, 1.95, 1.9), (-0.45, 0.08, 1.1)),
         "front_left": ((-1.75, -1.55, 1.95), (-0.42, -0.05, 1.08)),
         "side": ((-0.55, 2.2, 1.45), (-0.5, 0.0, 1.1)),
     }
     for cam, (eye, target) in cams.items():
         L.append(f'    <camera name="{cam}" pos="{f(eye)}" xyaxes="{lookat_xyaxes(eye, target)}" fovy="45"/>')
+    # Front three-quarter view like the paper's snapshots; frames robot, table and partner at
+    # both 4:3 and 16:9.
+    L.append('    <camera name="front" pos="-1.45 1.95 1.9" '
+             'xyaxes="-0.9412 -0.3379 0 0.1282 -0.3572 0.9252" fovy="50"/>')
     L.append('    <camera name="top" pos="-0.6 0 3.1" xyaxes="0 -1 0 1 0 0" fovy="45"/>')
     L.append("    <!-- Table: top surface at z = 0.900. -->")
     L.append('    <body name="table" pos="-0.700 -0.025 0.850">')
