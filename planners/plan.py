@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -106,6 +106,7 @@ class MovementPlan:
             of the per-finger angles), for grasps.
         verification: The MuJoCo check, if run.
         message: Why it failed, when it did.
+        extras: Free-form annotations a caller may attach (the planner leaves it empty).
         palm_targets: The targets of the final-posture problems solved (Pa, or Pa1, Pa2).
     """
 
@@ -117,6 +118,7 @@ class MovementPlan:
     grip_angle: float | None = None
     verification: Verification | None = None
     message: str = ""
+    extras: dict = field(default_factory=dict)
     palm_targets: tuple[PalmTarget, ...] = ()
 
     @property

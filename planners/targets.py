@@ -114,14 +114,22 @@ class HeldObject:
 
     @classmethod
     def from_data(cls, model: mujoco.MjModel, data: mujoco.MjData, body: str, palm_site: str,
-                  spheres: np.ndarray, finger: float, spread: float = 0.0) -> HeldObject:
+                  spheres: np.ndarray | float, finger: float, spread: float = 0.0
+                  ) -> HeldObject:
         """The held object as it is now in ``data`` (kinematics must be current);
-        ``spheres`` in its frame, rows ``(x, y, z, r)`` (see :func:`disc_spheres`)."""
+        ``spheres`` in its frame, rows ``(x, y, z, r)`` (see :func:`disc_spheres`), or one
+        radius [m] for a single sphere at its origin."""
         b = name_to_id(model, mujoco.mjtObj.mjOBJ_BODY, "body", body)
         s = name_to_id(model, mujoco.mjtObj.mjOBJ_SITE, "site", palm_site)
         rp = data.site_xmat[s].reshape(3, 3)
+        sp = np.asarray(spheres, dtype=float)
+        if sp.ndim == 0:
+            sp = np.array([[0.0, 0.0, 0.0, float(sp)]])
+        if sp.ndim != 2 or sp.shape[1] != 4 or not np.all(np.isfinite(sp)):
+            raise InvalidInputError(f"held-object spheres must be rows (x, y, z, r); got "
+                                    f"shape {sp.shape}")
         return cls(body, rp.T @ (data.xpos[b] - data.site_xpos[s]),
-                   rp.T @ data.xmat[b].reshape(3, 3), np.atleast_2d(spheres), finger, spread)
+                   rp.T @ data.xmat[b].reshape(3, 3), sp, finger, spread)
 
 
 def disc_spheres(radius: float, thickness: float, count: int = 8) -> np.ndarray:
