@@ -161,13 +161,19 @@ def main() -> int:
                for m, v in (("fast", fast), ("paper", paper))}
         ratio = med["paper"] / med["fast"] if fast and paper else float("nan")
         it = f"{fast[0][0].iterations if fast else '-'}/{paper[0][0].iterations if paper else '-'}"
-        print(f"{key:8s} " + " ".join(f"{getattr(s, f):6d}" for f in fields)
+        cols = []
+        for f in fields:  # "fast/paper" where the two settings solved different sizes
+            vals = {getattr(x[0], f) for x in fast[:1] + paper[:1]}
+            cols.append(f"{getattr(s, f):6d}" if len(vals) == 1 else
+                        f"{getattr(fast[0][0], f)}/{getattr(paper[0][0], f)}".rjust(6))
+        print(f"{key:8s} " + " ".join(cols)
               + f" {_fmt(fast[0][0].obj) if fast else '-':>10s}"
               + f" {_fmt(paper[0][0].obj) if paper else '-':>10s}"
               + f" {med['fast']:9.1f} {med['paper']:9.1f} {ratio:6.2f} {it:>8s}"
               + f"  {fast[0][0].status if fast else '-'} / {paper[0][0].status if paper else '-'}")
     print("CPU ms: median over repeats of the subproblem's process time (all IK-seed retries "
-          "included); plans verified with mj_geomDistance.")
+          "included); plans verified with mj_geomDistance; a/b = fast/paper where the dense "
+          "check made one setting re-solve Pb with N_T = 20.")
     return 0
 
 
