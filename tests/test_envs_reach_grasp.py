@@ -351,3 +351,15 @@ def test_the_planner_expert_demonstration_succeeds_in_physics() -> None:
     with pytest.raises(EnvError, match="no demonstration"):
         env.unwrapped.expert_actions()
     env.close()
+
+
+def test_reset_noise_perturbs_the_start_posture_reproducibly() -> None:
+    env = ReachGraspEnv(reset_noise_scale=0.05)
+    a, _ = env.reset(seed=3)
+    b, _ = env.reset(seed=4)
+    c, _ = env.reset(seed=3)
+    np.testing.assert_array_equal(a, c)
+    assert 0.0 < np.abs(a[:7] - env._home_arm).max() <= 0.05 + 1e-6
+    assert not np.array_equal(a[:7], b[:7])
+    np.testing.assert_allclose(a[22:29], a[0:7], atol=1e-6)  # targets start at the posture
+    env.close()
