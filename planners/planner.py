@@ -107,8 +107,8 @@ class ArmPlanner:
         pairs = self._pairs(obstacles, held)
         key = (kinds, pairs, target.kind if target else None, held, name)
         if key not in self._final_cache:
-            self._final_cache[key] = FinalPostureProblem(self.model, self.arm, kinds, pairs,
-                                                   key[2], held, self.settings, name)
+            self._final_cache[key] = FinalPostureProblem(
+                self.model, self.arm, kinds, pairs, key[2], held, self.settings, name)
         return self._final_cache[key]
 
     def _bounce_problem(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
@@ -117,8 +117,8 @@ class ArmPlanner:
         pairs = self._pairs(obstacles, held)
         key = (nj, kinds, pairs, target.kind if target else None, held, n_t)
         if key not in self._bounce_cache:
-            self._bounce_cache[key] = BouncePostureProblem(self.arm, nj, kinds, pairs, key[3], held,
-                                                     self.settings, n_t)
+            self._bounce_cache[key] = BouncePostureProblem(
+                self.arm, nj, kinds, pairs, key[3], held, self.settings, n_t)
         return self._bounce_cache[key]
 
     def _bounce(self, kind: str, build, data: mujoco.MjData | None, earlier: list,
