@@ -176,6 +176,43 @@ def _sweep(args: argparse.Namespace) -> int:
     return EXIT_OK if ok else EXIT_FAILED
 
 
+def _bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from aros_sim.bench import run_bench
+
+    def progress(step: str) -> None:
+        print(f"... {step}", file=sys.stderr, flush=True)
+
+    doc = run_bench(repeats=args.repeats, with_sequence=not args.quick,
+                    render=not args.no_render, progress=progress)
+    rows = [f"{'problem':8s} {'ours ms':>9s} {'p90':>8s} {'paper ms':>9s} {'p90':>8s} "
+            f"{'ratio':>6s}  status ours / paper"]
+    for key, e in doc["planner"].items():
+        o, p = e.get("ours_stats", {}), e.get("paper_stats", {})
+        rows.append(f"{key:8s} {e.get('ours_ms', float('nan')):9.1f} "
+                    f"{e.get('ours_p90_ms', float('nan')):8.1f} "
+                    f"{e.get('paper_ms', float('nan')):9.1f} "
+                    f"{e.get('paper_p90_ms', float('nan')):8.1f} "
+                    f"{e.get('ratio', float('nan')):6.2f}  {o.get('status', '-')} / "
+                    f"{p.get('status', '-')}")
+    print("\n".join(rows))
+    if doc["sequence_s"] is not None:
+        seq = doc["sequence"]
+        print(f"sequence: {doc['sequence_s']:.1f} s wall (plan {seq['plan_cpu_s']:.2f} s CPU), "
+              f"{seq['movements_ok']}/{seq['movements']} movements ok")
+    print(f"realtime factor: {doc['realtime_factor']:.1f}x (physics with PD control "
+          f"{doc['physics_realtime_factor']:.1f}x)")
+    if doc["render_fps"]:
+        print("render fps 640x480: " + ", ".join(f"{k} {v:.1f}"
+                                                 for k, v in doc["render_fps"].items()))
+    print(f"ReachGrasp env steps/s: {doc['env_steps_per_s']:.0f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(doc, indent=2, default=float))
+        print(f"wrote {args.json}")
+    return EXIT_OK
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -240,6 +277,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run on Ray (a local instance, or the cluster at ADDRESS)")
     p.add_argument("--out", metavar="DIR", help="output folder (default ./out/sweep/)")
     p.set_defaults(func=_sweep)
+    p = sub.add_parser("bench", help="planner (ours vs paper), sequence, physics, rendering and "
+                                     "environment speed, side by side")
+    p.add_argument("--json", metavar="FILE", help="also write the numbers as JSON")
+    p.add_argument("--repeats", type=_positive_int, default=3, help="planner solves per "
+                   "setting (default 3)")
+    p.add_argument("--quick", action="store_true", help="skip the whole-sequence run")
+    p.add_argument("--no-render", action="store_true", help="skip the rendering benchmark")
+    p.set_defaults(func=_bench)
     return parser
 
 
@@ -257,7 +302,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Before anything imports mujoco: pick (or check the user's) off-screen GL backend.
         from aros_sim.render import ensure_gl_backend
 
-        renders = args.command in ("demo", "run") and not args.no_render
+        renders = args.command in ("demo", "run", "bench") and not args.no_render
         ensure_gl_backend(required=renders)
         return args.func(args)
     except ArosError as exc:

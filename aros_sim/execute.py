@@ -44,6 +44,7 @@ GRIP_SETTLE_S = 0.15  # after closing, before the grip is measured [s]
 RELEASE_S = 0.4  # finger opening time at a slot [s]
 HANDOVER_S = 0.4  # the human lets go, then the wheel's weight goes to the hand [s]
 PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
+RETRACT_S = 1.0  # backing off from a placed object [s]
 GRASP_MIN_CONTACTS = 3
 MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
 MAX_PLACE_M, MAX_PLACE_RAD = 0.01, math.radians(10.0)
@@ -296,6 +297,8 @@ class Executor:
             exclude.add(self.released[side])
         obstacles = self.planner.obstacles(self.data, side, exclude)
         data = self.data
+        if mv.type in ("request", "return_home"):
+            data = self.planner.without(self.data, exclude)
         if mv.type == "request":
             plan = self.planner.request(side, data, q0, hand0, obstacles)
         elif mv.type == "return_home":
@@ -347,10 +350,8 @@ class Executor:
                 drift_rad = max(drift_rad, rotation_angle(start_rel[1].T @ r))
         res.t_motion_end = self.data.time
         if mv.type == "reach_to_grasp":
-            squeeze = math.radians(self.scenario.settings.squeeze_deg)
-            target = plan.grip_angle + squeeze
             closed = self.hand_cmd[side].copy()
-            closed[1:] = target
+            closed[1:] = self._grip_command(plan)
             errs_settle += self._hold(side, CLOSE_S, closed)
             errs_settle += self._hold(side, GRIP_SETTLE_S)  # the squeeze settles
             res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
@@ -393,8 +394,16 @@ class Executor:
             self.monitor.release(obj)
             self.monitor.allow(obj, hand_idx)
             errs_settle += self._hold(side, RELEASE_S, opened)
-            errs_settle += self._hold(side, PLACE_SETTLE_S)
             self.held.pop(side, None)
+            # Back off along the insertion line to the approach posture, hand open, before
+            # the object is judged (a direct movement, like the insertion itself).
+            approach = plan.phases[0].thetaf.copy()
+            now = np.concatenate([self.data.qpos[arm.qpos], approach[7:]])
+            approach[8] = now[8] = float(np.mean(opened[1:]))
+            retract = self.planner.arm(side).phase("retract", now, approach, None,
+                                                   RETRACT_S)
+            errs_settle += self._track_phase(side, retract)
+            errs_settle += self._hold(side, PLACE_SETTLE_S)
             self.released[side] = obj
             seat_pos, seat_rot = self._seat_pose(mv, obj)
             pos, rot = self.body_pose(obj)
@@ -409,6 +418,17 @@ class Executor:
         res.settled_tracking_error_deg = math.degrees(errs_settle[-1] if errs_settle else 0.0)
         self._panels(mv, res.t_start, phase_ends, self.data.time)
         return self._finish(res, errs_move)
+
+    def _grip_command(self, plan: PlanResult) -> np.ndarray:
+        """Finger commands that close the hand: each finger's contact angle plus the squeeze.
+
+        Finger 3 opposes fingers 1 and 2 together, so it gets twice their squeeze: the
+        servo forces then balance and the object is not pushed across the table.
+        """
+        squeeze = math.radians(self.scenario.settings.squeeze_deg)
+        angles = np.array(plan.finger_angles or (plan.grip_angle,) * 3)
+        return np.clip(angles + squeeze * np.array([1.0, 1.0, 2.0]), 0.0,
+                       self.model.jnt_range[self.model.joint("right_f1_prox").id, 1])
 
     def _finish(self, res: MovementResult, errs: list[float]) -> MovementResult:
         res.t_end = self.data.time

@@ -35,11 +35,11 @@ OPEN_FINGER = math.radians(20.0)  # finger angle of an open hand [rad]
 UP = np.array([0.0, 0.0, 1.0])
 HOME_FINGER = math.radians(70.0)  # the park posture's fingers [rad]
 # Request gesture (panel A), the given final posture: the open hand held out toward the
-# partner, palm centre at (-0.50, +-0.30, 1.20) m, approach (-1, 0, 0.4). Found with the
+# partner, palm centre at (-0.40, +-0.42, 1.10) m, approach (-1, 0, 0.4). Found with the
 # planner's Pa by scripts/request_posture.py [deg].
 REQUEST_POSTURE_DEG = {
-    "right": (-108.79, -95.0, 84.3, -101.41, -8.87, -30.59, 47.97),
-    "left": (108.79, -95.0, -84.3, -101.41, 8.87, -30.59, 132.03),
+    "right": (-118.49, -95.0, 103.98, -93.54, -23.97, -51.0, 47.97),
+    "left": (118.49, -95.0, -103.98, -93.54, 23.97, -51.0, 132.03),
 }
 
 
@@ -53,6 +53,7 @@ class PlanResult:
     cpu_s: float = 0.0
     min_clearance_m: float | None = None
     grip_angle: float = OPEN_FINGER
+    finger_angles: tuple[float, float, float] | None = None  # per-finger contact angles [rad]
     message: str = ""
     plan: MovementPlan | None = None
 
@@ -230,6 +231,7 @@ def _result(plan: MovementPlan) -> PlanResult:
         cpu_s=float(sum(st.cpu_s for st in plan.stats)),
         min_clearance_m=None if v is None else v.min_clearance,
         grip_angle=OPEN_FINGER if plan.grip_angle is None else plan.grip_angle,
+        finger_angles=None if plan.closure is None else tuple(plan.closure.angles),
         message=plan.message, plan=plan)
 
 
@@ -258,6 +260,23 @@ class MotionPlanner:
 
     def obstacles(self, data: mujoco.MjData, side: str, exclude: set[int]) -> list[Obstacle]:
         return scene_obstacles(self.model, data, side, self.object_kinds, exclude)
+
+    def without(self, data: mujoco.MjData, bodies: set[int]) -> mujoco.MjData:
+        """A copy of the state with ``bodies`` (free objects) moved far away: the plan's
+        verification then ignores an object the hand is leaving or carrying."""
+        if not bodies:
+            return data
+        copy = mujoco.MjData(self.model)
+        copy.qpos[:] = data.qpos
+        copy.mocap_pos[:] = data.mocap_pos
+        copy.mocap_quat[:] = data.mocap_quat
+        for k, b in enumerate(sorted(bodies)):
+            jnt = self.model.body_jntadr[b]
+            if jnt >= 0 and self.model.jnt_type[jnt] == mujoco.mjtJoint.mjJNT_FREE:
+                adr = self.model.jnt_qposadr[jnt]
+                copy.qpos[adr:adr + 3] = (100.0 + 10.0 * k, 100.0, 100.0)
+        mujoco.mj_kinematics(self.model, copy)
+        return copy
 
     def _direct(self, plan: MovementPlan) -> MovementPlan:
         """Fault injection (``bounce = false``): the same plan without its bounce."""

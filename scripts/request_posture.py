@@ -22,7 +22,7 @@ from planners.final_posture import FinalPostureProblem
 from planners.settings import PlannerSettings
 from planners.targets import PalmTarget
 
-PALM = {"right": (-0.50, 0.30, 1.20), "left": (-0.50, -0.30, 1.20)}
+PALM = {"right": (-0.40, 0.42, 1.10), "left": (-0.40, -0.42, 1.10)}
 APPROACH = (-1.0, 0.0, 0.4)  # forward and a little up, toward the partner
 
 

@@ -1,6 +1,6 @@
 """The paper's problems P1-P4 in the ARoS scene, re-checked in MuJoCo; failures as answers.
 
-The scenario (scripts/bench_planner.py) is planned once per module: request gesture (P1),
+The scenario (aros_sim/bench.py) is planned once per module: request gesture (P1),
 reach-to-grasp of the wheel handed over by the human (P2), transport onto the wheel 1 axle
 (P3) and return home (P4).
 """
@@ -15,8 +15,7 @@ from test_planner_models import REPO, SCENE
 from planners.errors import InvalidInputError
 from planners.targets import Grasp, PalmTarget
 
-sys.path.insert(0, str(REPO / "scripts"))
-bench = pytest.importorskip("bench_planner") if SCENE.exists() else None
+from aros_sim import bench
 
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(not SCENE.exists(), reason="assets/scene.xml not built")]

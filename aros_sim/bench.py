@@ -1,0 +1,262 @@
+"""Benchmarks behind ``aros bench``: the planner on the paper's P1-P4, the whole sequence,
+the physics, rendering and the environment, measured side by side in one process.
+
+P1: request gesture (Pb, final posture given); P2: reach-to-grasp the wheel handed over by
+the human (Pa + Pb); P3: transport the wheel onto the wheel 1 axle (Pa1 + Pa2 + Pb);
+P4: return home from the request gesture (Pb). Each problem is solved in the ``fast``
+(ours: exact Hessian, warm starts) and ``paper`` (L-BFGS, IPOPT defaults, cold start)
+settings; times are CPU seconds of the solves (process time), medians and p90 over repeats.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from aros_sim import model as aros_model
+from planners import obstacles as ob
+from planners.description import ArmDescription
+from planners.plan import MovementPlan
+from planners.planner import ArmPlanner
+from planners.settings import PlannerSettings, SolverSettings
+from planners.targets import Grasp, HeldObject, PalmTarget, Placement, disc_spheres
+
+HANDOVER = np.array([-0.45, 0.25, 1.25])  # wheel centre at the hand-over (clear of the plate) [m]
+REQUEST_PALM = np.array([-0.40, 0.35, 1.10])  # palm at the request gesture [m]
+REQUEST_APPROACH = np.array([-0.7, 0.0, 0.7])  # palm z: forward and up
+OPEN = 0.35  # finger variable of the open hand [rad]
+APPROACH = 0.15  # approach pose behind the slot: the wheel clears the axle's end [m]
+OBJECTS = {"wheel1": (0.07, 0.02), "wheel2": (0.07, 0.02), "nut1": (0.05, 0.02),
+           "nut2": (0.05, 0.02), "blue_column": (0.045, 0.17), "red_column": (0.045, 0.17),
+           "green_column": (0.045, 0.17), "magenta_column": (0.045, 0.17)}
+STATIC = ("table_top", "base_pedestal", "base_plate", "wheel1_axle", "torso", "pedestal", "head")
+
+
+@dataclass
+class Scenario:
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    planner: ArmPlanner
+    q_home: np.ndarray
+
+
+def cylinder(model: mujoco.MjModel, data: mujoco.MjData, body: str) -> ob.Obstacle:
+    """The bounding cylinder of a task object (radius, half length from OBJECTS)."""
+    b = model.body(body).id
+    r, h = OBJECTS[body]
+    return ob.Obstacle(body, "cylinder", data.xpos[b].copy(), data.xmat[b].reshape(3, 3).copy(),
+                       np.array([r, r, h]), tuple(ob.colliding_geoms(model, b)))
+
+
+def obstacles(sc: Scenario, without: tuple[str, ...] = ()) -> list[ob.Obstacle]:
+    """Table, base, torso, pedestal, head and the objects near the right arm."""
+    mujoco.mj_kinematics(sc.model, sc.data)
+    objs = [cylinder(sc.model, sc.data, n) for n in ("nut1", "blue_column") if n not in without]
+    return ob.from_names(sc.model, sc.data, STATIC) + objs
+
+
+def scenario(settings: PlannerSettings | None = None) -> Scenario:
+    """The scene at home, wheel 1 held by the human at the hand-over pose (axis along x)."""
+    model = aros_model.load_scene()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    adr = model.joint("wheel1_free").qposadr[0]
+    data.qpos[adr:adr + 3] = HANDOVER
+    data.qpos[adr + 3:adr + 7] = [np.sqrt(0.5), 0, np.sqrt(0.5), 0]
+    mujoco.mj_forward(model, data)
+    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), settings)
+    return Scenario(model, data, planner, planner.variables_from_qpos(data.qpos))
+
+
+def wheel_grasps(sc: Scenario) -> list[Grasp]:
+    """Top pinch of the standing wheel across its faces, near the top of the rim."""
+    w = cylinder(sc.model, sc.data, "wheel1")
+    up, axis = np.array([0.0, 0, 1]), w.rotation[:, 2]
+    return [Grasp(w.position + 0.045 * up, -up, 0.02, "precision", s * np.cross(axis, -up))
+            for s in (1.0, -1.0)]
+
+
+def end_state(sc: Scenario, plan: MovementPlan, finger: float | None = None) -> mujoco.MjData:
+    """A copy of the scene with the arm at the end of ``plan`` (fingers at ``finger``)."""
+    d = mujoco.MjData(sc.model)
+    d.qpos[:] = sc.data.qpos
+    ph = plan.phases[-1]
+    x = ph.thetaf.copy()
+    if finger is not None:
+        x[-1] = finger
+    q = np.concatenate([x[:7], ph.hand_a @ x[7:] + ph.hand_b])
+    d.qpos[[sc.model.joint(j).qposadr[0] for j in ph.joints]] = q
+    mujoco.mj_forward(sc.model, d)
+    return d
+
+
+def run_all(sc: Scenario) -> dict[str, MovementPlan]:
+    """P1-P4: P1 and P2 start at home, P3 at P2's grasp, P4 at P1's end."""
+    p, q0 = sc.planner, sc.q_home
+    r1 = p.final_posture(q0, PalmTarget(REQUEST_PALM, REQUEST_APPROACH), obstacles(sc),
+                         hand=[0.0, OPEN])
+    plans = {"P1": p.request(q0, np.concatenate([r1.x, [0.0, OPEN]]), obstacles(sc),
+                             sc.data)}
+    plans["P2"] = p2 = p.reach_to_grasp(q0, wheel_grasps(sc), cylinder(sc.model, sc.data,
+                                                                       "wheel1"),
+                                        obstacles(sc), sc.data, target_body="wheel1")
+    if not p2.success:
+        return plans
+    held_state = end_state(sc, p2, p2.grip_angle)
+    held = HeldObject.from_data(sc.model, held_state, "wheel1", "right_palm",
+                                disc_spheres(0.07, 0.04), p2.grip_angle)
+    q_grasp = p2.phases[-1].thetaf.copy()
+    q_grasp[-1] = p2.grip_angle
+    place = Placement.from_site(sc.model, held_state, "wheel1_slot")
+    plans["P3"] = p.transport(q_grasp, place, held, obstacles(sc), held_state,
+                              approach_distance=APPROACH)
+    # P4: back home from the request gesture (the paper's P4b is a direct movement too);
+    # from the insertion pose the way home needs a retraction first (see the report).
+    plans["P4"] = p.return_home(plans["P1"].phases[-1].thetaf, q0, obstacles(sc), sc.data)
+    return plans
+
+
+
+
+def planner_table(repeats: int = 3) -> dict[str, dict]:
+    """Per subproblem (P1b, P2a, P2b, P3a1, P3a2, P3b, P4b): statistics of both settings."""
+    rows: dict[str, dict[str, list]] = {}
+    for mode in ("fast", "paper"):
+        sc = scenario(PlannerSettings(solver=SolverSettings(mode=mode)))
+        for _ in range(repeats):
+            for name, plan in run_all(sc).items():
+                for k, s in enumerate(plan.stats):
+                    key = f"{name}{s.name[1:]}" if len(plan.stats) > 1 or k else f"{name}b"
+                    rows.setdefault(key, {}).setdefault(mode, []).append((s, plan.success))
+    out = {}
+    for key in sorted(rows):
+        entry: dict = {}
+        for mode, label in (("fast", "ours"), ("paper", "paper")):
+            runs = rows[key].get(mode, [])
+            if not runs:
+                continue
+            ms = [1e3 * s.cpu_s for s, _ in runs]
+            s0 = runs[0][0]
+            entry[f"{label}_ms"] = statistics.median(ms)
+            entry[f"{label}_p90_ms"] = float(np.percentile(ms, 90))
+            entry[f"{label}_stats"] = {
+                "N": s0.N, "N_T": s0.N_T, "M_eq": s0.M_eq, "M_ineq": s0.M_ineq,
+                "n_eq": s0.n_eq, "n_ineq": s0.n_ineq, "obj": s0.obj,
+                "iterations": s0.iterations, "status": s0.status,
+                "success": all(ok for _, ok in runs)}
+        if "ours_ms" in entry and "paper_ms" in entry:
+            entry["ratio"] = entry["paper_ms"] / entry["ours_ms"]
+        out[key] = entry
+    return out
+
+
+def sequence(scenario_obj=None) -> dict:
+    """Plan + simulate the embedded sequence without rendering: wall time, realtime factor."""
+    from aros_sim.execute import Executor
+    from aros_sim.scenario import default_scenario
+
+    t0 = time.perf_counter()
+    ex = Executor(scenario_obj or default_scenario())
+    result = ex.run()
+    wall = time.perf_counter() - t0
+    return {"sequence_s": wall, "plan_cpu_s": result.plan_cpu_s,
+            "sim_time_s": result.sim_time_s, "sim_wall_s": result.sim_wall_s,
+            "realtime_factor": result.sim_time_s / max(result.sim_wall_s, 1e-9),
+            "success": result.success,
+            "movements_ok": sum(m.success for m in result.movements),
+            "movements": len(result.movements)}
+
+
+def physics_realtime_factor(seconds: float = 4.0) -> float:
+    """Simulated seconds per wall second of the scene under the arm PD controllers."""
+    from aros_sim.control import ArmController
+
+    model = aros_model.load_scene()
+    data = mujoco.MjData(model)
+    aros_model.reset_home(model, data)
+    arms = [aros_model.ArmIndex.build(model, s) for s in ("right", "left")]
+    ctrl = [(ArmController(model, a), data.qpos[a.qpos].copy()) for a in arms]
+    steps = int(seconds / model.opt.timestep)
+    t0 = time.perf_counter()
+    for i in range(steps):
+        for c, q in ctrl:
+            c.hold(data, q + 0.2 * np.sin(2 * np.pi * 0.5 * data.time))
+        mujoco.mj_step(model, data)
+    return seconds / (time.perf_counter() - t0)
+
+
+def render_fps(frames: int = 60, size: tuple[int, int] = (640, 480)) -> dict[str, float]:
+    """Frames/s of the ``fast`` and ``stills`` presets at ``size``, interleaved."""
+    from aros_sim.render import SceneRenderer, ensure_gl_backend
+
+    ensure_gl_backend()
+    model = aros_model.load_scene()
+    q0 = model.key_qpos[0].copy()
+    hinges = [int(model.jnt_qposadr[j]) for j in range(model.njnt)
+              if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    poses = np.tile(q0, (frames, 1))
+    poses[:, hinges] += 0.2 * np.sin(np.linspace(0, 2 * np.pi, frames)[:, None]
+                                     + np.arange(len(hinges)))
+    out = {}
+    for preset, n in (("fast", frames), ("stills", max(5, frames // 10))):
+        with SceneRenderer(model, "front", size, preset) as r:
+            r.render_qpos(poses[0])  # warm up
+            t0 = time.perf_counter()
+            for q in poses[:n]:
+                r.render_qpos(q)
+            out[preset] = n / (time.perf_counter() - t0)
+    return out
+
+
+def env_steps_per_s(steps: int = 2000) -> float:
+    """ARoS/ReachGrasp-v0 steps per second (50 Hz control, random actions, this process)."""
+    import gymnasium
+
+    from aros_sim.envs import register_envs
+
+    register_envs()
+    env = gymnasium.make("ARoS/ReachGrasp-v0")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    rate = steps / (time.perf_counter() - t0)
+    env.close()
+    return rate
+
+
+def run_bench(repeats: int = 3, with_sequence: bool = True, render: bool = True,
+              progress=None) -> dict:
+    """Everything ``aros bench`` measures, as the JSON document it writes."""
+    def step(name: str) -> None:
+        if progress:
+            progress(name)
+
+    doc: dict = {"machine": {"cpus": os.cpu_count(), "load_average": os.getloadavg()[0]}}
+    step("planner P1-P4, both settings")
+    doc["planner"] = planner_table(repeats)
+    step("physics")
+    doc["physics_realtime_factor"] = physics_realtime_factor()
+    if with_sequence:
+        step("whole sequence (plan + simulate)")
+        seq = sequence()
+        doc["sequence_s"] = seq["sequence_s"]
+        doc["realtime_factor"] = seq["realtime_factor"]
+        doc["sequence"] = seq
+    else:
+        doc["sequence_s"] = None
+        doc["realtime_factor"] = doc["physics_realtime_factor"]
+    step("rendering")
+    doc["render_fps"] = render_fps() if render else None
+    step("environment")
+    doc["env_steps_per_s"] = env_steps_per_s()
+    return doc
