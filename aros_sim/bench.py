@@ -183,7 +183,7 @@ def physics_realtime_factor(seconds: float = 4.0) -> float:
     ctrl = [(ArmController(model, a), data.qpos[a.qpos].copy()) for a in arms]
     steps = int(seconds / model.opt.timestep)
     t0 = time.perf_counter()
-    for i in range(steps):
+    for _ in range(steps):
         for c, q in ctrl:
             c.hold(data, q + 0.2 * np.sin(2 * np.pi * 0.5 * data.time))
         mujoco.mj_step(model, data)

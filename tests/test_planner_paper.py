@@ -5,17 +5,15 @@ reach-to-grasp of the wheel handed over by the human (P2), transport onto the wh
 (P3) and return home (P4).
 """
 
-import sys
 
 import mujoco
 import numpy as np
 import pytest
-from test_planner_models import REPO, SCENE
-
-from planners.errors import InvalidInputError
-from planners.targets import Grasp, PalmTarget
+from test_planner_models import SCENE
 
 from aros_sim import bench
+from planners.errors import InvalidInputError
+from planners.targets import Grasp, PalmTarget
 
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(not SCENE.exists(), reason="assets/scene.xml not built")]
