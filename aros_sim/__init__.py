@@ -8,3 +8,9 @@ MuJoCo physics here.
 from __future__ import annotations
 
 __version__ = "0.1.0"
+
+# The Gymnasium ids ARoS/ReachGrasp-v0 and ARoS/ToyVehicle-v0 (Gymnasium 1.x no longer reads
+# the `gymnasium.envs` entry point, so importing aros_sim registers them).
+from aros_sim.envs import register_envs as _register_envs  # noqa: E402
+
+_register_envs()

@@ -347,7 +347,7 @@ class Executor:
             if start_rel is not None:
                 p, r = relative_pose(self.data, arm.palm_site, obj)
                 drift_m = max(drift_m, float(np.linalg.norm(p - start_rel[0])))
-                drift_rad = max(drift_rad, rotation_angle(start_rel[1].T @ r))
+                drift_rad = max(drift_rad, self._turn(obj, start_rel[1], r))
         res.t_motion_end = self.data.time
         if mv.type == "reach_to_grasp":
             closed = self.hand_cmd[side].copy()
@@ -363,7 +363,7 @@ class Executor:
             errs_settle += self._hold(side, HANDOVER_S)
             rel1 = relative_pose(self.data, arm.palm_site, obj)
             drift_m = float(np.linalg.norm(rel1[0] - rel0[0]))
-            drift_rad = rotation_angle(rel0[1].T @ rel1[1])
+            drift_rad = self._turn(obj, rel0[1], rel1[1])
             res.grasp_drift_m, res.grasp_drift_deg = drift_m, math.degrees(drift_rad)
             contacts_now = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
             res.grasp_success = bool(
@@ -381,7 +381,7 @@ class Executor:
         elif mv.type == "transport":
             p, r = relative_pose(self.data, arm.palm_site, obj)
             drift_m = max(drift_m, float(np.linalg.norm(p - start_rel[0])))
-            drift_rad = max(drift_rad, rotation_angle(start_rel[1].T @ r))
+            drift_rad = max(drift_rad, self._turn(obj, start_rel[1], r))
             res.grasp_drift_m, res.grasp_drift_deg = drift_m, math.degrees(drift_rad)
             res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
             res.grasp_success = bool(
@@ -418,6 +418,14 @@ class Executor:
         res.settled_tracking_error_deg = math.degrees(errs_settle[-1] if errs_settle else 0.0)
         self._panels(mv, res.t_start, phase_ends, self.data.time)
         return self._finish(res, errs_move)
+
+    def _turn(self, obj: int, r0: np.ndarray, r1: np.ndarray) -> float:
+        """How far an object turned in the hand [rad]: for objects symmetric about their z
+        axis (wheels, nuts, columns, cylinders) the angle of that axis, else the rotation."""
+        kind = self.object_kinds.get(obj)
+        if kind in ("wheel", "nut", "column", "cylinder", "sphere"):
+            return axis_angle_between(r0[:, 2], r1[:, 2]) if kind != "sphere" else 0.0
+        return rotation_angle(r0.T @ r1)
 
     def _grip_command(self, plan: PlanResult) -> np.ndarray:
         """Finger commands that close the hand: each finger's contact angle plus the squeeze.
