@@ -29,7 +29,7 @@ from planners.obstacles import Obstacle, from_geom
 from planners.plan import MovementPlan, Phase
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings, SolverSettings
-from planners.targets import Grasp, HeldObject, Placement
+from planners.targets import Grasp, HeldObject, Placement, disc_spheres
 
 OPEN_FINGER = math.radians(20.0)  # finger angle of an open hand [rad]
 UP = np.array([0.0, 0.0, 1.0])
@@ -188,7 +188,7 @@ def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list
         if vertical:  # lying flat: close on the rim across a diameter
             return [GraspFrame(pos.copy(), down, None, r_out)]
         # standing (held upright): pinch the two faces near the top of the rim
-        centre = pos + (r_out - 0.025) * UP
+        centre = pos + (r_out - 0.035) * UP
         return [GraspFrame(centre, down, s * _unit(axis), half_t) for s in (1.0, -1.0)]
     if kind == "column":
         if vertical:
@@ -212,6 +212,22 @@ def palm_axes(frame: GraspFrame) -> tuple[np.ndarray, np.ndarray | None]:
 
 
 # ---------------------------------------------------------------------------- planning
+
+APPROACH_DISTANCE = {"wheel": 0.15, "nut": 0.15}  # approach pose behind the seat [m]
+
+
+def held_spheres(model: mujoco.MjModel, body: int, kind: str) -> np.ndarray:
+    """Spheres (x, y, z, r in the object frame) that stand for a held object [m]."""
+    if kind == "wheel":
+        return disc_spheres(WHEEL_RADIUS, WHEEL_THICKNESS)
+    if kind == "nut":
+        return disc_spheres(NUT_CIRCUMRADIUS, NUT_THICKNESS, 6)
+    if kind == "column":
+        zs = np.linspace(-0.5 * COLUMN_LENGTH + COLUMN_RADIUS,
+                         0.5 * COLUMN_LENGTH - COLUMN_RADIUS, 5)
+        return np.array([(0.0, 0.0, z, COLUMN_RADIUS + 0.01) for z in zs])
+    geoms = body_geoms(model, body)
+    return np.array([(0.0, 0.0, 0.0, float(max(model.geom_rbound[g] for g in geoms)))])
 
 
 def _stats(plan: MovementPlan) -> list[dict]:
@@ -331,11 +347,13 @@ class MotionPlanner:
     def transport(self, side, data, q0, hand0, obj: int, kind: str, seat_pos, seat_rot,
                   obstacles) -> PlanResult:
         planner = self.arm(side)
-        radius = {"wheel": WHEEL_RADIUS, "nut": NUT_CIRCUMRADIUS,
-                  "column": 0.5 * COLUMN_LENGTH}.get(kind, 0.06)
         held = HeldObject.from_data(self.model, data, self.model.body(obj).name,
-                                    f"{side}_palm", radius, finger=hand0[1], spread=hand0[0])
+                                    f"{side}_palm", held_spheres(self.model, obj, kind),
+                                    finger=hand0[1], spread=hand0[0])
         placement = Placement(seat_pos, seat_rot, -seat_rot[:, 2],
                               symmetric=kind in ("wheel", "nut", "column", "cylinder"))
-        plan = planner.transport(np.concatenate([q0, hand0]), placement, held, obstacles, data)
+        # Wheels and nuts start their insertion clear of the axle's end.
+        approach = APPROACH_DISTANCE.get(kind)
+        plan = planner.transport(np.concatenate([q0, hand0]), placement, held, obstacles, data,
+                                 approach_distance=approach)
         return _result(self._direct(plan))

@@ -255,7 +255,7 @@ def aros_xml() -> str:
     L.append('        <geom group="3" density="0" rgba="0.4 0.6 0.9 0.4" friction="0.8 0.01 0.001"/>')
     L.append("      </default>")
     L.append('      <default class="pad">')
-    L.append('        <geom group="3" density="0" condim="4" friction="1.5 0.02 0.002" '
+    L.append('        <geom group="3" density="0" condim="6" friction="1.5 0.02 0.008" '
              'solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.1 0.1 0.1 0.5"/>')
     L.append("      </default>")
     for n in range(1, 8):

@@ -1,0 +1,157 @@
+"""Physics execution end to end: outputs, a replay that recounts the contacts, planted faults.
+
+These plan with IPOPT and simulate several seconds each: marked slow (CI runs them).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from aros_sim import model as aros_model
+
+pytestmark = pytest.mark.slow
+
+NUT_RUN = """
+name = "nut_run"
+[settings]
+duration_s = 2.0
+squeeze_deg = {squeeze}
+
+[[objects]]
+name = "nut1"
+kind = "nut"
+pos = [-0.650, 0.555, 0.920]
+
+[[movements]]
+type = "reach_to_grasp"
+arm = "right"
+object = "nut1"
+panels = ["A grasp nut"]
+
+[[movements]]
+type = "transport"
+arm = "right"
+object = "nut1"
+pos = [-0.56, 0.45, 0.924]
+panels = ["B place nut"]
+
+[[movements]]
+type = "return_home"
+arm = "right"
+"""
+
+
+def aros(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "aros_sim.cli", *args], capture_output=True,
+                          text=True, timeout=1200, check=False)
+
+
+def _run(tmp_path: Path, text: str, name: str) -> tuple[subprocess.CompletedProcess, Path]:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    out = tmp_path / name
+    return aros("run", str(path), "--out", str(out), "--no-render"), out
+
+
+def _robot_contacts(model: mujoco.MjModel, qpos: np.ndarray) -> set[frozenset[str]]:
+    """Robot/non-robot geom pairs in contact (penetrating) at each recorded qpos."""
+    data = mujoco.MjData(model)
+    robot = set(aros_model.robot_body_ids(model).tolist())
+    pairs = set()
+    for q in qpos:
+        data.qpos[:] = q
+        mujoco.mj_forward(model, data)
+        for c in data.contact[: data.ncon]:
+            r1 = model.geom_bodyid[c.geom1] in robot
+            r2 = model.geom_bodyid[c.geom2] in robot
+            if (r1 or r2) and c.dist < 0:
+                pairs.add(frozenset((model.geom(c.geom1).name, model.geom(c.geom2).name)))
+    return pairs
+
+
+def test_run_outputs_and_a_replay_that_finds_the_reported_contacts(tmp_path: Path) -> None:
+    r, out = _run(tmp_path, NUT_RUN.format(squeeze=17.0), "nut")
+    assert r.returncode in (0, 1), r.stderr
+    doc = json.loads((out / "result.json").read_text())
+    assert set(doc) >= {"success", "movements"}
+    for m in doc["movements"]:
+        assert set(m) >= {"name", "type", "arm", "object", "t_start", "t_end", "subproblems",
+                          "min_clearance_m", "collisions", "grasp_success",
+                          "placement_error_m", "max_tracking_error_deg"}
+        for s in m["subproblems"]:
+            assert set(s) >= {"name", "N", "N_T", "M_eq", "M_ineq", "n_eq", "n_ineq", "obj",
+                              "cpu_s", "iterations", "status", "success"}
+    grasp = doc["movements"][0]
+    assert grasp["grasp_success"] is True and grasp["collisions"] == []
+    assert grasp["max_tracking_error_deg"] < 1.0
+    model = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
+    traj = np.load(out / "trajectory.npz")
+    n = len(traj["time"])
+    assert traj["qpos"].shape == (n, model.nq) and traj["qvel"].shape == (n, model.nv)
+    assert traj["ctrl"].shape == (n, model.nu)
+    assert np.allclose(np.diff(traj["time"]), model.opt.timestep)
+    # Replay every 5th state: each robot contact found is a reported collision or the hand
+    # on the object it grasps or carries; each reported collision shows up again.
+    replayed = _robot_contacts(model, traj["qpos"][::5])
+    reported = {frozenset((c["geom1"], c["geom2"])) for c in doc["collisions"]}
+    hand = {model.geom(g).name for g in range(model.ngeom)
+            if model.body(model.geom_bodyid[g]).name.startswith("right_f")
+            or model.body(model.geom_bodyid[g]).name == "right_hand"}
+    for pair in replayed - reported:
+        a, b = sorted(pair)
+        assert (a in hand and b.startswith("nut1")) or (b in hand and a.startswith("nut1")), pair
+    assert reported <= replayed | _robot_contacts(model, traj["qpos"])
+
+
+POST_RUN = """
+[settings]
+bounce = {bounce}
+[[objects]]
+name = "nut1"
+kind = "nut"
+pos = [-0.650, 0.555, 0.920]
+[[obstacles]]
+name = "post"
+kind = "box"
+pos = [-0.44, 0.48, 1.0]
+size = [0.08, 0.08, 0.2]
+[[movements]]
+type = "reach_to_grasp"
+arm = "right"
+object = "nut1"
+"""
+
+
+def _post_hits(doc: dict) -> list[dict]:
+    return [c for c in doc["collisions"] if "post_g0" in (c["geom1"], c["geom2"])]
+
+
+def test_an_obstacle_on_the_direct_path_is_a_collision_without_the_bounce(
+        tmp_path: Path) -> None:
+    """Fault injection: a post between the hand and the nut; with the bounce switched off the
+    direct movement hits it and physics reports it; with the bounce the hand goes over it."""
+    r, out = _run(tmp_path, POST_RUN.format(bounce="false"), "direct")
+    assert r.returncode == 1, r.stderr
+    direct = json.loads((out / "result.json").read_text())
+    hits = _post_hits(direct)
+    assert hits and hits[0]["depth_m"] > 0 and hits[0]["movement"]
+    r, out = _run(tmp_path, POST_RUN.format(bounce="true"), "bounce")
+    bounced = json.loads((out / "result.json").read_text())
+    assert _post_hits(bounced) == []
+    assert bounced["movements"][0]["min_clearance_m"] >= 0
+
+
+def test_a_grip_without_squeeze_is_reported(tmp_path: Path) -> None:
+    r, out = _run(tmp_path, NUT_RUN.format(squeeze=0.0), "slack")
+    doc = json.loads((out / "result.json").read_text())
+    grasp, carry = doc["movements"][0], doc["movements"][1]
+    assert r.returncode == 1
+    assert grasp["grasp_success"] is False or carry["grasp_success"] is False \
+        or carry["success"] is False
