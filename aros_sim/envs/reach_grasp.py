@@ -26,6 +26,7 @@ from gymnasium import spaces
 from aros_sim import model as aros_model
 from aros_sim import names
 from aros_sim.control import ArmController, PDGains, set_hand
+from aros_sim.envs.display import EnvDisplay
 from aros_sim.envs.lean_scene import (
     OBSTACLE_PREFIX,
     TARGET,
@@ -264,8 +265,8 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._object_z0 = 0.0
         self._held_steps = 0
         self._collision = False
-        self._renderer = None
-        self._viewer = None
+        self._display = (EnvDisplay(render_mode, self.camera, (self.width, self.height))
+                         if render_mode else None)
         if render_mode == "rgb_array":
             from aros_sim.render import ensure_gl_backend
 
@@ -468,28 +469,11 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                 "render_mode='rgb_array' or 'human'"
             )
             return None
-        if self.render_mode == "rgb_array":
-            if self._renderer is None:
-                from aros_sim.render import SceneRenderer
-
-                self._renderer = SceneRenderer(
-                    self.model, self.camera, (self.width, self.height), "fast"
-                )
-            return self._renderer.render(self.data)
-        if self._viewer is None:
-            import mujoco.viewer
-
-            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
-        self._viewer.sync()
-        return None
+        return self._display.show(self.model, self.data)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        if self._display is not None:
+            self._display.close()
 
     # ------------------------------------------------------------------ helpers
 

@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from aros_sim import model as aros_model
+from aros_sim.envs.display import EnvDisplay
 from aros_sim.envs.reach_grasp import has_display
 from aros_sim.errors import EnvError
 from aros_sim.scenario import MovementSpec, Scenario, default_scenario, load_scenario
@@ -187,8 +188,8 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.executor = None
         #: The executor's full result of the last step (with timings, which ``info`` omits).
         self.last_result = None
-        self._renderer = None
-        self._viewer = None
+        self._display = (EnvDisplay(render_mode, self.camera, (self.width, self.height))
+                         if render_mode else None)
         self._step_count = 0
         if render_mode == "rgb_array":
             from aros_sim.render import ensure_gl_backend
@@ -270,29 +271,12 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
         if self.executor is None:
             raise EnvError("call reset() before render()")
         ex = self.executor
-        if self.render_mode == "rgb_array":
-            if self._renderer is None:
-                from aros_sim.render import SceneRenderer
-
-                self._renderer = SceneRenderer(
-                    ex.model, self.camera, (self.width, self.height), "fast"
-                )
-            return self._renderer.render(ex.data)
-        if self._viewer is None:
-            import mujoco.viewer
-
-            self._viewer = mujoco.viewer.launch_passive(ex.model, ex.data)
-        self._viewer.sync()
-        return None
+        return self._display.show(ex.model, ex.data)
 
     def close_renderer(self) -> None:
         """Free the renderer and viewer (they belong to one reset's model)."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        if self._display is not None:
+            self._display.close()
 
     def close(self) -> None:
         self.close_renderer()
