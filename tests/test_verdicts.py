@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import mujoco
 import numpy as np
 
@@ -26,7 +28,10 @@ def _drive_right_arm(model, data, monitor, q_target, steps=1500) -> None:
 
 
 def _world():
-    _, model = compile_world(default_scenario())
+    """The toy-vehicle world without the partner's wheel (it hangs where the arm waves)."""
+    s = default_scenario()
+    s = replace(s, objects=tuple(o for o in s.objects if not o.held_by_human))
+    _, model = compile_world(s)
     data = mujoco.MjData(model)
     aros_model.reset_home(model, data)
     return model, data
@@ -56,7 +61,7 @@ def test_free_motion_and_allowed_hand_contacts_are_not_collisions() -> None:
     _drive_right_arm(model, data, monitor, q)
     assert monitor.events == []
     # Contacts between the hand and an object it is allowed to touch are not collisions.
-    obj = model.body("wheel2").id
+    obj = model.body("wheel2").id  # any object on the table
     monitor.allow(obj, 0)
     hand_geom = model.geom("right_f1_pad").id
     assert monitor._robot_contact_ok(hand_geom, model.body_geomadr[obj])
