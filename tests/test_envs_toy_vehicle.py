@@ -70,8 +70,9 @@ def test_registration_has_a_time_limit() -> None:
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    reason="2026-12-13: the executor's own P2 (grasp the wheel from the human) fails the "
-    "planner's verification (palm vs base plate at t=0); remove once `aros run` assembles",
+    reason="2026-12-13: `aros demo` does not assemble yet (the wheel slips in the pinch on "
+    "its way to the axle; the nut-1 insertion has no feasible final posture); remove once "
+    "it does (issue 4)",
     strict=False,
 )
 def test_the_paper_order_assembles_the_vehicle() -> None:
