@@ -175,8 +175,8 @@ class NlpStructure:
         if self.warm and lam_g0 is not None:
             args["lam_g0"] = lam_g0
             args["lam_x0"] = lam_x0
-        c0, w0 = time.process_time(), time.perf_counter()
         solver = self.solver if warm is None or not self.warm else self._solver(warm)
+        c0, w0 = time.process_time(), time.perf_counter()  # after a first-use build
         sol = solver(**args)
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
         st = solver.stats()

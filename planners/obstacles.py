@@ -224,6 +224,15 @@ def obstacle_distance_bound(obstacle: Obstacle, point: np.ndarray) -> float:
     return float(np.linalg.norm(np.maximum(np.abs(y) - obstacle.half_sizes, 0.0)))
 
 
+def distance_lower_bounds(obstacle: Obstacle, points: np.ndarray) -> np.ndarray:
+    """Lower bounds on the distances from ``points`` (..., 3) to ``obstacle`` [m] (0 inside;
+    a plane's signed height): the distance to its bounding box, vectorised."""
+    y = (np.asarray(points) - obstacle.position) @ obstacle.rotation
+    if obstacle.kind == "plane":
+        return y[..., 2]
+    return np.linalg.norm(np.maximum(np.abs(y) - obstacle.half_sizes, 0.0), axis=-1)
+
+
 def softmin(values: Any, sharpness: float) -> Any:
     """Smooth lower bound of ``min(values)``: ``m - log(sum exp(-k (v - m))) / k``.
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from planners.arm_model import ArmModel
 from planners.bounce_posture import BouncePostureProblem
+from planners.bounce_screened import ScreenedBounceSolver, SlotBounceProblem
 from planners.closure import FingerClosure
 from planners.description import HAND_VARIABLES, ArmDescription
 from planners.errors import InvalidInputError
@@ -61,7 +62,8 @@ class ArmPlanner:
         self.verifier = PlanVerifier(model, self.arm.kin.root, palm_body)
         self.variables = arm.arm_joints + (HAND_VARIABLES if self.arm.has_hand else ())
         self._final_cache: dict[tuple, FinalPostureProblem] = {}
-        self._bounce_cache: dict[tuple, BouncePostureProblem] = {}
+        self._bounce_cache: dict[tuple, BouncePostureProblem | SlotBounceProblem] = {}
+        self._screened = ScreenedBounceSolver(self.arm, self.settings, self._bounce_cache)
 
     # ------------------------------------------------------------------ helpers
 
@@ -120,6 +122,24 @@ class ArmPlanner:
             self._bounce_cache[key] = BouncePostureProblem(
                 self.arm, nj, kinds, pairs, key[3], held, self.settings, n_t)
         return self._bounce_cache[key]
+
+    def _solve_bounce(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
+                      n_t: int, theta0: np.ndarray, thetaf: np.ndarray,
+                      hand: np.ndarray | None = None,
+                      held: np.ndarray | None = None) -> SubproblemResult:
+        """Pb: in fast mode by screening (:mod:`planners.bounce_screened`, the full
+        transcription as its fallback), in paper mode with all the reach-pruned pairs."""
+        nh = 0 if held is None else len(held) // 4
+
+        def full(x0: np.ndarray | None = None) -> SubproblemResult:
+            return self._bounce_problem(nj, obstacles, target, nh, n_t).solve(
+                theta0, thetaf, obstacles, target, hand=hand, held=held, x0=x0)
+
+        if self.settings.solver.mode == "paper":
+            return full()
+        return self._screened.solve(nj, n_t, theta0, thetaf, obstacles,
+                                    self._pairs(obstacles, nh), target, hand=hand, held=held,
+                                    fallback=full)
 
     def _bounce(self, kind: str, build, data: mujoco.MjData | None, earlier: list,
                 **verify_kw) -> MovementPlan:
@@ -199,8 +219,7 @@ class ArmPlanner:
         name = "home" if kind == "return_home" else "request"
 
         def build(n_t: int):  # noqa: ANN202
-            res = self._bounce_problem(self.arm.n_vars, obstacles, None, 0, n_t).solve(
-                q0, qf, obstacles)
+            res = self._solve_bounce(self.arm.n_vars, obstacles, None, n_t, q0, qf)
             return res, [self.phase(name, q0, qf, res.x, T)]
 
         return self._bounce(kind, build, data, [])
@@ -254,8 +273,7 @@ class ArmPlanner:
         qf = np.concatenate([res.x, hand])
 
         def build(n_t: int):  # noqa: ANN202
-            pb = self._bounce_problem(self.arm.n_vars, obstacles, target, 0, n_t)
-            rb = pb.solve(q0, qf, obstacles, target)
+            rb = self._solve_bounce(self.arm.n_vars, obstacles, target, n_t, q0, qf)
             return rb, [self.phase("reach", q0, qf, rb.x, T)]
 
         return self._bounce("reach_to_grasp", build, data, [res], closure=closure,
@@ -308,8 +326,8 @@ class ArmPlanner:
         qi = np.concatenate([r1.x, hand])
 
         def build(n_t: int):  # noqa: ANN202
-            pb = self._bounce_problem(n, obstacles, None, nh, n_t)
-            rb = pb.solve(q0[:n], r2.x, obstacles, hand=hand, held=spheres)
+            rb = self._solve_bounce(n, obstacles, None, n_t, q0[:n], r2.x, hand=hand,
+                                    held=spheres)
             thetab = np.concatenate([rb.x, hand])
             return rb, [self.phase("approach", q0, qa, thetab, T),
                         self.phase("insert", qa, qi, None, T_insert)]

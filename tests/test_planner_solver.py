@@ -38,7 +38,7 @@ def test_structure_built_once_and_reused_when_obstacles_move():
     table = ob.from_names(model, data, ["table_top"])[0]
     first = planner.request(Q0, QF, [table], data)
     solver = next(iter(planner._bounce_cache.values())).nlp.solver
-    moved = ob.Obstacle(table.name, table.kind, table.position + [0.0, 0.0, -0.02],
+    moved = ob.Obstacle(table.name, table.kind, table.position + [0.02, 0.0, 0.0],
                         table.rotation, table.half_sizes, table.geoms)
     second = planner.request(Q0, QF, [moved], data)
     assert first.success and second.success

@@ -1,0 +1,331 @@
+"""Pb with screened avoidance pairs: the fast setting's transcription of the same problem.
+
+The statement is Pb's (see :mod:`planners.bounce_posture`): ``min sum lambda (theta0 -
+thetab)^2`` subject to joint limits, obstacle avoidance and target avoidance with eps(t_i)
+at every interior sample t_i. Only its transcription differs. Most (sphere, obstacle,
+sample) triples are far apart along the path, so they are left out of the NLP:
+
+1. *Screening*: along the current movement (first the direct one, thetab = theta0) every
+   triple allowed by the reach pruning (:meth:`ArmModel.pairs`) is measured numerically
+   with a lower bound on the true distance; those closer than ``SCREEN`` [m] (beyond the
+   sphere radius and the sample's clearance) become constraint *slots*.
+2. *Relaxed solve*: IPOPT solves Pb with the slots only. Leaving constraints out relaxes
+   the problem, so its optimum is also optimal for all triples whenever it satisfies them.
+3. *Check*: at the solution, every triple left out must clear by ``PAD`` [m] (more than
+   the smooth constraints' conservativeness); otherwise the triples closer than ``ADD``
+   join the slots and the solve repeats from the last solution.
+
+A slot is a fixed-size block of parameters: a one-hot selector over the spheres, the
+obstacle's 15 parameters and the inflated radius. The structure therefore depends only on
+the number of slots per obstacle kind and sample (rounded up to a few sizes; unused slots
+face a far dummy obstacle), so new poses and scenes reuse built solvers.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+
+from planners.arm_model import ArmModel
+from planners.nlp import NlpStructure, Parameters, SubproblemResult
+from planners.obstacles import N_PARAMS, Obstacle, distance_lower_bounds, implicit, softmin
+from planners.settings import PlannerSettings
+from planners.trajectory import evaluate, evaluate_casadi
+
+LOG = logging.getLogger(__name__)
+
+#: Triples closer than this along the direct movement become slots [m].
+SCREEN = 0.06
+#: A triple left out must clear by this much at the solution [m] (> ln(6) / exponent).
+PAD = 0.012
+#: Triples closer than this at a solution that failed the check join the slots [m].
+ADD = 0.04
+#: Relaxed solves before falling back to the full transcription.
+MAX_ROUNDS = 4
+#: Slot counts per kind and sample are rounded up to one of these.
+BUCKETS = (2, 4, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256)
+#: Largest constraint violation of the direct movement for which Pb is warm-started there.
+NEARLY_DIRECT = 5e-3
+
+
+def bucket(n: int) -> int:
+    """The slot count that holds ``n`` slots."""
+    for b in BUCKETS:
+        if n <= b:
+            return b
+    return int(np.ceil(n / 64) * 64)
+
+
+def _dummy(kind: str) -> np.ndarray:
+    """Parameters of an obstacle 1 km away (for unused slots)."""
+    c = np.array([0.0, 0.0, -1e3]) if kind == "plane" else np.array([1e3, 0.0, 0.0])
+    return np.concatenate([c, np.eye(3).ravel(), np.full(3, 0.1)])
+
+
+class SphereGroups:
+    """The arm's spheres grouped by the segment they sit on, plus one group for a held
+    object: a slot selects its sphere by one parameter vector ``u`` (3 values), the
+    fraction ``s`` along the segment (``u[0]``), or the centre in the palm frame (held)."""
+
+    def __init__(self, arm: ArmModel) -> None:
+        self.segments: list[tuple] = []
+        self.group: list[int] = []
+        for sp in arm.spheres:
+            key = (sp.a, sp.b)
+            if key not in self.segments:
+                self.segments.append(key)
+            self.group.append(self.segments.index(key))
+        self.s = np.array([sp.s for sp in arm.spheres])
+        self.held = len(self.segments)  # group index of held-object spheres
+
+    def of(self, j: int, held: np.ndarray | None) -> tuple[int, np.ndarray]:
+        """Group and ``u`` of sphere ``j`` (held spheres follow the arm's)."""
+        if j < len(self.group):
+            return self.group[j], np.array([self.s[j], 0.0, 0.0])
+        k = j - len(self.group)
+        return self.held, np.asarray(held[4 * k:4 * k + 3], dtype=float)
+
+
+class SlotBounceProblem:
+    """Pb over slots (see the module docstring), for one structure.
+
+    Args:
+        arm: The arm model.
+        groups: The sphere groups.
+        nj: 9 (arm + spread + finger) or 7 (arm only).
+        slots: ``(group, kind, count)``: slots per sample for each group and obstacle kind.
+        settings: Planner settings.
+        n_t: Trajectory samples N_T.
+        name: Label for statistics.
+    """
+
+    WIDTH = 3 + N_PARAMS + 1  # u, obstacle, inflated radius
+
+    def __init__(self, arm: ArmModel, groups: SphereGroups, nj: int,
+                 slots: tuple[tuple[int, str, int], ...], settings: PlannerSettings, n_t: int,
+                 name: str = "Pb") -> None:
+        self.arm, self.groups, self.nj, self.slots = arm, groups, nj, slots
+        self.settings, self.n_t = settings, n_t
+        self.n_slots = sum(c for _, _, c in slots)
+        na = arm.n_arm
+        x = ca.SX.sym("thetab", nj)
+        P = Parameters()
+        theta0, thetaf = P.add("theta0", nj), P.add("thetaf", nj)
+        v0, a0, T = P.add("v0", nj), P.add("a0", nj), P.add("T", 1)
+        lam, hand_fixed = P.add("lambdas", nj), P.add("hand", 2)
+        per = self.n_slots * self.WIDTH
+        slot_p = P.add("slots", (n_t - 1) * per)
+        clear = self._sample_function()
+        rows = []
+        for i in range(1, n_t):
+            q = evaluate_casadi(i / n_t, theta0, thetaf, x, v0, a0, T, settings.tb)[0]
+            hand = q[na:na + 2] if nj > na else hand_fixed
+            rows.append(clear(q[:na], hand, slot_p[(i - 1) * per:i * per]))
+        g = ca.vertcat(*rows)
+        self.n_g = g.shape[0]
+        f = ca.sum1(lam * (theta0 - x) ** 2)
+        self.params = P
+        self.nlp = NlpStructure(name, x, P.symbol, f, g, [], n_t, settings.solver,
+                                settings.solver.tol_bounce)
+
+    def _sample_function(self) -> ca.Function:
+        """The avoidance row at one sample: a smooth minimum (conservative, see
+        :func:`~planners.obstacles.softmin`) of ``g(slot centre, obstacle, radius)`` over the
+        slots; the dummies' values (~1e3) do not count."""
+        arm, kin = self.arm, self.arm.kin
+        q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
+        slot_p = ca.SX.sym("slots", self.n_slots * self.WIDTH)
+        poses = kin.body_poses(arm.model_q(q, hand))
+        palm_pos, palm_rot = kin.frame_pose(poses, arm.palm)
+        ends = [(kin.frame_pose(poses, a)[0], kin.frame_pose(poses, b)[0])
+                for a, b in self.groups.segments]
+        exp = self.settings.body.exponent
+        rows, k = [], 0
+        for group, kind, count in self.slots:
+            for _ in range(count):
+                sl = slot_p[k * self.WIDTH:(k + 1) * self.WIDTH]
+                u, op, r = sl[:3], sl[3:3 + N_PARAMS], sl[-1]
+                if group == self.groups.held:
+                    c = palm_pos + palm_rot @ u
+                else:
+                    pa, pb = ends[group]
+                    c = pa + u[0] * (pb - pa)
+                rows.append(implicit(kind, op, c, [r], exp))
+                k += 1
+        out = softmin(ca.vertcat(*rows), self.settings.body.sharpness) if rows else ca.SX(0, 1)
+        return ca.Function("slots", [q, hand, slot_p], [out])
+
+    def pack_slots(self, chosen: list[dict[tuple[int, str], list[tuple]]]) -> np.ndarray:
+        """Slot parameters from, per sample, ``(group, kind) -> [(u, obstacle params,
+        radius)]``; unused slots face a far dummy obstacle."""
+        out = []
+        for per in chosen:
+            for group, kind, count in self.slots:
+                items = per.get((group, kind), [])
+                out.extend(np.concatenate([u, op, [r]]) for u, op, r in items)
+                dummy = np.concatenate([np.zeros(3), _dummy(kind), [0.0]])
+                out.extend([dummy] * (count - len(items)))
+        return np.concatenate(out) if out else np.zeros(0)
+
+
+class ScreenedBounceSolver:
+    """Solves Pb by screening, relaxed solves and checks (see the module docstring).
+
+    Args:
+        arm: The arm model.
+        settings: Planner settings.
+        cache: Built structures, keyed by ``("slots", nj, slots, held, n_t)``.
+    """
+
+    def __init__(self, arm: ArmModel, settings: PlannerSettings, cache: dict) -> None:
+        self.arm, self.settings, self.cache = arm, settings, cache
+        self._centres: dict[int, ca.Function] = {}
+        self.groups = SphereGroups(arm)
+        self.hand_idx = arm.part_index(("finger",)) + [
+            i for i, s in enumerate(arm.spheres) if s.part == "arm"][-2:]
+
+    def _centre_function(self, held: int) -> ca.Function:
+        if held not in self._centres:
+            arm = self.arm
+            q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
+            held_p = ca.SX.sym("held", 4 * held)
+            geo = arm.geometry(q, hand, held_p if held else None)
+            self._centres[held] = ca.Function("centres", [q, hand, held_p], [geo.centres])
+        return self._centres[held]
+
+    def _structure(self, nj: int, slots: tuple[tuple[int, str, int], ...],
+                   n_t: int) -> SlotBounceProblem:
+        key = ("slots", nj, slots, n_t)
+        if key not in self.cache:
+            self.cache[key] = SlotBounceProblem(self.arm, self.groups, nj, slots,
+                                                self.settings, n_t)
+        return self.cache[key]
+
+    def solve(self, nj: int, n_t: int, theta0: np.ndarray, thetaf: np.ndarray,
+              obstacles: Sequence[Obstacle], pairs: tuple[tuple[int, ...], ...],
+              target: Obstacle | None = None, hand: np.ndarray | None = None,
+              held: np.ndarray | None = None, v0: np.ndarray | None = None,
+              a0: np.ndarray | None = None, eps0: float | None = None,
+              fallback: Callable[[np.ndarray | None], SubproblemResult] | None = None
+              ) -> SubproblemResult:
+        """Pb from the direct movement. Arguments as :meth:`BouncePostureProblem.solve`;
+        ``pairs``: per obstacle, the spheres the reach pruning keeps; ``fallback(x0)``
+        solves the full transcription from ``x0`` (None: the direct movement) when a
+        relaxed solve fails or the checks keep failing (without one, the last relaxed
+        solution is returned, as not converged if its checks failed). The statistics add
+        up the CPU time and iterations of all the solves."""
+        s, arm = self.settings, self.arm
+        nh = 0 if held is None else len(held) // 4
+        zeros = np.zeros(nj)
+        v0 = zeros if v0 is None else np.asarray(v0, dtype=float)
+        a0 = zeros if a0 is None else np.asarray(a0, dtype=float)
+        hand = np.zeros(2) if hand is None else np.asarray(hand, dtype=float)
+        eps0 = s.target_clearance if eps0 is None else eps0
+        lam = np.ones(nj) if s.lambdas is None else np.resize(np.asarray(s.lambdas), nj)
+        tau = np.arange(1, n_t) / n_t
+        margins = s.body.clearance * np.sin(np.pi * tau)
+        radii = np.concatenate([arm.radii, [] if held is None else held[3::4]])
+        obs = list(obstacles) + ([target] if target is not None else [])
+        allowed = [list(p) for p in pairs] + ([self.hand_idx] if target is not None else [])
+        extra = np.zeros((len(obs), len(tau)))  # eps(t_i) for the target
+        if target is not None:
+            extra[-1] = eps0 * (1 - tau)
+        params = [o.params() for o in obs]
+        centre_fn = self._centre_function(nh).map(len(tau))
+        held_v = np.zeros(0) if held is None else np.asarray(held, dtype=float)
+
+        def clearance(thetab: np.ndarray) -> np.ndarray:
+            """(samples, obstacles, spheres): distance lower bound minus inflated radius."""
+            q = evaluate(tau * s.T, theta0, thetaf, thetab, v0, a0, s.T, s.tb).q
+            hands = q[:, arm.n_arm:arm.n_arm + 2].T if nj > arm.n_arm else np.tile(
+                hand[:, None], (1, len(tau)))
+            c = np.array(centre_fn(q[:, :arm.n_arm].T, hands, held_v))
+            pts = c.reshape(3, len(tau), -1).transpose(1, 2, 0)  # (samples, spheres, 3)
+            out = np.full((len(tau), len(obs), pts.shape[1]), np.inf)
+            for k, o in enumerate(obs):
+                idx = allowed[k]
+                if idx:
+                    d = distance_lower_bounds(o, pts[:, idx])
+                    out[:, k, idx] = d - radii[idx] - margins[:, None] - extra[k][:, None]
+            return out
+
+        lo, hi = arm.var_lower[:nj], arm.var_upper[:nj]
+        blo, bhi = lo - s.thetab_margin, hi + s.thetab_margin
+        if nj > arm.n_arm:  # the paper's theta8 = 0: spread fixed during the movement
+            blo[arm.n_arm] = bhi[arm.n_arm] = 0.0
+        # Eq. (1) is affine in each thetab_k with a positive weight at every interior
+        # sample, so the joint limits along the trajectory are exactly bounds on thetab.
+        base = evaluate(tau * s.T, theta0, thetaf, theta0, v0, a0, s.T, s.tb).q
+        beta = evaluate(tau * s.T, theta0, thetaf, theta0 + 1.0, v0, a0, s.T, s.tb).q - base
+        with np.errstate(invalid="ignore"):
+            blo = np.maximum(blo, theta0 + np.max((lo - base) / beta, axis=0))
+            bhi = np.minimum(bhi, theta0 + np.min((hi - base) / beta, axis=0))
+        if np.any(blo > bhi) or np.any(np.isnan(blo)) or np.any(np.isnan(bhi)):
+            LOG.info("Pb: the joint limits admit no bounce posture; full transcription")
+            return fallback(None) if fallback is not None else None
+        x = np.clip(theta0, blo, bhi)
+        d = clearance(x)
+        sel = d < SCREEN
+        tries: list[SubproblemResult] = []
+        for rnd in range(MAX_ROUNDS):
+            chosen = []
+            counts: dict[tuple[int, str], int] = {}
+            for i in range(len(tau)):
+                per: dict[tuple[int, str], list] = {}
+                for k, j in zip(*np.nonzero(sel[i]), strict=True):
+                    r = radii[j] + margins[i] + extra[k, i]
+                    group, u = self.groups.of(int(j), held_v)
+                    per.setdefault((group, obs[k].kind), []).append((u, params[k], r))
+                for key, items in per.items():
+                    counts[key] = max(counts.get(key, 0), len(items))
+                chosen.append(per)
+            slots = tuple((g, kind, bucket(c)) for (g, kind), c in sorted(counts.items()))
+            prob = self._structure(nj, slots, n_t)
+            p = prob.params.pack(theta0=theta0, thetaf=thetaf, v0=v0, a0=a0, T=s.T,
+                                 lambdas=lam, hand=hand, slots=prob.pack_slots(chosen))
+            lbg, ubg = np.zeros(prob.n_g), np.full(prob.n_g, np.inf)
+            if rnd == 0:
+                direct, viol = prob.nlp.check_point(x, p, blo, bhi, lbg, ubg)
+                if direct is not None:  # left-out triples clear by SCREEN > PAD
+                    return direct
+                res = prob.nlp.solve(x, p, blo, bhi, lbg, ubg, warm=viol < NEARLY_DIRECT)
+            else:
+                res = prob.nlp.solve(x, p, blo, bhi, lbg, ubg, warm=False)
+            tries.append(res)
+            LOG.debug("Pb round %d (%s): %s, %d iterations, %.1f ms, obj %.3g", rnd, slots,
+                      res.stats.status, res.stats.iterations, 1e3 * res.stats.cpu_s,
+                      res.stats.obj)
+            if not res.success:
+                if fallback is None:
+                    return _summed(res, tries)
+                LOG.info("Pb: relaxed solve failed (%s), solving the full transcription",
+                         res.stats.status)
+                tries.append(fallback(None))
+                return _summed(tries[-1], tries)
+            d = clearance(res.x)
+            missing = ~sel & (d < PAD)
+            if not missing.any():
+                return _summed(res, tries)
+            LOG.debug("Pb round %d: %d left-out triples within %.3f m", rnd,
+                      int(missing.sum()), PAD)
+            sel |= d < ADD
+            x = res.x
+        LOG.info("Pb: left-out triples still too close after %d rounds", MAX_ROUNDS)
+        if fallback is not None:
+            tries.append(fallback(x))
+            return _summed(tries[-1], tries)
+        last = tries[-1]
+        return _summed(replace(last, stats=replace(last.stats, success=False,
+                                                   status="Screening_Not_Converged")), tries)
+
+
+def _summed(res: SubproblemResult, tries: list[SubproblemResult]) -> SubproblemResult:
+    """``res`` with the CPU time, wall time and iterations of all ``tries``."""
+    stats = replace(res.stats, cpu_s=sum(t.stats.cpu_s for t in tries),
+                    wall_s=sum(t.stats.wall_s for t in tries),
+                    iterations=sum(t.stats.iterations for t in tries))
+    return replace(res, stats=stats)
