@@ -25,8 +25,6 @@ from aros_sim.control import ArmController
 from aros_sim.errors import ScenarioError
 from aros_sim.objects import euler_deg_to_quat
 from aros_sim.planning import OPEN_FINGER, MotionPlanner, PlanResult
-from planners.plan import Phase
-from planners.trajectory import Eq1Trajectory
 from aros_sim.scenario import MovementSpec, Scenario
 from aros_sim.verdicts import (
     ContactMonitor,
@@ -36,6 +34,8 @@ from aros_sim.verdicts import (
     rotation_angle,
 )
 from aros_sim.world import check_placement, compile_world
+from planners.plan import Phase
+from planners.trajectory import Eq1Trajectory
 
 LOG = logging.getLogger(__name__)
 
@@ -454,18 +454,20 @@ class Executor:
         return res
 
     def _panels(self, mv: MovementSpec, t0: float, phase_ends: list[float], t1: float) -> None:
-        """Snapshot times: one panel at the end of each phase, extra ones spread over it."""
+        """Snapshot times: the end of the movement (fingers closed, object placed); for a
+        transport also the end of its approach; extra panels spread over the first part."""
         n = len(mv.panels)
         if n == 0:
             return
-        times = list(phase_ends)
-        if mv.type == "reach_to_grasp":
-            times = [t1]  # fingers closed
-        if n > len(times):
-            times = list(np.linspace(t0, times[-1], n + 1)[1:])
-        times = times[-n:] if n < len(times) else times
-        for t, label in zip(times, mv.panels, strict=True):
-            letter, _, caption = label.partition(" ")
+        keys = [t1]
+        if mv.type == "transport" and len(phase_ends) > 1:
+            keys = [phase_ends[0], t1]
+        keys = keys[-n:]
+        extra = n - len(keys)
+        if extra > 0:
+            keys = list(np.linspace(t0, keys[0], extra + 2)[1:-1]) + keys
+        for t, label in zip(keys, mv.panels, strict=True):
+            letter = label.partition(" ")[0]
             self.panels.append((float(t), letter, label))
 
     # ------------------------------------------------------------------ task geometry

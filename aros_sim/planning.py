@@ -9,7 +9,7 @@ the request posture. The movement plans themselves (Pa, Pb, Eq. 1) come from :mo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -29,7 +29,7 @@ from planners.obstacles import Obstacle, from_geom
 from planners.plan import MovementPlan, Phase
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings, SolverSettings
-from planners.targets import Grasp, HeldObject, Placement, disc_spheres
+from planners.targets import Grasp, HeldObject, PalmTarget, Placement, disc_spheres
 
 OPEN_FINGER = math.radians(20.0)  # finger angle of an open hand [rad]
 UP = np.array([0.0, 0.0, 1.0])
@@ -214,6 +214,7 @@ def palm_axes(frame: GraspFrame) -> tuple[np.ndarray, np.ndarray | None]:
 # ---------------------------------------------------------------------------- planning
 
 APPROACH_DISTANCE = {"wheel": 0.15, "nut": 0.15}  # approach pose behind the seat [m]
+INSERT_WAYPOINTS = 3  # direct sub-movements of an insertion
 
 
 def held_spheres(model: mujoco.MjModel, body: int, kind: str) -> np.ndarray:
@@ -231,12 +232,16 @@ def held_spheres(model: mujoco.MjModel, body: int, kind: str) -> np.ndarray:
 
 
 def _stats(plan: MovementPlan) -> list[dict]:
+    return _stats_of(plan.stats)
+
+
+def _stats_of(stats) -> list[dict]:
     return [
         {"name": st.name, "N": st.N, "N_T": st.N_T, "M_eq": st.M_eq, "M_ineq": st.M_ineq,
          "n_eq": st.n_eq, "n_ineq": st.n_ineq, "obj": st.obj, "cpu_s": st.cpu_s,
          "wall_s": st.wall_s, "iterations": st.iterations, "status": st.status,
          "success": st.success}
-        for st in plan.stats
+        for st in stats
     ]
 
 
@@ -299,13 +304,8 @@ class MotionPlanner:
         if self.bounce or not plan.success:
             return plan
         phases = tuple(
-            type(p)(p.name, p.variables, p.joints,
-                    type(p.trajectory)(p.theta0, p.thetaf, None, p.trajectory.v0,
-                                       p.trajectory.a0, p.T, p.trajectory.tb),
-                    p.hand_a, p.hand_b)
-            for p in plan.phases)
-        return type(plan)(plan.kind, plan.success, phases, plan.stats, plan.closure,
-                          plan.grip_angle, plan.verification, plan.message, plan.extras)
+            replace(p, trajectory=replace(p.trajectory, thetab=None)) for p in plan.phases)
+        return replace(plan, phases=phases)
 
     def request_posture(self, side: str) -> np.ndarray:
         """The request gesture's final posture: arm and an open hand [rad]."""
@@ -356,4 +356,39 @@ class MotionPlanner:
         approach = APPROACH_DISTANCE.get(kind)
         plan = planner.transport(np.concatenate([q0, hand0]), placement, held, obstacles, data,
                                  approach_distance=approach)
-        return _result(self._direct(plan))
+        result = _result(self._direct(plan))
+        if plan.success and len(plan.palm_targets) == 2:
+            self._straight_insertion(planner, result, plan.palm_targets, obstacles)
+        return result
+
+    def _straight_insertion(self, planner: ArmPlanner, result: PlanResult, targets,
+                            obstacles, waypoints: int = INSERT_WAYPOINTS) -> None:
+        """Split the insertion (a direct movement in joint space, whose hand path bows away
+        from the insertion line) into direct movements through postures on the line.
+
+        Each waypoint posture is a Pa (``planner.final_posture``) for the palm target moved
+        along the line; the hole then stays on the axle's line within a few millimetres.
+        """
+        insert_t, approach_t = targets
+        insert_ph = result.phases[-1]
+        qa, qi = insert_ph.theta0, insert_ph.thetaf
+        n = len(planner.description.arm_joints)
+        chain = [qa]
+        for k in range(1, waypoints):
+            s = k / waypoints
+            pos = approach_t.position + s * (insert_t.position - approach_t.position)
+            target = PalmTarget(pos, insert_t.approach, insert_t.x_axis, insert_t.point,
+                                insert_t.approach_palm, insert_t.x_axis_palm)
+            res = planner.final_posture(chain[-1], target, obstacles, hand=qa[n:],
+                                        name=f"Pw{k}")
+            result.subproblems += _stats_of([res.stats])
+            result.cpu_s += res.stats.cpu_s
+            if not res.success:
+                return  # keep the single direct insertion
+            chain.append(np.concatenate([res.x, qa[n:]]))
+        chain.append(qi)
+        T = insert_ph.T / waypoints
+        result.phases = [*result.phases[:-1], *(
+            planner.phase(f"insert{k + 1}", chain[k], chain[k + 1], None, T)
+            for k in range(waypoints))]
+
