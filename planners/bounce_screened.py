@@ -130,7 +130,7 @@ class SlotBounceProblem:
         f = ca.sum1(lam * (theta0 - x) ** 2)
         self.params = P
         self.nlp = NlpStructure(name, x, P.symbol, f, g, [], n_t, settings.solver,
-                                settings.solver.tol_bounce)
+                                settings.solver.tol_bounce, cold_hessian="limited-memory")
 
     def _sample_function(self) -> ca.Function:
         """The avoidance row at one sample: a smooth minimum (conservative, see
@@ -210,6 +210,7 @@ class ScreenedBounceSolver:
               target: Obstacle | None = None, hand: np.ndarray | None = None,
               held: np.ndarray | None = None, v0: np.ndarray | None = None,
               a0: np.ndarray | None = None, eps0: float | None = None,
+              x0: np.ndarray | None = None,
               fallback: Callable[[np.ndarray | None], SubproblemResult] | None = None
               ) -> SubproblemResult:
         """Pb from the direct movement. Arguments as :meth:`BouncePostureProblem.solve`;
@@ -217,7 +218,8 @@ class ScreenedBounceSolver:
         solves the full transcription from ``x0`` (None: the direct movement) when a
         relaxed solve fails or the checks keep failing (without one, the last relaxed
         solution is returned, as not converged if its checks failed). The statistics add
-        up the CPU time and iterations of all the solves."""
+        up the CPU time and iterations of all the solves. ``x0``: screen along, and start
+        from, that bounce posture instead of the direct movement."""
         s, arm = self.settings, self.arm
         nh = 0 if held is None else len(held) // 4
         zeros = np.zeros(nj)
@@ -267,7 +269,7 @@ class ScreenedBounceSolver:
         if np.any(blo > bhi) or np.any(np.isnan(blo)) or np.any(np.isnan(bhi)):
             LOG.info("Pb: the joint limits admit no bounce posture; full transcription")
             return fallback(None) if fallback is not None else None
-        x = np.clip(theta0, blo, bhi)
+        x = np.clip(theta0 if x0 is None else x0, blo, bhi)
         d = clearance(x)
         sel = d < SCREEN
         tries: list[SubproblemResult] = []
@@ -288,7 +290,7 @@ class ScreenedBounceSolver:
             p = prob.params.pack(theta0=theta0, thetaf=thetaf, v0=v0, a0=a0, T=s.T,
                                  lambdas=lam, hand=hand, slots=prob.pack_slots(chosen))
             lbg, ubg = np.zeros(prob.n_g), np.full(prob.n_g, np.inf)
-            if rnd == 0:
+            if rnd == 0 and x0 is None:
                 direct, viol = prob.nlp.check_point(x, p, blo, bhi, lbg, ubg)
                 if direct is not None:  # left-out triples clear by SCREEN > PAD
                     return direct

@@ -85,12 +85,15 @@ def combine_tries(tries: list[SubproblemResult]) -> SubproblemResult:
     return replace(best, stats=stats)
 
 
-def ipopt_options(solver: SolverSettings, tol: float, warm: bool = False) -> dict:
+def ipopt_options(solver: SolverSettings, tol: float, warm: bool = False,
+                  hessian: str = "exact") -> dict:
     """IPOPT options for ``solver.mode`` (see :class:`~planners.settings.SolverSettings`).
 
-    Fast mode: exact Hessian, adaptive barrier; ``warm`` (bounce problems, which start at
-    the direct movement, often already optimal) also keeps the start point where it is
-    (``warm_start_init_point``, small bound pushes, small initial barrier)."""
+    Fast mode: exact Hessian (``hessian="limited-memory"``: L-BFGS, cheaper where the
+    exact one costs more than the iterations it saves), adaptive barrier; ``warm`` (bounce
+    problems, which start at the direct movement, often already optimal) also keeps the
+    start point where it is (``warm_start_init_point``, small bound pushes, small initial
+    barrier)."""
     quiet = {"ipopt.print_level": 5 if solver.verbose else 0, "print_time": 0, "ipopt.sb": "yes"}
     if solver.mode == "paper":
         return {**quiet, "ipopt.hessian_approximation": "limited-memory",
@@ -98,6 +101,8 @@ def ipopt_options(solver: SolverSettings, tol: float, warm: bool = False) -> dic
     fast = {**quiet, "ipopt.tol": tol, "ipopt.max_iter": solver.max_iter,
             "ipopt.acceptable_tol": max(tol, 1e-6), "ipopt.acceptable_iter": 5,
             "ipopt.mu_strategy": "adaptive"}
+    if hessian != "exact":
+        fast["ipopt.hessian_approximation"] = hessian
     if warm:
         fast.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
                      "ipopt.warm_start_slack_bound_push": 1e-6,
@@ -117,15 +122,19 @@ class NlpStructure:
         solver: Solver settings.
         tol: IPOPT ``tol`` in fast mode.
         warm: Warm-start options in fast mode by default (see :func:`ipopt_options`).
+        cold_hessian: Fast mode's Hessian for solves without warm-start options:
+            ``"exact"`` or ``"limited-memory"`` (warm starts keep the exact one).
     """
 
     def __init__(self, name: str, x: ca.SX, p: ca.SX, f: ca.SX, g: ca.SX, eq_rows: list[int],
-                 n_t: int, solver: SolverSettings, tol: float, warm: bool = False) -> None:
+                 n_t: int, solver: SolverSettings, tol: float, warm: bool = False,
+                 cold_hessian: str = "exact") -> None:
         self.name = name
         self.settings = solver
         t0 = time.perf_counter()
         self._nlp = {"x": x, "p": p, "f": f, "g": g}
         self._tol = tol
+        self._cold_hessian = cold_hessian
         self._solvers: dict[bool, ca.Function] = {}
         self.solver = self._solver(warm)
         self.g_fun = ca.Function(f"{name}_g", [x, p], [g, f])
@@ -146,8 +155,10 @@ class NlpStructure:
     def _solver(self, warm: bool) -> ca.Function:
         """The IPOPT instance for cold or warm-start options, built on first use."""
         if warm not in self._solvers:
+            hessian = "exact" if warm else self._cold_hessian
             self._solvers[warm] = ca.nlpsol(self.name, "ipopt", self._nlp,
-                                            ipopt_options(self.settings, self._tol, warm))
+                                            ipopt_options(self.settings, self._tol, warm,
+                                                          hessian))
         return self._solvers[warm]
 
     def check_point(self, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,

@@ -126,29 +126,33 @@ class ArmPlanner:
     def _solve_bounce(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
                       n_t: int, theta0: np.ndarray, thetaf: np.ndarray,
                       hand: np.ndarray | None = None,
-                      held: np.ndarray | None = None) -> SubproblemResult:
+                      held: np.ndarray | None = None,
+                      x0: np.ndarray | None = None) -> SubproblemResult:
         """Pb: in fast mode by screening (:mod:`planners.bounce_screened`, the full
-        transcription as its fallback), in paper mode with all the reach-pruned pairs."""
+        transcription as its fallback), in paper mode with all the reach-pruned pairs.
+        ``x0``: start there instead of at the direct movement."""
         nh = 0 if held is None else len(held) // 4
 
-        def full(x0: np.ndarray | None = None) -> SubproblemResult:
+        def full(start: np.ndarray | None = None) -> SubproblemResult:
             return self._bounce_problem(nj, obstacles, target, nh, n_t).solve(
-                theta0, thetaf, obstacles, target, hand=hand, held=held, x0=x0)
+                theta0, thetaf, obstacles, target, hand=hand, held=held, x0=start)
 
         if self.settings.solver.mode == "paper":
-            return full()
+            return full(x0)
         return self._screened.solve(nj, n_t, theta0, thetaf, obstacles,
                                     self._pairs(obstacles, nh), target, hand=hand, held=held,
-                                    fallback=full)
+                                    x0=x0, fallback=full)
 
     def _bounce(self, kind: str, build, data: mujoco.MjData | None, earlier: list,
                 **verify_kw) -> MovementPlan:
-        """Solve Pb (``build(n_t) -> (result, phases)``) and verify; when the dense check
+        """Solve Pb (``build(n_t, x0) -> (result, phases)``) and verify; when the dense check
         finds a collision between the samples, solve again with twice the samples (the
-        paper's P3b uses N_T = 20)."""
-        plan = None
+        paper's P3b uses N_T = 20), in fast mode from the first solution."""
+        plan, x0 = None, None
         for n_t in (self.settings.n_t, 2 * self.settings.n_t):
-            rb, phases = build(n_t)
+            rb, phases = build(n_t, x0)
+            if self.settings.solver.mode == "fast":
+                x0 = rb.x
             retry = self._finish(kind, earlier + [rb], phases, data, n_t=n_t, **verify_kw)
             if plan is not None and not rb.success:
                 break  # keep the first answer: its NLP converged, its check explains why not
@@ -218,8 +222,8 @@ class ArmPlanner:
         obstacles = list(obstacles)
         name = "home" if kind == "return_home" else "request"
 
-        def build(n_t: int):  # noqa: ANN202
-            res = self._solve_bounce(self.arm.n_vars, obstacles, None, n_t, q0, qf)
+        def build(n_t: int, x0: np.ndarray | None):  # noqa: ANN202
+            res = self._solve_bounce(self.arm.n_vars, obstacles, None, n_t, q0, qf, x0=x0)
             return res, [self.phase(name, q0, qf, res.x, T)]
 
         return self._bounce(kind, build, data, [])
@@ -272,8 +276,8 @@ class ArmPlanner:
         res, hand, closure, palm = best
         qf = np.concatenate([res.x, hand])
 
-        def build(n_t: int):  # noqa: ANN202
-            rb = self._solve_bounce(self.arm.n_vars, obstacles, target, n_t, q0, qf)
+        def build(n_t: int, x0: np.ndarray | None):  # noqa: ANN202
+            rb = self._solve_bounce(self.arm.n_vars, obstacles, target, n_t, q0, qf, x0=x0)
             return rb, [self.phase("reach", q0, qf, rb.x, T)]
 
         return self._bounce("reach_to_grasp", build, data, [res], closure=closure,
@@ -325,9 +329,9 @@ class ArmPlanner:
         qa = np.concatenate([r2.x, hand])
         qi = np.concatenate([r1.x, hand])
 
-        def build(n_t: int):  # noqa: ANN202
+        def build(n_t: int, x0: np.ndarray | None):  # noqa: ANN202
             rb = self._solve_bounce(n, obstacles, None, n_t, q0[:n], r2.x, hand=hand,
-                                    held=spheres)
+                                    held=spheres, x0=x0)
             thetab = np.concatenate([rb.x, hand])
             return rb, [self.phase("approach", q0, qa, thetab, T),
                         self.phase("insert", qa, qi, None, T_insert)]
