@@ -36,7 +36,8 @@ Public API
 - :mod:`planners.targets`: :class:`Grasp`, :class:`PalmTarget`, :class:`HeldObject`
   (``from_data``, spheres from ``disc_spheres``), :class:`Placement` (``from_site``).
 - :class:`FingerClosure` (the closure angle by Newton-Raphson), :class:`PlannerSettings`,
-  :class:`SolverSettings` (``mode="fast"`` exact Hessian, or ``"paper"`` L-BFGS).
+  :class:`SolverSettings` (``mode="fast"`` exact Hessian, Pb screened with L-BFGS; or
+  ``"paper"`` L-BFGS, full transcription).
 - Errors: :class:`PlannerError`, :class:`UnknownNameError`, :class:`InvalidInputError`.
   Unreachable targets and non-converged solves are not errors: ``success=False``.
 

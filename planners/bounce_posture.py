@@ -13,6 +13,10 @@ on thetab (the final posture was checked by Pa). ``thetab = theta0`` is the dire
 so ``Obj ~ 0`` when the direct movement is already collision-free. In fast mode that case
 is detected before IPOPT runs: thetab = theta0 with Obj = 0 is then the global optimum.
 
+This is the full transcription (every reach-pruned sphere/obstacle pair at every sample),
+used by the paper setting and as the fast setting's fallback; the fast setting solves the
+same problem by screening (:mod:`planners.bounce_screened`).
+
 nj = 9: ``thetab = [arm, spread, finger]`` (spread fixed at 0 by its bounds) for reaching;
 nj = 7: the arm only, the hand locked on a held object (hand variables are parameters).
 """

@@ -13,12 +13,21 @@ sample) triples are far apart along the path, so they are left out of the NLP:
    the problem, so its optimum is also optimal for all triples whenever it satisfies them.
 3. *Check*: at the solution, every triple left out must clear by ``PAD`` [m] (more than
    the smooth constraints' conservativeness); otherwise the triples closer than ``ADD``
-   join the slots and the solve repeats from the last solution.
+   join the slots and the solve repeats from the last solution. A relaxed solve that
+   fails, or ``MAX_ROUNDS`` failed checks, fall back to the full transcription.
 
-A slot is a fixed-size block of parameters: a one-hot selector over the spheres, the
-obstacle's 15 parameters and the inflated radius. The structure therefore depends only on
-the number of slots per obstacle kind and sample (rounded up to a few sizes; unused slots
-face a far dummy obstacle), so new poses and scenes reuse built solvers.
+Per sample, the slots' constraint values are aggregated by one smooth minimum (never above
+the true minimum, so still conservative), and the joint limits along the trajectory are
+exact bounds on thetab (Eq. 1 is affine in each thetab_k, with a positive weight at every
+interior sample): Pb keeps N_T - 1 rows, which keeps IPOPT's per-iteration work small. Cold
+solves use L-BFGS (fewer CPU seconds than the exact Hessian here); the nearly-direct case
+keeps the exact Hessian with warm-start options.
+
+A slot is a fixed-size block of parameters: which point of a sphere group (the fraction
+along a link or finger segment, or the centre of a held-object sphere in the palm frame),
+the obstacle's 15 parameters and the inflated radius. The structure therefore depends only
+on the number of slots per (sphere group, obstacle kind) and sample, rounded up to a few
+sizes (unused slots face a dummy obstacle 1 km away), so new poses reuse built solvers.
 """
 
 from __future__ import annotations

@@ -8,8 +8,9 @@
 | :meth:`ArmPlanner.return_home` | Pb (nj = 9), final posture = home | home |
 
 Postures are vectors of planner variables ``[arm joints (7), spread, finger]`` [rad]. One
-planner is built per (model, arm, settings) and reused: every NLP structure (obstacle kinds
-and which spheres face which obstacle) is built once and cached; poses, targets and
+planner is built per (model, arm, settings) and reused: every NLP structure is built once and
+cached (Pa: obstacle kinds and which spheres face which obstacle; fast-mode Pb: slot counts
+per sphere group and obstacle kind, see :mod:`planners.bounce_screened`); poses, targets and
 postures are parameters.
 """
 

@@ -59,3 +59,34 @@ def test_direct_movement_without_obstacles_is_chosen():
     # No obstacle: thetab = theta0 is optimal, Obj ~ 0 as in the paper's P1b.
     assert plan.success and plan.stats[0].obj < 1e-8
     np.testing.assert_allclose(plan.phases[0].thetab, Q0, atol=1e-4)
+
+
+@pytest.mark.slow
+def test_screened_bounce_keeps_joint_limits_and_clears_every_box_at_the_samples():
+    # Fast mode leaves far (sphere, obstacle, sample) triples out of the NLP and checks them
+    # after the solve: every box (its bounding box is exact) must clear every sphere by the
+    # sphere's radius plus the sample's clearance at every t_i, and the joint limits along
+    # the trajectory (now bounds on thetab) must hold. Tolerance 1e-6 m / rad: IPOPT's
+    # constraint tolerance on a feasible interior point.
+    model = _planted_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), verify=False)
+    obstacles = ob.from_names(model, data, ["planted_box", "torso_geom", "table_top",
+                                            "base_plate_geom", "base_pedestal"])
+    plan = planner.request(Q0, QF, obstacles, data)
+    assert plan.success, plan.message
+    s = planner.settings
+    tau = np.arange(1, s.n_t) / s.n_t
+    q = evaluate(tau * s.T, Q0, QF, plan.phases[0].thetab, 0.0, 0.0, s.T, s.tb).q
+    arm = planner.arm
+    assert np.all(q >= arm.var_lower - 1e-6) and np.all(q <= arm.var_upper + 1e-6)
+    centres = planner._screened._centre_function(0)
+    margin = s.body.clearance * np.sin(np.pi * tau)
+    boxes = [o for o in obstacles if o.kind == "box"]
+    assert any(o.name == "planted_box" for o in boxes)
+    for i, qi in enumerate(q):
+        pts = np.array(centres(qi[:7], qi[7:9], np.zeros(0))).T
+        for o in boxes:
+            clear = ob.distance_lower_bounds(o, pts) - arm.radii - margin[i]
+            assert clear.min() >= -1e-6, (o.name, i, clear.min())
