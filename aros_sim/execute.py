@@ -42,9 +42,11 @@ LOG = logging.getLogger(__name__)
 CLOSE_S = 0.5  # finger closing time [s]
 GRIP_SETTLE_S = 0.15  # after closing, before the grip is measured [s]
 RELEASE_S = 0.4  # finger opening time at a slot [s]
+RELEASE_OPEN = 0.45  # how far the fingers open to release [rad]
 HANDOVER_S = 0.4  # the human lets go, then the wheel's weight goes to the hand [s]
 PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
 RETRACT_S = 1.0  # backing off from a placed object [s]
+LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
 GRASP_MIN_CONTACTS = 3
 MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
 MAX_PLACE_M, MAX_PLACE_RAD = 0.01, math.radians(10.0)
@@ -297,6 +299,23 @@ class Executor:
             exclude.add(self.released[side])
         obstacles = self.planner.obstacles(self.data, side, exclude)
         data = self.data
+        pre_errs: list[float] = []
+        support: set[int] = set()
+        if mv.type == "transport":
+            support = self._resting_geoms(obj)
+        if mv.type == "transport" and support:
+            # Lift the object off its support first: a short direct movement straight up.
+            lift = self.planner.lift(side, data, q0, hand0, obstacles, LIFT_M, LIFT_S)
+            res.subproblems += lift.subproblems
+            res.plan_cpu_s += lift.cpu_s
+            if not lift.success:
+                res.message = lift.message or "no posture to lift the object"
+                return self._finish(res, [])
+            self.monitor.carry(obj, support)
+            pre_errs = self._track_phase(side, lift.phases[0])
+            self.monitor.release(obj)
+            q0, v0, a0 = self.measured_state(side)
+            obstacles = self.planner.obstacles(self.data, side, exclude)
         if mv.type in ("request", "return_home"):
             data = self.planner.without(self.data, exclude)
         if mv.type == "request":
@@ -312,21 +331,22 @@ class Executor:
             plan = self.planner.transport(side, data, q0, hand0, obj,
                                           self._object_kind(mv.object), seat_pos, seat_rot,
                                           obstacles)
-        res.subproblems = [s for s in plan.subproblems]
-        res.plan_cpu_s = plan.cpu_s
+        res.subproblems += plan.subproblems
+        res.plan_cpu_s += plan.cpu_s
         res.plan_success = plan.success
         res.min_clearance_m = plan.min_clearance_m
         if not plan.success:
             res.message = plan.message or "planning failed"
             return self._finish(res, [])
-        return self._execute(mv, res, plan, side, obj)
+        return self._execute(mv, res, plan, side, obj, pre_errs, support)
 
     def _execute(
-        self, mv: MovementSpec, res: MovementResult, plan: PlanResult, side: str, obj: int | None
+        self, mv: MovementSpec, res: MovementResult, plan: PlanResult, side: str,
+        obj: int | None, pre_errs: list[float] | None = None, support: set[int] | None = None,
     ) -> MovementResult:
         arm = self.arms[side]
         hand_idx = names.SIDES.index(side)
-        errs_move: list[float] = []
+        errs_move: list[float] = list(pre_errs or [])
         errs_settle: list[float] = []
         phase_ends: list[float] = []
         if side in self.released and mv.type != "transport":
@@ -334,7 +354,7 @@ class Executor:
         if mv.type == "reach_to_grasp":
             self.monitor.allow(obj, hand_idx)
         if mv.type == "transport":
-            self.monitor.carry(obj, self._slot_geoms(mv) | self._resting_geoms(obj))
+            self.monitor.carry(obj, self._seat_geoms(mv) | (support or set()))
         start_rel = None
         if mv.type == "transport":
             start_rel = relative_pose(self.data, arm.palm_site, obj)
@@ -390,7 +410,9 @@ class Executor:
                 and res.grasp_contacts >= GRASP_MIN_CONTACTS
             )
             opened = self.hand_cmd[side].copy()
-            opened[1:] = OPEN_FINGER
+            # Open just enough to let go: a wide opening swings the fingertips into whatever
+            # the object was put down on.
+            opened[1:] = np.maximum(opened[1:] - RELEASE_OPEN, OPEN_FINGER)
             self.monitor.release(obj)
             self.monitor.allow(obj, hand_idx)
             errs_settle += self._hold(side, RELEASE_S, opened)
@@ -485,11 +507,11 @@ class Executor:
         mujoco.mju_quat2Mat(rot, quat)
         return np.asarray(mv.pos, float), rot.reshape(3, 3)
 
-    def _slot_geoms(self, mv: MovementSpec) -> set[int]:
-        """Geoms a carried object may touch at its slot: the base (plate, axle, socket)."""
-        base = self.model.body("base").id
-        geoms = {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == base}
-        return geoms
+    def _seat_geoms(self, mv: MovementSpec) -> set[int]:
+        """Geoms a carried object may touch where it is put down: the base (plate, axle,
+        socket) for a slot, the table for a free placement."""
+        body = self.model.body("base" if mv.slot is not None else "table").id
+        return {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == body}
 
     def _resting_geoms(self, obj: int) -> set[int]:
         """Geoms the object rests on or leans against when it is picked up."""

@@ -361,6 +361,21 @@ class MotionPlanner:
             self._straight_insertion(planner, result, plan.palm_targets, obstacles)
         return result
 
+    def lift(self, side, data, q0, hand0, obstacles, height: float, T: float) -> PlanResult:
+        """A direct movement that raises the palm by ``height`` [m], orientation kept (Pa)."""
+        planner = self.arm(side)
+        sid = self.model.site(f"{side}_palm").id
+        rot = data.site_xmat[sid].reshape(3, 3)
+        target = PalmTarget(data.site_xpos[sid] + height * UP, rot[:, 2], rot[:, 0])
+        x0 = np.concatenate([q0, hand0])
+        res = planner.final_posture(x0, target, obstacles, hand=np.asarray(hand0), name="Pl")
+        out = PlanResult(success=res.success, subproblems=_stats_of([res.stats]),
+                         cpu_s=res.stats.cpu_s, message="" if res.success else
+                         f"lift: {res.stats.status}")
+        if res.success:
+            out.phases = [planner.phase("lift", x0, np.concatenate([res.x, hand0]), None, T)]
+        return out
+
     def _straight_insertion(self, planner: ArmPlanner, result: PlanResult, targets,
                             obstacles, waypoints: int = INSERT_WAYPOINTS) -> None:
         """Split the insertion (a direct movement in joint space, whose hand path bows away
