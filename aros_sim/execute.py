@@ -410,9 +410,11 @@ class Executor:
                 and res.grasp_contacts >= GRASP_MIN_CONTACTS
             )
             opened = self.hand_cmd[side].copy()
-            # Open just enough to let go: a wide opening swings the fingertips into whatever
-            # the object was put down on.
-            opened[1:] = np.maximum(opened[1:] - RELEASE_OPEN, OPEN_FINGER)
+            # On a slot open wide (the retraction must not drag the object off its axle); on
+            # a surface open just enough to let go: a wide opening swings the fingertips into
+            # the surface.
+            opened[1:] = OPEN_FINGER if mv.slot is not None else np.maximum(
+                opened[1:] - RELEASE_OPEN, OPEN_FINGER)
             self.monitor.release(obj)
             self.monitor.allow(obj, hand_idx)
             errs_settle += self._hold(side, RELEASE_S, opened)
