@@ -98,17 +98,13 @@ def _format_summary(result) -> str:
 
 
 def _parse_size(text: str) -> tuple[int, int]:
+    """``--size WxH``: the renderer's parser, with even sides (H.264)."""
+    from aros_sim.render import parse_size, validate_size
+
     try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"--size must be WIDTHxHEIGHT, e.g. 640x480, got {text!r}"
-        ) from None
-    if not (16 <= w <= 1920 and 16 <= h <= 1080) or w % 2 or h % 2:
-        raise argparse.ArgumentTypeError(
-            f"--size {text}: width in [16, 1920] and height in [16, 1080], both even"
-        )
-    return w, h
+        return validate_size(parse_size(text), even=True)
+    except ArosError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _run_scenario(scenario, args: argparse.Namespace) -> int:

@@ -22,7 +22,6 @@ import numpy as np
 from aros_sim import model as aros_model
 from aros_sim import names
 from aros_sim.control import ArmController
-from aros_sim.errors import ScenarioError
 from aros_sim.objects import euler_deg_to_quat
 from aros_sim.planning import OPEN_FINGER, MotionPlanner, PlanResult
 from aros_sim.scenario import MovementSpec, Scenario
@@ -184,7 +183,6 @@ class Executor:
                 self.human_holds = self.model.body(o.name).id
         self.panels: list[tuple[float, str, str]] = []
         self.sim_wall = 0.0
-        self.stop_requested = False
 
     # ------------------------------------------------------------------ stepping
 
@@ -329,7 +327,7 @@ class Executor:
         else:
             seat_pos, seat_rot = self._seat_pose(mv, obj)
             plan = self.planner.transport(side, data, q0, hand0, obj,
-                                          self._object_kind(mv.object), seat_pos, seat_rot,
+                                          self.object_kinds[obj], seat_pos, seat_rot,
                                           obstacles)
         res.subproblems += plan.subproblems
         res.plan_cpu_s += plan.cpu_s
@@ -496,9 +494,6 @@ class Executor:
 
     # ------------------------------------------------------------------ task geometry
 
-    def _object_kind(self, name: str) -> str:
-        return self.scenario.object(name).kind
-
     def _seat_pose(self, mv: MovementSpec, obj: int) -> tuple[np.ndarray, np.ndarray]:
         """Where the object must end up: the slot site's frame (z = object axis)."""
         if mv.slot is not None:
@@ -517,7 +512,7 @@ class Executor:
 
     def _resting_geoms(self, obj: int) -> set[int]:
         """Geoms the object rests on or leans against when it is picked up."""
-        self.model_forward()
+        mujoco.mj_forward(self.model, self.data)
         out = set()
         d = self.data
         for c in d.contact[: d.ncon]:
@@ -532,16 +527,11 @@ class Executor:
         """Wake a sleeping body (a negligible force does it): a released weld alone does not."""
         self.data.xfrc_applied[body, 2] = 1e-9
 
-    def model_forward(self) -> None:
-        mujoco.mj_forward(self.model, self.data)
-
     # ------------------------------------------------------------------ whole run
 
     def run(self, progress=None) -> RunResult:
         results = []
         for mv in self.scenario.movements:
-            if self.stop_requested:
-                break
             LOG.info("movement %s (%s, %s arm)", mv.name, mv.type, mv.arm)
             r = self.run_movement(mv)
             results.append(r)
@@ -566,11 +556,3 @@ class Executor:
 def _minjerk(s: float) -> float:
     s = min(max(s, 0.0), 1.0)
     return s**3 * (10 - 15 * s + 6 * s * s)
-
-
-def run_scenario(scenario: Scenario) -> tuple[Executor, RunResult]:
-    """Plan and execute every movement of ``scenario``."""
-    if not scenario.movements:
-        raise ScenarioError("movements: a scenario needs at least one movement")
-    ex = Executor(scenario)
-    return ex, ex.run()

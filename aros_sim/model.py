@@ -128,7 +128,8 @@ class ArmIndex:
             arm_act=np.array(arm_act),
             hand_act=np.array(hand_act),
             palm_site=name_to_id(model, S, f"{side}_palm", "site"),
-            tip_sites=np.array([name_to_id(model, S, n, "site") for n in names.fingertip_sites(side)]),
+            tip_sites=np.array([name_to_id(model, S, n, "site")
+                                for n in names.fingertip_sites(side)]),
             hand_bodies=np.array(hand_bodies),
             arm_bodies=np.array(arm_bodies),
             lower=model.jnt_range[jids, 0].copy(),

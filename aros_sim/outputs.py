@@ -21,12 +21,12 @@ from aros_sim import names
 LOG = logging.getLogger(__name__)
 
 
-def _clean(value):
+def json_safe(value):
     """JSON-safe values: numpy scalars to Python, NaN/inf to None."""
     if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
+        return [json_safe(v) for v in value]
     if isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
@@ -40,7 +40,7 @@ def result_document(executor, result) -> dict:
         k: getattr(executor.scenario.settings, k)
         for k in executor.scenario.settings.__dataclass_fields__
     }
-    return _clean(doc)
+    return json_safe(doc)
 
 
 def write_run(

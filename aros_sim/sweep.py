@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from aros_sim.errors import ArosError, ScenarioError
+from aros_sim.outputs import json_safe
 from aros_sim.scenario import MovementSpec, ObjectSpec, ObstacleSpec, Scenario, Settings
 
 LOG = logging.getLogger(__name__)
@@ -283,22 +284,10 @@ def write_sweep(out_dir: Path, doc: dict) -> Path:
     """Write ``sweep.json`` and ``sweep.png`` into ``out_dir`` atomically."""
     out_dir.mkdir(parents=True, exist_ok=True)
     tmp = out_dir / f".sweep.json.partial-{os.getpid()}"
-    tmp.write_text(json.dumps(_json_safe(doc), indent=2))
+    tmp.write_text(json.dumps(json_safe(doc), indent=2))
     tmp.replace(out_dir / "sweep.json")
     _plot(out_dir / "sweep.png", doc)
     return out_dir
-
-
-def _json_safe(value):
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def _plot(path: Path, doc: dict) -> None:

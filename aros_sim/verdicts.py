@@ -112,7 +112,8 @@ class ContactMonitor:
         key = (self.movement, min(a, b), max(a, b))
         event = self._seen.get(key)
         if event is None:
-            event = Collision(self.movement, round(float(t), 4), self.names[a], self.names[b], depth)
+            event = Collision(self.movement, round(float(t), 4), self.names[a], self.names[b],
+                              depth)
             self._seen[key] = event
             self.events.append(event)
         else:
