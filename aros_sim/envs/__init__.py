@@ -5,17 +5,18 @@
 - ``ARoS/ToyVehicle-v0`` (:mod:`aros_sim.envs.toy_vehicle`): the task-level toy-vehicle
   construction, one planned and executed movement per step.
 
-:func:`register_envs` is the target of the ``gymnasium.envs`` entry point in pyproject.toml and
-may be called any number of times. Gymnasium 1.x no longer loads that entry point by itself,
-so ``gymnasium.make("ARoS/ReachGrasp-v0")`` needs ``import aros_sim`` (or
-``import aros_sim.envs``) first, or the module-qualified id
-``gymnasium.make("aros_sim.envs:ARoS/ReachGrasp-v0")``, which imports this package itself.
+:func:`register_envs` may be called any number of times. It runs when ``gymnasium`` is
+imported, through the ``aros_sim-gymnasium.pth`` file and the ``_aros_sim_gymnasium`` hook that
+the package installs into site-packages (Gymnasium 1.x no longer reads the ``gymnasium.envs``
+entry point, which pyproject.toml still declares for older versions), so
+``gymnasium.make("ARoS/ReachGrasp-v0")`` works without importing aros_sim. Where site-packages
+hooks do not run (``python -S``, a source tree on ``PYTHONPATH``), ``import aros_sim`` or the
+module-qualified id ``"aros_sim.envs:ARoS/ReachGrasp-v0"`` registers them.
 Environment modules are imported only when an environment is made.
 
 Usage::
 
     import gymnasium
-    import aros_sim.envs  # registers the ids
 
     env = gymnasium.make("ARoS/ReachGrasp-v0", render_mode="rgb_array")
     obs, info = env.reset(seed=0)
