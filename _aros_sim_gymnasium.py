@@ -9,7 +9,9 @@ imports Gymnasium pays only a string comparison per import. Right after ``gymnas
 finished importing, :func:`aros_sim.envs.register_envs` adds the ids with string entry
 points (the environment modules, and MuJoCo, are imported only by ``gymnasium.make``).
 
-If aros_sim is gone (half uninstalled), Gymnasium imports as if this hook were not there.
+``import aros_sim`` uses the same hook (through ``register_envs``), so that importing
+aros_sim does not import Gymnasium. If aros_sim is gone (half uninstalled), Gymnasium imports
+as if this hook were not there.
 """
 
 from __future__ import annotations

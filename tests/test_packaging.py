@@ -123,3 +123,17 @@ def test_editable_install_makes_envs_without_import(tmp_path: Path) -> None:
     r = _run([str(python), "-c", MAKE_WITHOUT_IMPORT], cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert Path(r.stdout.strip()) == ROOT / "_aros_sim_gymnasium.py"
+
+
+def test_import_aros_sim_defers_registration_to_gymnasium_import() -> None:
+    """``import aros_sim`` (every ``aros`` command, every sweep worker) skips Gymnasium's import."""
+    code = textwrap.dedent("""
+        import sys
+        import aros_sim
+        assert "gymnasium" not in sys.modules, "import aros_sim imported gymnasium"
+        import gymnasium
+        assert "ARoS/ReachGrasp-v0" in gymnasium.registry
+        assert "ARoS/ToyVehicle-v0" in gymnasium.registry
+    """)
+    r = _run([sys.executable, "-c", code], cwd=ROOT)
+    assert r.returncode == 0, r.stderr
