@@ -41,10 +41,11 @@ LOG = logging.getLogger(__name__)
 CLOSE_S = 0.5  # finger closing time [s]
 GRIP_SETTLE_S = 0.15  # after closing, before the grip is measured [s]
 RELEASE_S = 0.4  # finger opening time at a slot [s]
-RELEASE_OPEN = 0.45  # how far the fingers open to release [rad]
+RELEASE_OPEN = 0.02  # how far the fingers open from where they stopped to release [rad]
 HANDOVER_S = 0.4  # the human lets go, then the wheel's weight goes to the hand [s]
 PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
 RETRACT_S = 1.0  # backing off from a placed object [s]
+WITHDRAW_M = 0.10  # how far the open hand backs off a placed object [m]
 LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
 GRASP_MIN_CONTACTS = 3
 MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
@@ -225,8 +226,10 @@ class Executor:
         s = phase.sample(ts)
         hand = s.q[:, cols]
         errs = []
+        holding = side in self.held  # a held object keeps the grip's per-finger command
         for i in range(n_steps):
-            self.hand_cmd[side] = hand[i]
+            if not holding:
+                self.hand_cmd[side] = hand[i]
             errs.append(self._step(side, s.q[i, :7], s.qd[i, :7], s.qdd[i, :7]))
         self.hold_ref[side] = s.q[-1, :7].copy()
         return errs
@@ -266,9 +269,18 @@ class Executor:
             acc = (rec.qvel[-1][a.dof] - rec.qvel[-2][a.dof]) / self.model.opt.timestep
         return d.qpos[a.qpos].copy(), d.qvel[a.dof].copy(), acc
 
+    def _finger_angles(self, side: str) -> np.ndarray:
+        """Measured proximal angles of the three fingers [rad] (where an object stopped them)."""
+        joints = self.model.actuator_trnid[self.arms[side].hand_act[1:], 0]
+        return self.data.qpos[self.model.jnt_qposadr[joints]].copy()
+
     def hand_state(self, side: str) -> tuple[float, float]:
-        """Current (spread, finger) command of the hand servos [rad]."""
+        """The hand's (spread, finger) for planning [rad]: the servo commands, or while an
+        object stops the fingers, their measured mean angle (the planner's hand model has
+        equal fingers)."""
         cmd = self.hand_cmd[side]
+        if side in self.held:
+            return float(cmd[0]), float(np.mean(self._finger_angles(side)))
         return float(cmd[0]), float(np.mean(cmd[1:]))
 
     def body_pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
@@ -407,24 +419,15 @@ class Executor:
                 and drift_rad <= MAX_DRIFT_RAD
                 and res.grasp_contacts >= GRASP_MIN_CONTACTS
             )
+            # Open just enough to let go (a wide opening swings the fingertips into the base
+            # or the table), then withdraw the hand the way it came, along its approach axis.
             opened = self.hand_cmd[side].copy()
-            # On a slot open wide (the retraction must not drag the object off its axle); on
-            # a surface open just enough to let go: a wide opening swings the fingertips into
-            # the surface.
-            opened[1:] = OPEN_FINGER if mv.slot is not None else np.maximum(
-                opened[1:] - RELEASE_OPEN, OPEN_FINGER)
+            opened[1:] = np.maximum(self._finger_angles(side) - RELEASE_OPEN, OPEN_FINGER)
             self.monitor.release(obj)
             self.monitor.allow(obj, hand_idx)
             errs_settle += self._hold(side, RELEASE_S, opened)
             self.held.pop(side, None)
-            # Back off along the insertion line to the approach posture, hand open, before
-            # the object is judged (a direct movement, like the insertion itself).
-            approach = plan.phases[0].thetaf.copy()
-            now = np.concatenate([self.data.qpos[arm.qpos], approach[7:]])
-            approach[8] = now[8] = float(np.mean(opened[1:]))
-            retract = self.planner.arm(side).phase("retract", now, approach, None,
-                                                   RETRACT_S)
-            errs_settle += self._track_phase(side, retract)
+            errs_settle += self._withdraw(mv, res, side, plan, opened)
             errs_settle += self._hold(side, PLACE_SETTLE_S)
             self.released[side] = obj
             seat_pos, seat_rot = self._seat_pose(mv, obj)
@@ -440,6 +443,29 @@ class Executor:
         res.settled_tracking_error_deg = math.degrees(errs_settle[-1] if errs_settle else 0.0)
         self._panels(mv, res.t_start, phase_ends, self.data.time)
         return self._finish(res, errs_move)
+
+    def _withdraw(self, mv: MovementSpec, res: MovementResult, side: str, plan: PlanResult,
+                  opened: np.ndarray) -> list[float]:
+        """Back the open hand off a placed object along the palm's approach axis (a Pa
+        posture, a direct movement); if no such posture exists, back off along the
+        insertion line to the transport's approach posture."""
+        arm = self.arms[side]
+        q0, _, _ = self.measured_state(side)
+        hand = (float(opened[0]), float(np.mean(opened[1:])))
+        exclude = {self.released.get(side, -1)} | ({self.model.body(mv.object).id}
+                                                   if mv.object else set())
+        obstacles = self.planner.obstacles(self.data, side, exclude)
+        back = self.planner.withdraw(side, self.data, q0, hand, obstacles, WITHDRAW_M,
+                                     RETRACT_S)
+        res.subproblems += back.subproblems
+        res.plan_cpu_s += back.cpu_s
+        if back.success:
+            return self._track_phase(side, back.phases[0])
+        approach = plan.phases[0].thetaf.copy()
+        now = np.concatenate([self.data.qpos[arm.qpos], approach[7:]])
+        approach[8] = now[8] = hand[1]
+        retract = self.planner.arm(side).phase("retract", now, approach, None, RETRACT_S)
+        return self._track_phase(side, retract)
 
     def _turn(self, obj: int, r0: np.ndarray, r1: np.ndarray) -> float:
         """How far an object turned in the hand [rad]: for objects symmetric about their z

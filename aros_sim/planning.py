@@ -363,17 +363,33 @@ class MotionPlanner:
 
     def lift(self, side, data, q0, hand0, obstacles, height: float, T: float) -> PlanResult:
         """A direct movement that raises the palm by ``height`` [m], orientation kept (Pa)."""
+        return self.shift(side, data, q0, hand0, obstacles, height * UP, T, "lift", "Pl")
+
+    def withdraw(self, side, data, q0, hand0, obstacles, distance: float,
+                 T: float) -> PlanResult:
+        """A direct movement that backs the palm off along its approach axis by ``distance``
+        [m], orientation kept: the open hand leaves a placed object the way it came."""
+        sid = self.model.site(f"{side}_palm").id
+        approach = data.site_xmat[sid].reshape(3, 3)[:, 2]
+        return self.shift(side, data, q0, hand0, obstacles, -distance * approach, T,
+                          "withdraw", "Pr")
+
+    def shift(self, side, data, q0, hand0, obstacles, offset, T: float, name: str,
+              label: str) -> PlanResult:
+        """A direct movement (phase ``name``) that moves the palm by ``offset`` [m],
+        orientation kept: a Pa (statistics ``label``) and no bounce."""
         planner = self.arm(side)
         sid = self.model.site(f"{side}_palm").id
         rot = data.site_xmat[sid].reshape(3, 3)
-        target = PalmTarget(data.site_xpos[sid] + height * UP, rot[:, 2], rot[:, 0])
+        target = PalmTarget(data.site_xpos[sid] + np.asarray(offset, float), rot[:, 2],
+                            rot[:, 0])
         x0 = np.concatenate([q0, hand0])
-        res = planner.final_posture(x0, target, obstacles, hand=np.asarray(hand0), name="Pl")
+        res = planner.final_posture(x0, target, obstacles, hand=np.asarray(hand0), name=label)
         out = PlanResult(success=res.success, subproblems=_stats_of([res.stats]),
                          cpu_s=res.stats.cpu_s, message="" if res.success else
-                         f"lift: {res.stats.status}")
+                         f"{name}: {res.stats.status}")
         if res.success:
-            out.phases = [planner.phase("lift", x0, np.concatenate([res.x, hand0]), None, T)]
+            out.phases = [planner.phase(name, x0, np.concatenate([res.x, hand0]), None, T)]
         return out
 
     def _straight_insertion(self, planner: ArmPlanner, result: PlanResult, targets,

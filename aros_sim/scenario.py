@@ -11,7 +11,7 @@ A scenario is a TOML file::
     solver = "ours"                      # "ours" or "paper"
     settle_s = 0.4                       # settling time after each movement [s]
     bounce = true                        # false: direct movements only (fault injection)
-    squeeze_deg = 17.0                   # grip squeeze past the contact angle [deg]
+    squeeze_deg = 9.0                    # grip squeeze past the contact angle [deg]
 
     [[objects]]
     name = "wheel1"
@@ -68,7 +68,7 @@ class Settings:
     solver: str = "ours"
     settle_s: float = 0.4
     bounce: bool = True
-    squeeze_deg: float = 17.0
+    squeeze_deg: float = 9.0
 
 
 @dataclass(frozen=True)

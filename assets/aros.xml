@@ -55,7 +55,7 @@
       </default>
       <default class="flex">
         <joint axis="0 -1 0" range="0 2.443460953" damping="0.02" armature="0.002"/>
-        <position kp="6" kv="0.03" ctrlrange="0 2.443460953" forcerange="-1.5 1.5"/>
+        <position kp="12" kv="0.06" ctrlrange="0 2.443460953" forcerange="-4 4"/>
       </default>
       <default class="distal">
         <joint axis="0 -1 0" range="0.7853981634 2.35619449" damping="0.01" armature="0.001"/>

@@ -269,7 +269,7 @@ def aros_xml() -> str:
     L.append("      </default>")
     L.append('      <default class="flex">')
     L.append('        <joint axis="0 -1 0" range="0 {:.10g}" damping="0.02" armature="0.002"/>'.format(140 * DEG))
-    L.append('        <position kp="6" kv="0.03" ctrlrange="0 {:.10g}" forcerange="-1.5 1.5"/>'.format(140 * DEG))
+    L.append('        <position kp="12" kv="0.06" ctrlrange="0 {:.10g}" forcerange="-4 4"/>'.format(140 * DEG))
     L.append("      </default>")
     L.append('      <default class="distal">')
     L.append('        <joint axis="0 -1 0" range="{:.10g} {:.10g}" damping="0.01" armature="0.001"/>'.format(45 * DEG, 135 * DEG))

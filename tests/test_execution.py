@@ -77,7 +77,7 @@ def _robot_contacts(model: mujoco.MjModel, qpos: np.ndarray) -> set[frozenset[st
 
 
 def test_run_outputs_and_a_replay_that_finds_the_reported_contacts(tmp_path: Path) -> None:
-    r, out = _run(tmp_path, NUT_RUN.format(squeeze=17.0), "nut")
+    r, out = _run(tmp_path, NUT_RUN.format(squeeze=9.0), "nut")
     assert r.returncode in (0, 1), r.stderr
     doc = json.loads((out / "result.json").read_text())
     assert set(doc) >= {"success", "movements"}

@@ -9,8 +9,10 @@ import pytest
 from aros_sim import model as aros_model
 from aros_sim.control import ArmController
 from aros_sim.objects import add_object, shape_for
+from aros_sim.scenario import Settings
 
 GRASP_AT = np.array([-0.38, 0.55, 1.0])  # object centre, in free space right of the base
+SQUEEZE = np.radians(Settings().squeeze_deg)  # the scenarios' default grip squeeze [rad]
 
 
 def _world(kind: str, mass: float):
@@ -55,7 +57,7 @@ def _palm_down_ik(model, data, arm, target) -> np.ndarray:
     return q[arm.qpos].copy()
 
 
-def _grasp_and_swing(kind: str, mass: float, squeeze: float = 0.0,
+def _grasp_and_swing(kind: str, mass: float, squeeze: float = SQUEEZE,
                      standoff: float = 0.09) -> tuple[float, int]:
     """Close on the object, take its support away, swing the arm: drift [m], contacts."""
     model, data = _world(kind, mass)
@@ -82,16 +84,19 @@ def _grasp_and_swing(kind: str, mass: float, squeeze: float = 0.0,
                     ref[3] += bend
                 c.hold(data, ref)
             if fingers is not None:
-                data.ctrl[right.hand_act] = (0, fingers, fingers, fingers)
+                data.ctrl[right.hand_act[1:]] = fingers
+                data.ctrl[right.hand_act[0]] = 0.0
             mujoco.mj_step(model, data)
 
     step(200)
     close = 1.5  # [rad], past the contact angle of both objects
     for k in range(250):
         step(1, 0.3 + (close - 0.3) * min(1.0, (k + 1) / 200))
-    if squeeze < 0:  # open again to short of where the fingers stopped
-        contact_angle = float(np.mean(data.qpos[right.hand_qpos[[2, 4]]]))
-        step(100, contact_angle + squeeze)
+    # Where the object stopped the fingers, plus the executor's squeeze law: finger 3,
+    # which opposes fingers 1 and 2 together, twice theirs. A negative squeeze opens the
+    # grip short of the contact angles.
+    stopped = data.qpos[right.hand_qpos[[2, 4, 6]]].copy()
+    step(150, stopped + squeeze * (np.array([1.0, 1.0, 2.0]) if squeeze > 0 else 1.0))
     pillar = model.geom("pillar").id
     model.geom_contype[pillar] = model.geom_conaffinity[pillar] = 0
     data.xfrc_applied[obj, 2] = 1e-9  # wake the resting object
