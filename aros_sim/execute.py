@@ -41,10 +41,12 @@ LOG = logging.getLogger(__name__)
 CLOSE_S = 0.5  # finger closing time [s]
 GRIP_SETTLE_S = 0.15  # after closing, before the grip is measured [s]
 RELEASE_S = 0.4  # finger opening time at a slot [s]
-RELEASE_OPEN = 0.02  # how far the fingers open from where they stopped to release [rad]
+RELEASE_OPEN = 0.35  # the most a finger opens from where it stopped to release [rad]
+RELEASE_CLEARANCE = 0.002  # a releasing finger keeps this far from the scene [m]
 HANDOVER_S = 0.4  # the human lets go, then the wheel's weight goes to the hand [s]
 PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
 RETRACT_S = 1.0  # backing off from a placed object [s]
+DISTAL_RATIO = 1.0 / 3.0  # distal = proximal / 3 + phi3 (the hand's joint coupling)
 WITHDRAW_M = 0.10  # how far the open hand backs off a placed object [m]
 LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
 GRASP_MIN_CONTACTS = 3
@@ -218,6 +220,8 @@ class Executor:
             v[:n], a[:n] = v0, a0
             phase = Phase(phase.name, phase.variables, phase.joints,
                           Eq1Trajectory(tr.theta0, tr.thetaf, tr.thetab, v, a, tr.T, tr.tb),
+        self._scratch = mujoco.MjData(self.model)
+        self._fingers = {s: self._finger_table(s) for s in names.SIDES}
                           phase.hand_a, phase.hand_b)
         cols = self._hand_columns(phase)
         dt = self.model.opt.timestep
@@ -309,6 +313,58 @@ class Executor:
             exclude.add(self.released[side])
         obstacles = self.planner.obstacles(self.data, side, exclude)
         data = self.data
+    def _finger_table(self, side: str) -> list[tuple[int, int, list[int]]]:
+        """Per finger: qpos addresses of its proximal and distal joints, and its collision
+        geoms."""
+        m = self.model
+        out = []
+        for k in (1, 2, 3):
+            prox, dist = m.joint(f"{side}_f{k}_prox"), m.joint(f"{side}_f{k}_dist")
+            bodies = {int(prox.bodyid[0]), int(dist.bodyid[0])}
+            geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in bodies
+                     and (m.geom_contype[g] or m.geom_conaffinity[g])]
+            out.append((int(prox.qposadr[0]), int(dist.qposadr[0]), geoms))
+        return out
+
+    def _release_angles(self, side: str, obj: int) -> np.ndarray:
+        """Proximal commands that let go of ``obj``: each finger opens from where it stopped
+        by the largest step (up to ``RELEASE_OPEN``) whose swing keeps the finger
+        ``RELEASE_CLEARANCE`` from everything but the object (or no closer than it is now).
+        A finger with no room is relaxed in place: no squeeze, no swing."""
+        m = self.model
+        scratch = self._scratch
+        scratch.qpos[:] = self.data.qpos
+        scratch.mocap_pos[:] = self.data.mocap_pos
+        scratch.mocap_quat[:] = self.data.mocap_quat
+        robot = self.monitor.is_robot
+        scene = [g for g in range(m.ngeom) if not robot[g] and m.geom_bodyid[g] != obj
+                 and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        now = self._finger_angles(side)
+        steps = np.linspace(0.0, RELEASE_OPEN, 8)
+        fromto = np.zeros(6)
+        out = now.copy()
+        for k, (prox, dist, geoms) in enumerate(self._fingers[side]):
+            q_prox, q_dist = scratch.qpos[prox], scratch.qpos[dist]
+
+            def clearance(delta: float) -> float:
+                scratch.qpos[prox] = q_prox - delta
+                scratch.qpos[dist] = q_dist - delta * DISTAL_RATIO
+                mujoco.mj_kinematics(m, scratch)
+                return min((mujoco.mj_geomDistance(m, scratch, a, b, 0.05, fromto)
+                            for a in geoms for b in scene
+                            if np.linalg.norm(scratch.geom_xpos[a] - scratch.geom_xpos[b])
+                            < m.geom_rbound[a] + m.geom_rbound[b] + 0.05), default=0.05)
+
+            need = min(clearance(0.0), RELEASE_CLEARANCE)
+            best = 0.0
+            for delta in steps[1:]:
+                if clearance(delta) < need:
+                    break
+                best = delta
+            scratch.qpos[prox], scratch.qpos[dist] = q_prox, q_dist
+            out[k] = max(now[k] - best, OPEN_FINGER)
+        return out
+
         pre_errs: list[float] = []
         support: set[int] = set()
         if mv.type == "transport":
@@ -419,10 +475,11 @@ class Executor:
                 and drift_rad <= MAX_DRIFT_RAD
                 and res.grasp_contacts >= GRASP_MIN_CONTACTS
             )
-            # Open just enough to let go (a wide opening swings the fingertips into the base
-            # or the table), then withdraw the hand the way it came, along its approach axis.
+            # Open each finger as far as its surroundings allow (a wide opening can swing a
+            # fingertip into the base or the table), then withdraw the hand the way it came,
+            # along its approach axis.
             opened = self.hand_cmd[side].copy()
-            opened[1:] = np.maximum(self._finger_angles(side) - RELEASE_OPEN, OPEN_FINGER)
+            opened[1:] = self._release_angles(side, obj)
             self.monitor.release(obj)
             self.monitor.allow(obj, hand_idx)
             errs_settle += self._hold(side, RELEASE_S, opened)

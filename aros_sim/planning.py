@@ -186,7 +186,13 @@ def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list
         r_out = WHEEL_RADIUS if kind == "wheel" else NUT_CIRCUMRADIUS * math.cos(math.pi / 6)
         half_t = 0.5 * (WHEEL_THICKNESS if kind == "wheel" else NUT_THICKNESS)
         if vertical:  # lying flat: close on the rim across a diameter
-            return [GraspFrame(pos.copy(), down, None, r_out)]
+            if kind == "wheel":
+                return [GraspFrame(pos.copy(), down, None, r_out)]
+            # a nut across two flats (their normals are the ring's boxes at k * 60 deg)
+            flats = [rot @ np.array([math.cos(a), math.sin(a), 0.0])
+                     for a in np.radians([0.0, 60.0, 120.0])]
+            return [GraspFrame(pos.copy(), down, s * _unit(n - (n @ UP) * UP), r_out)
+                    for n in flats for s in (1.0, -1.0)]
         # standing (held upright): pinch the two faces near the top of the rim
         centre = pos + (r_out - 0.035) * UP
         return [GraspFrame(centre, down, s * _unit(axis), half_t) for s in (1.0, -1.0)]

@@ -182,8 +182,12 @@ class ArmPlanner:
                                                 contact_window=window)
             if not verification.collision_free:
                 ok = False
-                message = (f"verification: clearance {verification.min_clearance:.4f} m at "
-                           f"{verification.where}")
+                if verification.min_clearance < 0:
+                    message = (f"verification: clearance {verification.min_clearance:.4f} m "
+                               f"at {verification.where}")
+                else:
+                    message = (f"verification: the hand touches the target early (clearance "
+                               f"{verification.target_clearance:.4f} m)")
         return MovementPlan(kind, ok, tuple(phases), stats, verification=verification,
                             message=message, **kw)
 
