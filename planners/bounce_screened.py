@@ -23,11 +23,11 @@ interior sample): Pb keeps N_T - 1 rows, which keeps IPOPT's per-iteration work 
 solves use L-BFGS (fewer CPU seconds than the exact Hessian here); the nearly-direct case
 keeps the exact Hessian with warm-start options.
 
-A slot is a fixed-size block of parameters: which point of a sphere group (the fraction
-along a link or finger segment, or the centre of a held-object sphere in the palm frame),
-the obstacle's 15 parameters and the inflated radius. The structure therefore depends only
-on the number of slots per (sphere group, obstacle kind) and sample, rounded up to a few
-sizes (unused slots face a dummy obstacle 1 km away), so new poses reuse built solvers.
+A slot is a fixed-size block of parameters: a sphere entry (which arm, finger or
+held-object sphere, and its inflated radius, see :mod:`planners.slots`) and the obstacle's
+15 parameters. The structure therefore depends only on the number of slots per obstacle
+kind and sample, rounded up to a few sizes (unused slots face an obstacle 1 km away), so
+new poses, held objects and obstacle sets reuse built solvers.
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ from planners.arm_model import ArmModel
 from planners.nlp import NlpStructure, Parameters, SubproblemResult
 from planners.obstacles import N_PARAMS, Obstacle, distance_lower_bounds, implicit, softmin
 from planners.settings import PlannerSettings
+from planners.slots import SphereFrames, far_obstacle, far_point
 from planners.trajectory import evaluate, evaluate_casadi
 
 LOG = logging.getLogger(__name__)
@@ -69,72 +70,42 @@ def bucket(n: int) -> int:
     return int(np.ceil(n / 64) * 64)
 
 
-def _dummy(kind: str) -> np.ndarray:
-    """Parameters of an obstacle 1 km away (for unused slots)."""
-    c = np.array([0.0, 0.0, -1e3]) if kind == "plane" else np.array([1e3, 0.0, 0.0])
-    return np.concatenate([c, np.eye(3).ravel(), np.full(3, 0.1)])
-
-
-class SphereGroups:
-    """The arm's spheres grouped by the segment they sit on, plus one group for a held
-    object: a slot selects its sphere by one parameter vector ``u`` (3 values), the
-    fraction ``s`` along the segment (``u[0]``), or the centre in the palm frame (held)."""
-
-    def __init__(self, arm: ArmModel) -> None:
-        self.segments: list[tuple] = []
-        self.group: list[int] = []
-        for sp in arm.spheres:
-            key = (sp.a, sp.b)
-            if key not in self.segments:
-                self.segments.append(key)
-            self.group.append(self.segments.index(key))
-        self.s = np.array([sp.s for sp in arm.spheres])
-        self.held = len(self.segments)  # group index of held-object spheres
-
-    def of(self, j: int, held: np.ndarray | None) -> tuple[int, np.ndarray]:
-        """Group and ``u`` of sphere ``j`` (held spheres follow the arm's)."""
-        if j < len(self.group):
-            return self.group[j], np.array([self.s[j], 0.0, 0.0])
-        k = j - len(self.group)
-        return self.held, np.asarray(held[4 * k:4 * k + 3], dtype=float)
-
-
 class SlotBounceProblem:
     """Pb over slots (see the module docstring), for one structure.
 
     Args:
         arm: The arm model.
-        groups: The sphere groups.
+        frames: The sphere frames (entries, see :mod:`planners.slots`).
         nj: 9 (arm + spread + finger) or 7 (arm only).
-        slots: ``(group, kind, count)``: slots per sample for each group and obstacle kind.
+        slots: ``(kind, count)``: slots per sample for each obstacle kind.
         settings: Planner settings.
         n_t: Trajectory samples N_T.
         name: Label for statistics.
     """
 
-    WIDTH = 3 + N_PARAMS + 1  # u, obstacle, inflated radius
-
-    def __init__(self, arm: ArmModel, groups: SphereGroups, nj: int,
-                 slots: tuple[tuple[int, str, int], ...], settings: PlannerSettings, n_t: int,
+    def __init__(self, arm: ArmModel, frames: SphereFrames, nj: int,
+                 slots: tuple[tuple[str, int], ...], settings: PlannerSettings, n_t: int,
                  name: str = "Pb") -> None:
-        self.arm, self.groups, self.nj, self.slots = arm, groups, nj, slots
+        self.arm, self.frames, self.nj, self.slots = arm, frames, nj, slots
         self.settings, self.n_t = settings, n_t
-        self.n_slots = sum(c for _, _, c in slots)
+        self.width = frames.width + N_PARAMS  # entry, obstacle
+        self.n_slots = sum(c for _, c in slots)
         na = arm.n_arm
-        x = ca.SX.sym("thetab", nj)
-        P = Parameters()
+        x = ca.MX.sym("thetab", nj)
+        P = Parameters(ca.MX)
         theta0, thetaf = P.add("theta0", nj), P.add("thetaf", nj)
         v0, a0, T = P.add("v0", nj), P.add("a0", nj), P.add("T", 1)
         lam, hand_fixed = P.add("lambdas", nj), P.add("hand", 2)
-        per = self.n_slots * self.WIDTH
+        per = self.n_slots * self.width
         slot_p = P.add("slots", (n_t - 1) * per)
-        clear = self._sample_function()
-        rows = []
-        for i in range(1, n_t):
-            q = evaluate_casadi(i / n_t, theta0, thetaf, x, v0, a0, T, settings.tb)[0]
-            hand = q[na:na + 2] if nj > na else hand_fixed
-            rows.append(clear(q[:na], hand, slot_p[(i - 1) * per:i * per]))
-        g = ca.vertcat(*rows)
+        qs = [evaluate_casadi(i / n_t, theta0, thetaf, x, v0, a0, T, settings.tb)[0]
+              for i in range(1, n_t)]
+        hands = [q[na:na + 2] if nj > na else hand_fixed for q in qs]
+        # One call of the per-sample function mapped over the samples: its derivatives are
+        # generated once, on a small SX graph, which keeps the build cheap.
+        g = ca.vec(self._sample_function().map(n_t - 1)(
+            ca.horzcat(*[q[:na] for q in qs]), ca.horzcat(*hands),
+            ca.reshape(slot_p, per, n_t - 1)))
         self.n_g = g.shape[0]
         f = ca.sum1(lam * (theta0 - x) ** 2)
         self.params = P
@@ -145,38 +116,35 @@ class SlotBounceProblem:
         """The avoidance row at one sample: a smooth minimum (conservative, see
         :func:`~planners.obstacles.softmin`) of ``g(slot centre, obstacle, radius)`` over the
         slots; the dummies' values (~1e3) do not count."""
-        arm, kin = self.arm, self.arm.kin
+        arm, frames = self.arm, self.frames
         q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
-        slot_p = ca.SX.sym("slots", self.n_slots * self.WIDTH)
-        poses = kin.body_poses(arm.model_q(q, hand))
-        palm_pos, palm_rot = kin.frame_pose(poses, arm.palm)
-        ends = [(kin.frame_pose(poses, a)[0], kin.frame_pose(poses, b)[0])
-                for a, b in self.groups.segments]
-        exp = self.settings.body.exponent
+        slot_p = ca.SX.sym("slots", self.n_slots * self.width)
+        pf, _, palm_rot = frames.positions(q, hand)
+        exp, fw = self.settings.body.exponent, frames.width
         rows, k = [], 0
-        for group, kind, count in self.slots:
+        for kind, count in self.slots:
             for _ in range(count):
-                sl = slot_p[k * self.WIDTH:(k + 1) * self.WIDTH]
-                u, op, r = sl[:3], sl[3:3 + N_PARAMS], sl[-1]
-                if group == self.groups.held:
-                    c = palm_pos + palm_rot @ u
-                else:
-                    pa, pb = ends[group]
-                    c = pa + u[0] * (pb - pa)
-                rows.append(implicit(kind, op, c, [r], exp))
+                sl = slot_p[k * self.width:(k + 1) * self.width]
+                c = frames.centres(pf, palm_rot, sl[:fw])
+                rows.append(implicit(kind, sl[fw:], c, [sl[fw - 1]], exp))
                 k += 1
         out = softmin(ca.vertcat(*rows), self.settings.body.sharpness) if rows else ca.SX(0, 1)
         return ca.Function("slots", [q, hand, slot_p], [out])
 
-    def pack_slots(self, chosen: list[dict[tuple[int, str], list[tuple]]]) -> np.ndarray:
-        """Slot parameters from, per sample, ``(group, kind) -> [(u, obstacle params,
-        radius)]``; unused slots face a far dummy obstacle."""
+    def pack_slots(self, chosen: list[dict[str, list[tuple[np.ndarray, np.ndarray]]]]
+                   ) -> np.ndarray:
+        """Slot parameters from, per sample, ``kind -> [(entry, obstacle params)]``
+        (entries with their inflated radius); unused slots face a far obstacle."""
         out = []
+        fw = self.frames.n
         for per in chosen:
-            for group, kind, count in self.slots:
-                items = per.get((group, kind), [])
-                out.extend(np.concatenate([u, op, [r]]) for u, op, r in items)
-                dummy = np.concatenate([np.zeros(3), _dummy(kind), [0.0]])
+            for kind, count in self.slots:
+                items = per.get(kind, [])
+                out.extend(np.concatenate([e, op]) for e, op in items)
+                far = far_obstacle(kind)
+                dummy = np.zeros(self.width)
+                dummy[fw + 3:fw + 6] = far_point(kind, far)
+                dummy[self.frames.width:] = far
                 out.extend([dummy] * (count - len(items)))
         return np.concatenate(out) if out else np.zeros(0)
 
@@ -187,13 +155,13 @@ class ScreenedBounceSolver:
     Args:
         arm: The arm model.
         settings: Planner settings.
-        cache: Built structures, keyed by ``("slots", nj, slots, held, n_t)``.
+        cache: Built structures, keyed by ``("slots", nj, slots, n_t)``.
     """
 
     def __init__(self, arm: ArmModel, settings: PlannerSettings, cache: dict) -> None:
         self.arm, self.settings, self.cache = arm, settings, cache
         self._centres: dict[int, ca.Function] = {}
-        self.groups = SphereGroups(arm)
+        self.frames = SphereFrames(arm)
         self.hand_idx = arm.part_index(("finger",)) + [
             i for i, s in enumerate(arm.spheres) if s.part == "arm"][-2:]
 
@@ -206,11 +174,11 @@ class ScreenedBounceSolver:
             self._centres[held] = ca.Function("centres", [q, hand, held_p], [geo.centres])
         return self._centres[held]
 
-    def _structure(self, nj: int, slots: tuple[tuple[int, str, int], ...],
+    def _structure(self, nj: int, slots: tuple[tuple[str, int], ...],
                    n_t: int) -> SlotBounceProblem:
         key = ("slots", nj, slots, n_t)
         if key not in self.cache:
-            self.cache[key] = SlotBounceProblem(self.arm, self.groups, nj, slots,
+            self.cache[key] = SlotBounceProblem(self.arm, self.frames, nj, slots,
                                                 self.settings, n_t)
         return self.cache[key]
 
@@ -248,6 +216,7 @@ class ScreenedBounceSolver:
         params = [o.params() for o in obs]
         centre_fn = self._centre_function(nh).map(len(tau))
         held_v = np.zeros(0) if held is None else np.asarray(held, dtype=float)
+        entries = self.frames.entries(radii, held_v)
 
         def clearance(thetab: np.ndarray) -> np.ndarray:
             """(samples, obstacles, spheres): distance lower bound minus inflated radius."""
@@ -284,17 +253,17 @@ class ScreenedBounceSolver:
         tries: list[SubproblemResult] = []
         for rnd in range(MAX_ROUNDS):
             chosen = []
-            counts: dict[tuple[int, str], int] = {}
+            counts: dict[str, int] = {}
             for i in range(len(tau)):
-                per: dict[tuple[int, str], list] = {}
+                per: dict[str, list] = {}
                 for k, j in zip(*np.nonzero(sel[i]), strict=True):
-                    r = radii[j] + margins[i] + extra[k, i]
-                    group, u = self.groups.of(int(j), held_v)
-                    per.setdefault((group, obs[k].kind), []).append((u, params[k], r))
+                    entry = entries[j].copy()
+                    entry[-1] += margins[i] + extra[k, i]
+                    per.setdefault(obs[k].kind, []).append((entry, params[k]))
                 for key, items in per.items():
                     counts[key] = max(counts.get(key, 0), len(items))
                 chosen.append(per)
-            slots = tuple((g, kind, bucket(c)) for (g, kind), c in sorted(counts.items()))
+            slots = tuple((kind, bucket(c)) for kind, c in sorted(counts.items()))
             prob = self._structure(nj, slots, n_t)
             p = prob.params.pack(theta0=theta0, thetaf=thetaf, v0=v0, a0=a0, T=s.T,
                                  lambdas=lam, hand=hand, slots=prob.pack_slots(chosen))

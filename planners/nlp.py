@@ -124,21 +124,35 @@ class NlpStructure:
         warm: Warm-start options in fast mode by default (see :func:`ipopt_options`).
         cold_hessian: Fast mode's Hessian for solves without warm-start options:
             ``"exact"`` or ``"limited-memory"`` (warm starts keep the exact one).
+        curvature_rows: Fast mode's exact Hessian takes the curvature of the objective and
+            of only the first ``curvature_rows`` rows of ``g`` (None: all). The others'
+            second derivatives are left out of the Newton steps (IPOPT's optimality test
+            uses exact gradients, so its answer is still a KKT point); worth it for rows
+            whose curvature costs most of the Hessian and whose multipliers are mostly 0
+            (avoidance rows at a final posture).
     """
 
     def __init__(self, name: str, x: ca.SX, p: ca.SX, f: ca.SX, g: ca.SX, eq_rows: list[int],
                  n_t: int, solver: SolverSettings, tol: float, warm: bool = False,
-                 cold_hessian: str = "exact") -> None:
+                 cold_hessian: str = "exact", curvature_rows: int | None = None) -> None:
         self.name = name
         self.settings = solver
         t0 = time.perf_counter()
         self._nlp = {"x": x, "p": p, "f": f, "g": g}
         self._tol = tol
         self._cold_hessian = cold_hessian
+        self._hess_lag = None
+        if curvature_rows is not None and solver.mode == "fast":
+            sigma, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
+            lag = sigma * f + ca.dot(lam[:curvature_rows], g[:curvature_rows])
+            self._hess_lag = ca.Function(f"{name}_hess", [x, p, sigma, lam],
+                                         [ca.triu(ca.hessian(lag, x)[0])],
+                                         ["x", "p", "lam_f", "lam_g"],
+                                         ["triu_hess_gamma_x_x"])
         self._solvers: dict[bool, ca.Function] = {}
         self.solver = self._solver(warm)
         self.g_fun = ca.Function(f"{name}_g", [x, p], [g, f])
-        jac = ca.jacobian(g, x).sparsity()
+        jac = ca.jacobian_sparsity(g, x)  # sparsity only: no symbolic Jacobian
         rows = np.array(jac.get_triplet()[0], dtype=int)
         is_eq = np.zeros(g.shape[0], dtype=bool)
         is_eq[eq_rows] = True
@@ -156,9 +170,10 @@ class NlpStructure:
         """The IPOPT instance for cold or warm-start options, built on first use."""
         if warm not in self._solvers:
             hessian = "exact" if warm else self._cold_hessian
-            self._solvers[warm] = ca.nlpsol(self.name, "ipopt", self._nlp,
-                                            ipopt_options(self.settings, self._tol, warm,
-                                                          hessian))
+            opts = ipopt_options(self.settings, self._tol, warm, hessian)
+            if self._hess_lag is not None and "ipopt.hessian_approximation" not in opts:
+                opts["hess_lag"] = self._hess_lag
+            self._solvers[warm] = ca.nlpsol(self.name, "ipopt", self._nlp, opts)
         return self._solvers[warm]
 
     def check_point(self, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,

@@ -216,6 +216,49 @@ def implicit(kind: str, params: Any, points: Any, radii: Sequence[Any], exponent
     return ca.vertcat(*out)
 
 
+def _smooth_max_values(values: np.ndarray, k: float) -> np.ndarray:
+    """:func:`_smooth_max` over the last axis, in numpy."""
+    m = values.max(axis=-1)
+    n = values.shape[-1]
+    return m + (np.log(np.exp(k * (values - m[..., None])).sum(axis=-1)) - np.log(n)) / k
+
+
+def implicit_values(kind: str, params: np.ndarray, points: np.ndarray, radii: np.ndarray,
+                    exponent: float) -> np.ndarray:
+    """:func:`implicit` in numpy, vectorised: the same constraint values for obstacles of
+    one kind (``params`` (m, 15)) against spheres (``points`` (k, 3) [m], ``radii`` (k,)
+    [m]), shape (m, k)."""
+    params = np.atleast_2d(params)
+    c, half = params[:, None, 0:3], params[:, None, 12:15]
+    rot = params[:, 3:12].reshape(-1, 3, 3)  # row-major, as Obstacle.params packs it
+    y = np.einsum("mkj,mji->mki", np.asarray(points)[None] - c, rot)  # R^T (p - c)
+    r = np.asarray(radii, dtype=float)[None, :]
+    if kind == "box":
+        a = half + r[..., None]
+        return _smooth_max_values(np.concatenate([y - a, -y - a], axis=-1), exponent)
+    if kind == "cylinder":
+        rho = np.sqrt(y[..., 0] ** 2 + y[..., 1] ** 2 + 1e-8) - 1e-4
+        a = half[..., 2] + r
+        return _smooth_max_values(np.stack([rho - half[..., 0] - r, y[..., 2] - a,
+                                            -y[..., 2] - a], axis=-1), exponent)
+    if kind == "sphere":
+        return np.linalg.norm(y, axis=-1) / (half[..., 0] + r) - 1
+    if kind == "ellipsoid":
+        grow = r[..., None] * half.max(axis=-1, keepdims=True) / half.min(axis=-1,
+                                                                         keepdims=True)
+        return np.linalg.norm(y / (half + grow), axis=-1) - 1
+    return y[..., 2] - r  # plane
+
+
+def softmin_values(values: np.ndarray, sharpness: float) -> float:
+    """:func:`softmin` of a 1-D array, in numpy (``sharpness <= 0``: the true minimum)."""
+    values = np.asarray(values, dtype=float)
+    m = float(values.min())
+    if sharpness <= 0 or values.size <= 1:
+        return m
+    return m - float(np.log(np.exp(-sharpness * (values - m)).sum())) / sharpness
+
+
 def obstacle_distance_bound(obstacle: Obstacle, point: np.ndarray) -> float:
     """A lower bound on the distance from ``point`` to ``obstacle`` [m] (0 inside)."""
     y = obstacle.rotation.T @ (np.asarray(point) - obstacle.position)

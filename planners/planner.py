@@ -29,6 +29,7 @@ from planners.closure import FingerClosure
 from planners.description import HAND_VARIABLES, ArmDescription
 from planners.errors import InvalidInputError
 from planners.final_posture import FinalPostureProblem
+from planners.final_screened import ScreenedFinalSolver, SlotFinalProblem
 from planners.kinematics import name_to_id
 from planners.nlp import SubproblemResult
 from planners.obstacles import Obstacle
@@ -62,9 +63,11 @@ class ArmPlanner:
         palm_body = int(model.site_bodyid[model.site(arm.palm_site).id])
         self.verifier = PlanVerifier(model, self.arm.kin.root, palm_body)
         self.variables = arm.arm_joints + (HAND_VARIABLES if self.arm.has_hand else ())
-        self._final_cache: dict[tuple, FinalPostureProblem] = {}
+        self._final_cache: dict[tuple, FinalPostureProblem | SlotFinalProblem] = {}
         self._bounce_cache: dict[tuple, BouncePostureProblem | SlotBounceProblem] = {}
         self._screened = ScreenedBounceSolver(self.arm, self.settings, self._bounce_cache)
+        self._screened_final = ScreenedFinalSolver(model, self.arm, self.settings,
+                                                   self._final_cache)
 
     # ------------------------------------------------------------------ helpers
 
@@ -113,6 +116,24 @@ class ArmPlanner:
             self._final_cache[key] = FinalPostureProblem(
                 self.model, self.arm, kinds, pairs, key[2], held, self.settings, name)
         return self._final_cache[key]
+
+    def _solve_final(self, name: str, q0: np.ndarray, target: PalmTarget, hand: np.ndarray,
+                     obstacles: Sequence[Obstacle], target_obstacle: Obstacle | None = None,
+                     held: np.ndarray | None = None,
+                     delta: float | None = None) -> SubproblemResult:
+        """Pa: in fast mode by screening (:mod:`planners.final_screened`, the full
+        transcription as its fallback), in paper mode with all the reach-pruned pairs."""
+        nh = 0 if held is None else len(held) // 4
+
+        def full(x0: np.ndarray | None = None) -> SubproblemResult:
+            return self._final_problem(obstacles, target_obstacle, nh, name).solve(
+                q0, target, hand, obstacles, target_obstacle, held=held, x0=x0, delta=delta)
+
+        if self.settings.solver.mode == "paper":
+            return full()
+        return self._screened_final.solve(name, q0, target, hand, obstacles,
+                                          self.arm.pairs(obstacles), target_obstacle,
+                                          held=held, delta=delta, fallback=full)
 
     def _bounce_problem(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
                         held: int, n_t: int) -> BouncePostureProblem:
@@ -206,8 +227,7 @@ class ArmPlanner:
         q0 = self._check_posture("q0", q0)
         hand = q0[self.arm.n_arm:] if hand is None else np.asarray(hand, dtype=float)
         obstacles = list(obstacles)
-        return self._final_problem(obstacles, None, 0, name).solve(q0, target, hand,
-                                                                        obstacles)
+        return self._solve_final(name, q0, target, hand, obstacles)
 
     def request(self, q0: np.ndarray, qf: np.ndarray, obstacles: Sequence[Obstacle] = (),
                 data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:
@@ -256,7 +276,6 @@ class ArmPlanner:
         if not grasps:
             raise InvalidInputError("no grasp candidates given")
         obstacles = [o for o in obstacles if o.name != target.name]
-        pa = self._final_problem(obstacles, target, 0, "Pa")
         results: list[SubproblemResult] = []
         flo, fhi = self.arm.var_lower[-1], self.arm.var_upper[-1]
         best = None
@@ -269,7 +288,7 @@ class ArmPlanner:
                                         flo, fhi))
             hand = np.array([0.0, finger_open])
             palm = PalmTarget(g.centre - closure.standoff * g.approach, g.approach, g.x_axis)
-            res = pa.solve(q0, palm, hand, obstacles, target)
+            res = self._solve_final("Pa", q0, palm, hand, obstacles, target)
             results.append(res)
             if res.success:
                 best = (res, hand, closure, palm)
@@ -319,15 +338,13 @@ class ArmPlanner:
         back = placement.position - dist * placement.direction
         approach = PalmTarget(back, **common)
         spheres = held.palm_spheres()
-        nh = len(spheres) // 4
-        pa1 = self._final_problem(obstacles, None, 0, "Pa1")
-        r1 = pa1.solve(q0, insert, hand, obstacles, delta=self.settings.place_delta)
+        r1 = self._solve_final("Pa1", q0, insert, hand, obstacles,
+                               delta=self.settings.place_delta)
         results = [r1]
         if not r1.success:
             return self._finish("transport", results, [], None)
-        pa2 = self._final_problem(obstacles, None, nh, "Pa2")
-        r2 = pa2.solve(r1.x, approach, hand, obstacles, held=spheres,
-                       delta=self.settings.place_delta)
+        r2 = self._solve_final("Pa2", r1.x, approach, hand, obstacles, held=spheres,
+                               delta=self.settings.place_delta)
         results.append(r2)
         if not r2.success:
             return self._finish("transport", results, [], None)

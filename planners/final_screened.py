@@ -1,0 +1,285 @@
+"""Pa with screened avoidance pairs: the fast setting's transcription of the same problem.
+
+The statement is Pa's (see :mod:`planners.final_posture`): the posture nearest theta0 that
+puts the palm on its target, with every obstacle row ``softmin_j g(sphere j, obstacle) >=
+0`` over the spheres the reach pruning allows. Only its transcription differs:
+
+1. *Screening*: at the start posture (an IK seed) every allowed (sphere, obstacle) pair is
+   evaluated numerically (:func:`~planners.obstacles.implicit_values`, the same formula);
+   pairs with ``g < SCREEN`` [m] enter the NLP.
+2. *Relaxed solve*: each obstacle row keeps only its screened spheres. A smooth minimum
+   over fewer values is larger, so this relaxes the full problem, and its optimum is
+   optimal for the full problem whenever it is feasible for it.
+3. *Check*: at the solution every full row is evaluated numerically; if one is below
+   ``-CHECK_TOL``, the pairs with ``g < ADD`` join and the solve repeats from the last
+   solution. After ``MAX_ROUNDS`` failed checks the full transcription decides.
+
+A relaxed solve that fails moves on to the next IK seed, as the full Pa does; when no seed
+succeeds the failure is the answer (a relaxation that is locally infeasible from every
+seed leaves the full problem no better start).
+
+The structure is pose-independent (:mod:`planners.slots`): an obstacle *slot* is an
+obstacle's 15 parameters plus a fixed number of sphere *entries* whose centre and radius
+are parameters. Only the number of slots per obstacle kind and of entries per slot, rounded
+up to a few sizes, shape the NLP, so Pa, Pa1, Pa2 and every later target, held object and
+obstacle pose reuse a handful of built solvers. The avoidance rows' curvature is left out
+of the exact Hessian (see ``curvature_rows`` in :class:`~planners.nlp.NlpStructure`).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+
+from planners.arm_model import ArmModel
+from planners.ik_seed import IkSeed
+from planners.nlp import NlpStructure, Parameters, SubproblemResult, combine_tries
+from planners.obstacles import (
+    N_PARAMS,
+    Obstacle,
+    implicit,
+    implicit_values,
+    softmin,
+    softmin_values,
+)
+from planners.settings import PlannerSettings
+from planners.slots import SphereFrames, far_obstacle, far_point, round_up
+from planners.targets import PalmTarget
+
+LOG = logging.getLogger(__name__)
+
+#: Pairs with a constraint value below this at the start posture enter the NLP [m].
+SCREEN = 0.03
+#: Pairs below this at a solution that failed the check join the NLP [m].
+ADD = 0.04
+#: A full obstacle row may fall this far below 0 at an accepted solution [m] (IPOPT's
+#: constraint tolerance is far tighter; the rows left out differ by ~exp(-sharpness SCREEN)).
+CHECK_TOL = 1e-6
+#: Relaxed solves per seed before the full transcription decides.
+MAX_ROUNDS = 3
+#: Obstacle slots per kind, and entries per slot, are rounded up to one of these.
+SLOT_BUCKETS = (1, 2, 4, 6, 8, 12, 16, 24, 32)
+ENTRY_BUCKETS = (2, 4, 8, 16, 32, 64)
+
+
+class SlotFinalProblem:
+    """Pa over obstacle slots (see the module docstring), for one layout.
+
+    Args:
+        arm: The arm model.
+        frames: The sphere frames.
+        layout: ``(kind, slots, entries)`` per obstacle kind.
+        settings: Planner settings.
+    """
+
+    def __init__(self, arm: ArmModel, frames: SphereFrames,
+                 layout: tuple[tuple[str, int, int], ...], settings: PlannerSettings) -> None:
+        self.arm, self.frames, self.layout, self.settings = arm, frames, layout, settings
+        n = arm.n_arm
+        x = ca.SX.sym("x", n)
+        P = Parameters()
+        theta0, lam = P.add("theta0", n), P.add("lambdas", n)
+        pos_t, z_t, x_t = P.add("position", 3), P.add("approach", 3), P.add("x_axis", 3)
+        o, u1, u2 = P.add("point", 3), P.add("approach_palm", 3), P.add("x_axis_palm", 3)
+        w_x, delta = P.add("x_weight", 1), P.add("delta", 1)
+        hand = P.add("hand", 2)
+        per = [N_PARAMS + e * frames.width for _, _, e in layout]
+        slot_p = P.add("slots", sum(s * w for (_, s, _), w in zip(layout, per, strict=True)))
+        pf, palm_pos, rot = frames.positions(x, hand)
+        c2 = ca.vertcat(rot @ u1 - z_t, w_x * (rot @ u2 - x_t))
+        rows = [palm_pos + rot @ o - pos_t, ca.sumsqr(c2) - delta]
+        exp, sharp = settings.body.exponent, settings.body.sharpness
+        k = 0
+        for (kind, slots, entries), width in zip(layout, per, strict=True):
+            for _ in range(slots):
+                block = slot_p[k:k + width]
+                k += width
+                ent = ca.reshape(block[N_PARAMS:], frames.width, entries)
+                centres = frames.centres(pf, rot, ent)
+                radii = [ent[-1, i] for i in range(entries)]
+                rows.append(softmin(implicit(kind, block[:N_PARAMS], centres, radii, exp),
+                                    sharp))
+        g = ca.vertcat(*rows)
+        self.n_g = g.shape[0]
+        self.params = P
+        self.nlp = NlpStructure("Pa", x, P.symbol, ca.sum1(lam * (theta0 - x) ** 2), g,
+                                [0, 1, 2], 0, settings.solver, settings.solver.tol_final,
+                                curvature_rows=4)
+
+    def pack_slots(self, chosen: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]
+                   ) -> np.ndarray:
+        """Slot parameters from ``kind -> [(obstacle params (15,), entries (e, F + 7))]``;
+        unused slots and entries sit 1 km off their obstacle."""
+        out = []
+        fw = self.frames.n
+        for kind, slots, entries in self.layout:
+            items = chosen.get(kind, [])
+            for i in range(slots):
+                op, ent = items[i] if i < len(items) else (far_obstacle(kind), np.zeros(0))
+                block = np.zeros((entries, self.frames.width))
+                block[:, fw + 3:fw + 6] = far_point(kind, op)
+                if len(ent):
+                    block[:len(ent)] = ent
+                out.extend([op, block.ravel()])
+        return np.concatenate(out) if out else np.zeros(0)
+
+
+class ScreenedFinalSolver:
+    """Solves Pa by screening, relaxed solves and checks (see the module docstring).
+
+    Args:
+        model: The MuJoCo model (for the IK seeds).
+        arm: The arm model.
+        settings: Planner settings.
+        cache: Built structures, keyed by ``("final_slots", layout)``.
+    """
+
+    def __init__(self, model, arm: ArmModel, settings: PlannerSettings,  # noqa: ANN001
+                 cache: dict) -> None:
+        self.arm, self.settings, self.cache = arm, settings, cache
+        self.frames = SphereFrames(arm)
+        self.seed = IkSeed(model, arm)
+        q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
+        geo = arm.geometry(q, hand)
+        self._geometry = ca.Function("geometry", [q, hand],
+                                     [geo.centres, geo.palm_pos, geo.palm_rot])
+        self.finger_idx = arm.part_index(("finger",))
+        self._build_s = 0.0  # CPU seconds of structure builds inside a timed screening
+
+    def structure(self, layout: tuple[tuple[str, int, int], ...]) -> SlotFinalProblem:
+        """The built structure for ``layout`` (built on first use)."""
+        key = ("final_slots", layout)
+        if key not in self.cache:
+            self.cache[key] = SlotFinalProblem(self.arm, self.frames, layout, self.settings)
+        return self.cache[key]
+
+    def solve(self, name: str, theta0: np.ndarray, target: PalmTarget, hand: np.ndarray,
+              obstacles: Sequence[Obstacle], pairs: tuple[tuple[int, ...], ...],
+              target_obstacle: Obstacle | None = None, held: np.ndarray | None = None,
+              x0: np.ndarray | None = None, delta: float | None = None,
+              fallback: Callable[[np.ndarray], SubproblemResult] | None = None
+              ) -> SubproblemResult:
+        """Pa by screening. Arguments as :meth:`FinalPostureProblem.solve`; ``pairs``: per
+        obstacle, the spheres the reach pruning keeps (held-object spheres follow the
+        arm's); ``fallback(x0)`` solves the full transcription from ``x0`` when the checks
+        keep failing. Starts from ``x0``, else from IK seeds (further seeds only while the
+        solves fail). The statistics add up the CPU time and iterations of every solve and
+        the screening's own numerics."""
+        s, arm, n = self.settings, self.arm, self.arm.n_arm
+        hand = np.asarray(hand, dtype=float)
+        held_v = np.zeros(0) if held is None else np.asarray(held, dtype=float)
+        nh = len(held_v) // 4
+        lam = np.ones(n) if s.lambdas is None else np.asarray(s.lambdas)[:n]
+        xa = np.zeros(3) if target.x_axis is None else target.x_axis
+        common = dict(theta0=theta0[:n], lambdas=lam, position=target.position,
+                      approach=target.approach, x_axis=xa,
+                      x_weight=0.0 if target.x_axis is None else 1.0, point=target.point,
+                      approach_palm=target.approach_palm, x_axis_palm=target.x_axis_palm,
+                      delta=s.delta if delta is None else delta, hand=hand)
+        obs = list(obstacles) + ([target_obstacle] if target_obstacle is not None else [])
+        held_idx = tuple(range(len(arm.spheres), len(arm.spheres) + nh))
+        allowed = [np.array(p + held_idx, dtype=int) for p in pairs]
+        if target_obstacle is not None:
+            allowed.append(np.array(self.finger_idx, dtype=int))
+        radii = np.concatenate([arm.radii, held_v[3::4]])
+        params = [o.params() for o in obs]
+        lo, hi = arm.var_lower[:n], arm.var_upper[:n]
+        entries = self.frames.entries(radii, held_v)
+        exp, sharp = s.body.exponent, s.body.sharpness
+
+        def values(x: np.ndarray) -> list[np.ndarray]:
+            """Per obstacle, ``g`` of its allowed spheres at posture ``x``."""
+            c, pos, rot = (np.array(v) for v in self._geometry(x, hand))
+            pts = np.vstack([c.T, pos.ravel() + held_v.reshape(-1, 4)[:, :3] @ rot.T])
+            return [implicit_values(o.kind, params[i], pts[allowed[i]], radii[allowed[i]],
+                                    exp)[0] for i, o in enumerate(obs)]
+
+        def relaxed(start: np.ndarray) -> SubproblemResult:
+            """Screened solves from ``start``, then the fallback if the checks keep failing:
+            the last answer, with the CPU time and iterations of all the rounds."""
+            x = np.clip(start, lo, hi)
+            t0, self._build_s = time.process_time(), 0.0
+            gv = values(x)
+            sel = [v < SCREEN for v in gv]
+            rounds: list[SubproblemResult] = []
+            for rnd in range(MAX_ROUNDS):
+                prob, p = self._pack(obs, params, allowed, sel, entries, common)
+                lbg = np.concatenate([np.zeros(3), [-np.inf], np.zeros(prob.n_g - 4)])
+                ubg = np.concatenate([np.zeros(4), np.full(prob.n_g - 4, np.inf)])
+                screen_s = time.process_time() - t0 - self._build_s
+                res = prob.nlp.solve(x, p, lo, hi, lbg, ubg)
+                t0 = time.process_time()
+                if not res.success:
+                    rounds.append(_with_cpu(res, screen_s))
+                    return _summed(rounds)
+                gv = values(res.x)
+                rows = [softmin_values(v, sharp) for v in gv if v.size]
+                ok = not rows or min(rows) >= -CHECK_TOL
+                rounds.append(_with_cpu(res, screen_s + time.process_time() - t0))
+                if ok:
+                    return _summed(rounds)
+                LOG.debug("%s round %d: a full obstacle row is %.2e m below 0", name, rnd,
+                          min(rows))
+                sel = [m | (v < ADD) for m, v in zip(sel, gv, strict=True)]
+                x = res.x
+                t0, self._build_s = time.process_time(), 0.0
+            LOG.info("%s: full obstacle rows still violated after %d screened solves", name,
+                     MAX_ROUNDS)
+            last = rounds[-1]
+            rounds[-1] = replace(last, stats=replace(last.stats, success=False,
+                                                     status="Screening_Not_Converged"))
+            if fallback is not None:
+                rounds.append(fallback(x))
+            return _summed(rounds)
+
+        starts = [x0] if x0 is not None else [self.seed.solve(theta0[:n], hand, target)[0]]
+        tries: list[SubproblemResult] = []
+        k = 0
+        while k < len(starts):
+            tries.append(relaxed(starts[k]))
+            if tries[-1].success:
+                break
+            if x0 is None and k == 0:
+                starts += self.seed.candidates(theta0[:n], hand, target)[1:]
+            k += 1
+        best = combine_tries(tries)
+        return replace(best, stats=replace(best.stats, name=name))
+
+    def _pack(self, obs: list[Obstacle], params: list[np.ndarray], allowed: list[np.ndarray],
+              sel: list[np.ndarray], entries: np.ndarray, common: dict
+              ) -> tuple[SlotFinalProblem, np.ndarray]:
+        """The structure for the selected pairs and its parameter vector."""
+        chosen: dict[str, list] = {}
+        for i, o in enumerate(obs):
+            idx = allowed[i][sel[i]]
+            if len(idx):
+                chosen.setdefault(o.kind, []).append((params[i], entries[idx]))
+        layout = tuple((kind, round_up(len(items), SLOT_BUCKETS),
+                        round_up(max(len(e) for _, e in items), ENTRY_BUCKETS))
+                       for kind, items in sorted(chosen.items()))
+        key = ("final_slots", layout)
+        if key not in self.cache:
+            t0 = time.process_time()
+            self.structure(layout)
+            self._build_s += time.process_time() - t0
+        prob = self.cache[key]
+        return prob, prob.params.pack(**common, slots=prob.pack_slots(chosen))
+
+
+def _summed(rounds: list[SubproblemResult]) -> SubproblemResult:
+    """The last of ``rounds`` with the CPU time, wall time and iterations of all."""
+    last = rounds[-1]
+    return replace(last, stats=replace(
+        last.stats, cpu_s=sum(r.stats.cpu_s for r in rounds),
+        wall_s=sum(r.stats.wall_s for r in rounds),
+        iterations=sum(r.stats.iterations for r in rounds)))
+
+
+def _with_cpu(res: SubproblemResult, extra_s: float) -> SubproblemResult:
+    """``res`` with ``extra_s`` seconds of CPU (the screening's numerics) added."""
+    return replace(res, stats=replace(res.stats, cpu_s=res.stats.cpu_s + extra_s))

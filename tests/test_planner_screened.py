@@ -1,0 +1,148 @@
+"""The screened (fast-mode) Pa and the slots it shares with the screened Pb: the numeric
+constraint values equal the symbolic ones, slot entries equal the body spheres, screened Pa
+equals full Pa (with an active obstacle and on the paper's problems), and a structure serves
+new poses without a rebuild."""
+
+import casadi as ca
+import mujoco
+import numpy as np
+import pytest
+from test_planner_models import SCENE, aros_like_xml
+
+from planners import final_screened as fs
+from planners import obstacles as ob
+from planners.description import ArmDescription
+from planners.planner import ArmPlanner
+from planners.settings import PlannerSettings, SolverSettings
+from planners.slots import SphereFrames
+from planners.targets import PalmTarget
+
+Q0 = np.radians([-137.5, -77.94, 106.59, -95.42, -43.28, -64, 47.97, 0, 70])  # park
+QF = np.radians([-60.0, -40.0, 40.0, -70.0, 0.0, -30.0, 0.0, 0, 20])
+HAND = np.array([0.0, 0.35])
+
+
+@pytest.mark.parametrize("kind", ob.KINDS)
+def test_numeric_constraint_values_equal_the_symbolic_ones(kind):
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        par = np.concatenate([0.2 * rng.normal(size=3), rot.ravel(), rng.uniform(0.02, 0.3, 3)])
+        pts, r = 0.3 * rng.normal(size=(7, 3)), rng.uniform(0.005, 0.08, 7)
+        sym = np.array(ob.implicit(kind, ca.DM(par), ca.DM(pts.T), list(r), 300.0)).ravel()
+        num = ob.implicit_values(kind, par, pts, r, 300.0)[0]
+        np.testing.assert_allclose(num, sym, atol=1e-12)  # same formula, rounding only
+        assert abs(ob.softmin_values(sym, 300.0) - float(ob.softmin(ca.DM(sym), 300.0))) < 1e-12
+
+
+def _planner(model, **solver):
+    return ArmPlanner(model, ArmDescription.from_prefix(model, "right_"),
+                      PlannerSettings(solver=SolverSettings(**solver)), verify=False)
+
+
+def test_slot_entries_are_the_body_spheres_and_held_spheres():
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    arm = _planner(model).arm
+    frames = SphereFrames(arm)
+    held = np.array([0.01, 0.02, 0.1, 0.03, -0.02, 0.0, 0.05, 0.02])
+    q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
+    pf, _, rot = frames.positions(q, hand)
+    ent = frames.entries(np.concatenate([arm.radii, held[3::4]]), held)
+    diff = ca.Function("d", [q, hand], [arm.geometry(q, hand, ca.DM(held)).centres
+                                        - frames.centres(pf, rot, ca.DM(ent.T))])
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        assert float(ca.mmax(ca.fabs(diff(rng.uniform(-1, 1, 7), rng.uniform(0, 1, 2))))) < 1e-12
+
+
+def _palm_target(model, planner, q):
+    d = mujoco.MjData(model)
+    d.qpos[[model.joint(j).qposadr[0] for j in planner.description.driven_joints]] = \
+        planner.arm.model_q_numeric(q)[0]
+    mujoco.mj_kinematics(model, d)
+    site = d.site(planner.description.palm_site)
+    return PalmTarget(site.xpos.copy(), site.xmat.reshape(3, 3)[:, 2].copy())
+
+
+def _forearm_box(model, planner, x):
+    """A 5 cm box on the forearm of posture ``x`` (arm joints), as an obstacle."""
+    d = mujoco.MjData(model)
+    d.qpos[[model.joint(j).qposadr[0] for j in planner.description.arm_joints]] = x
+    mujoco.mj_kinematics(model, d)
+    mid = 0.5 * (d.site("right_elbow").xpos + d.site("right_wrist").xpos)
+    return ob.Obstacle("planted", "box", mid, np.eye(3), np.full(3, 0.05))
+
+
+def test_screened_pa_equals_full_pa_with_an_active_planted_obstacle(monkeypatch):
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    fast = _planner(model)
+    target = _palm_target(model, fast, QF)
+    free = fast.final_posture(Q0, target, [], hand=HAND)
+    assert free.success
+    box = _forearm_box(model, fast, free.x)  # the free optimum's forearm is inside it
+    # Nothing screened at the seed: the check must find the violated row and add it.
+    monkeypatch.setattr(fs, "SCREEN", -1.0)
+    screened = fast.final_posture(Q0, target, [box], hand=HAND)
+    full = fast._final_problem([box], None, 0, "Pa").solve(Q0, target, HAND, [box])
+    assert screened.success and full.success
+    assert screened.stats.obj > free.stats.obj + 1e-3  # the obstacle is active
+    assert screened.stats.M_ineq < full.stats.M_ineq or screened.stats.M_ineq == 2
+    np.testing.assert_allclose(screened.stats.obj, full.stats.obj, rtol=1e-5)
+    np.testing.assert_allclose(screened.x, full.x, atol=1e-4)  # [rad]
+    # The full problem's rows hold at the screened answer (numeric check, [m]).
+    arm = fast.arm
+    centres = fast._screened_final._geometry(screened.x, HAND)[0]
+    pts = np.array(centres).T
+    idx = list(arm.pairs([box])[0])
+    row = ob.softmin_values(ob.implicit_values("box", box.params(), pts[idx], arm.radii[idx],
+                                               fast.settings.body.exponent)[0],
+                            fast.settings.body.sharpness)
+    assert row >= -fs.CHECK_TOL
+
+
+def test_a_structure_serves_a_new_pose_without_rebuilding():
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = _planner(model)
+    target = _palm_target(model, planner, QF)
+    free = planner.final_posture(Q0, target, [], hand=HAND)
+    box = _forearm_box(model, planner, free.x)
+    first = planner.final_posture(Q0, target, [box], hand=HAND)
+    cache = dict(planner._final_cache)
+    solvers = {k: v.nlp.solver for k, v in cache.items()}
+    moved_box = ob.Obstacle("planted", "box", box.position + [0.01, -0.01, 0.0], box.rotation,
+                            box.half_sizes)
+    moved_target = PalmTarget(target.position + [0.01, 0.0, -0.01], target.approach)
+    second = planner.final_posture(Q0, moved_target, [moved_box], hand=HAND)
+    assert first.success and second.success
+    assert not np.allclose(first.x, second.x)
+    assert planner._final_cache.keys() == cache.keys()  # nothing built for the new pose
+    assert all(planner._final_cache[k].nlp.solver is s for k, s in solvers.items())
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not SCENE.exists(), reason="assets/scene.xml not built")
+def test_screened_pa_equals_full_pa_on_the_paper_problems():
+    from aros_sim import bench
+
+    sc = bench.scenario()
+    solver = sc.planner._screened_final
+    calls = []
+    solve = solver.solve
+
+    def record(name, theta0, target, hand, obstacles, pairs, target_obstacle=None, **kw):
+        res = solve(name, theta0, target, hand, obstacles, pairs, target_obstacle, **kw)
+        calls.append((name, theta0, target, hand, list(obstacles), target_obstacle, kw, res))
+        return res
+
+    solver.solve = record
+    plans = bench.run_all(sc)
+    assert all(p.success for p in plans.values())
+    assert {c[0] for c in calls} >= {"Pa", "Pa1", "Pa2"}
+    for name, theta0, target, hand, obstacles, target_obstacle, kw, res in calls:
+        held = kw.get("held")
+        nh = 0 if held is None else len(held) // 4
+        full = sc.planner._final_problem(obstacles, target_obstacle, nh, name).solve(
+            theta0, target, hand, obstacles, target_obstacle, held=held, delta=kw.get("delta"))
+        assert res.success and full.success, name
+        np.testing.assert_allclose(res.stats.obj, full.stats.obj, rtol=1e-5, atol=1e-8)
+        np.testing.assert_allclose(res.x, full.x, atol=1e-4)  # [rad]
