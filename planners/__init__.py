@@ -36,8 +36,9 @@ Public API
 - :mod:`planners.targets`: :class:`Grasp`, :class:`PalmTarget`, :class:`HeldObject`
   (``from_data``, spheres from ``disc_spheres``), :class:`Placement` (``from_site``).
 - :class:`FingerClosure` (the closure angle by Newton-Raphson), :class:`PlannerSettings`,
-  :class:`SolverSettings` (``mode="fast"`` exact Hessian, Pb screened with L-BFGS; or
-  ``"paper"`` L-BFGS, full transcription).
+  :class:`SolverSettings` (``mode="fast"``: Pa and Pb screened, Pa with an exact Hessian
+  without the avoidance rows' curvature, cold Pb with L-BFGS; or ``"paper"``: L-BFGS, IPOPT
+  defaults, full transcription).
 - Errors: :class:`PlannerError`, :class:`UnknownNameError`, :class:`InvalidInputError`.
   Unreachable targets and non-converged solves are not errors: ``success=False``.
 

@@ -9,9 +9,9 @@
 
 Postures are vectors of planner variables ``[arm joints (7), spread, finger]`` [rad]. One
 planner is built per (model, arm, settings) and reused: every NLP structure is built once and
-cached (Pa: obstacle kinds and which spheres face which obstacle; fast-mode Pb: slot counts
-per sphere group and obstacle kind, see :mod:`planners.bounce_screened`); poses, targets and
-postures are parameters.
+cached (paper mode: obstacle kinds and which spheres face which obstacle; fast mode: slot
+counts per obstacle kind, see :mod:`planners.final_screened` and
+:mod:`planners.bounce_screened`); poses, targets, held objects and postures are parameters.
 """
 
 from __future__ import annotations
