@@ -4,8 +4,9 @@ the physics, rendering and the environment, measured side by side in one process
 P1: request gesture (Pb, final posture given); P2: reach-to-grasp the wheel handed over by
 the human (Pa + Pb); P3: transport the wheel onto the wheel 1 axle (Pa1 + Pa2 + Pb);
 P4: return home from the request gesture (Pb). Each problem is solved in the ``fast``
-(ours: exact Hessian, warm starts) and ``paper`` (L-BFGS, IPOPT defaults, cold start)
-settings; times are CPU seconds of the solves (process time), medians and p90 over repeats.
+(ours: screened transcriptions, exact Hessian for Pa, warm starts) and ``paper`` (L-BFGS,
+IPOPT defaults, cold start, full transcription) settings; times are CPU seconds of the
+solves (process time), medians and p90 over repeats.
 """
 
 from __future__ import annotations

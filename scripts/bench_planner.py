@@ -1,8 +1,9 @@
 """Benchmark of the human-like planner on the paper's problems P1-P4 in the ARoS scene.
 
-Prints the paper's Tables 2 and 3 for the ``fast`` (ours: exact Hessian, warm starts) and
-``paper`` (L-BFGS, IPOPT defaults, cold start) settings side by side, with the ratio. The
-problems live in :mod:`aros_sim.bench` (also behind ``aros bench``).
+Prints the paper's Tables 2 and 3 for the ``fast`` (ours: screened transcriptions, exact
+Hessian for Pa, warm starts) and ``paper`` (L-BFGS, IPOPT defaults, cold start) settings
+side by side, with the ratio. The problems live in :mod:`aros_sim.bench` (also behind
+``aros bench``).
 
     python scripts/bench_planner.py [--repeats N]
 """
@@ -37,7 +38,9 @@ def print_table(rows: dict[str, dict]) -> None:
               + f" {e.get('ratio', float('nan')):6.2f} {it:>8s}"
               + f"  {o['status'] if o else '-'} / {p['status'] if p else '-'}")
     print("CPU ms: median over repeats of the subproblem's process time (IK-seed retries "
-          "included); a/b = ours/paper where one setting re-solved Pb with N_T = 20.")
+          "included, the IK seeds themselves not; ours includes its screening's numerics); "
+          "a/b = ours/paper where the transcriptions differ in size or one setting re-solved "
+          "Pb with N_T = 20.")
 
 
 def main() -> int:
