@@ -120,7 +120,7 @@ def _local_surface_points(model: mujoco.MjModel, g: int) -> np.ndarray | None:
     """Points on (or spanning) geom ``g``'s surface in its own frame, or None for planes etc."""
     import mujoco
 
-    gtype, size = model.geom_type[g], model.geom_size[g]
+    gtype, size = int(model.geom_type[g]), model.geom_size[g]  # int: np.int32 in (enums) is False
     k = np.arange(64)
     if gtype in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_ELLIPSOID,
                  mujoco.mjtGeom.mjGEOM_CAPSULE):  # fmt: skip

@@ -13,7 +13,7 @@ safeguarded by a bracket found on a grid over the proximal joint's range:
   the approach axis along the closing direction, ``|c . p_tip(theta)| = r``. The palm
   stands off so that the object's centre is level with the fingertips.
 - ``full`` (wrap): the object touches the palm (centre at ``r + palm_clearance`` along the
-  approach axis) and the finger closes until its links (segments proximal anchor -> distal
+  approach axis, plus however far the finger bases protrude past the palm site) and the finger closes until its links (segments proximal anchor -> distal
   anchor -> fingertip) are at ``r + pad`` from the centre; ``pad`` is the fingertip site's
   offset from its link's axis (its distance from the distal body's x axis).
 
@@ -53,6 +53,51 @@ class GraspClosure:
     standoff: float
     converged: bool
     residuals: tuple[float, ...]
+
+
+def _palm_protrusion(model: mujoco.MjModel, arm: ArmDescription) -> float:
+    """How far the palm's rigid parts (the palm and the finger bases up to the proximal
+    joints) reach past the palm site along the approach axis [m], at the model's reference
+    pose: a wrapped object must stand off that much more (0 when nothing protrudes)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    sid = model.site(arm.palm_site).id
+    palm_body = int(model.site_bodyid[sid])
+    prox_bodies = {int(model.jnt_bodyid[model.joint(f.proximal_joint).id]) for f in arm.fingers}
+    rigid = {palm_body}
+    for b in prox_bodies:  # bodies between the palm and each proximal link
+        b = int(model.body_parentid[b])
+        while b not in rigid and b > 0:
+            rigid.add(b)
+            b = int(model.body_parentid[b])
+    rot = data.site_xmat[sid].reshape(3, 3)
+    out = 0.0
+    for g in range(model.ngeom):
+        if int(model.geom_bodyid[g]) not in rigid or not (model.geom_contype[g]
+                                                          or model.geom_conaffinity[g]):
+            continue
+        centre = rot.T @ (data.geom_xpos[g] - data.site_xpos[sid])
+        axes = rot.T @ data.geom_xmat[g].reshape(3, 3)
+        out = max(out, float(centre[2]) + _extent(model, g, axes[2]))
+    return out
+
+
+def _extent(model: mujoco.MjModel, g: int, u: np.ndarray) -> float:
+    """Half extent of geom ``g`` along direction ``u`` given in the geom's frame [m]."""
+    size, kind = model.geom_size[g], int(model.geom_type[g])
+    G = mujoco.mjtGeom  # compared as ints: an enum on the left of == never equals a number
+    if kind == int(G.mjGEOM_BOX):
+        return float(np.abs(u) @ size)
+    if kind == int(G.mjGEOM_SPHERE):
+        return float(size[0])
+    if kind in (int(G.mjGEOM_CYLINDER), int(G.mjGEOM_CAPSULE)):
+        along = abs(float(u[2])) * size[1]
+        if kind == int(G.mjGEOM_CAPSULE):
+            return float(along + size[0])
+        return float(along + size[0] * math.sqrt(max(0.0, 1.0 - float(u[2]) ** 2)))
+    if kind == int(G.mjGEOM_ELLIPSOID):
+        return float(np.linalg.norm(size * u))
+    return float(model.geom_rbound[g])  # meshes and others: the bounding sphere
 
 
 def _segment_distance(c: ca.SX, a: ca.SX, b: ca.SX) -> ca.SX:
@@ -114,6 +159,7 @@ class FingerClosure:
             self._tip_height.append(ca.Function("h", [theta], [tip3[2]]))
         jid = model.joint(arm.fingers[0].proximal_joint).id
         self.range = (float(model.jnt_range[jid, 0]), float(model.jnt_range[jid, 1]))
+        self.palm_protrusion = _palm_protrusion(model, arm)
 
     def solve(self, radius: float, grip: Grip = "precision", palm_clearance: float = 0.005,
               tol: float = 1e-10, grid: int = 60) -> GraspClosure:
@@ -130,7 +176,7 @@ class FingerClosure:
             raise InvalidInputError(f"object radius {radius!r} m must be positive and finite")
         if grip not in GRIPS:
             raise InvalidInputError(f"grip {grip!r} is unknown. Available: {', '.join(GRIPS)}")
-        standoff = radius + palm_clearance
+        standoff = radius + palm_clearance + self.palm_protrusion
         funcs = self._precision if grip == "precision" else self._full
         extra = [radius] if grip == "precision" else [radius, standoff]
         angles, residuals, ok = [], [], True

@@ -92,3 +92,48 @@ def test_bad_inputs():
 def test_object_too_large_not_converged():
     model, arm = _straight_finger_hand()
     assert not FingerClosure(model, arm).solve(0.5).converged
+
+
+@pytest.mark.skipif(not SCENE.exists(), reason="needs the ARoS scene")
+def test_aros_full_grip_clears_the_palm_and_touches_with_the_fingers():
+    """A wrapped cylinder at the closure's standoff clears the palm and the finger bases
+    (which protrude past the palm site) and is touched by the closed fingers, checked with
+    MuJoCo's own geom distances."""
+    r = 0.045
+    model = mujoco.MjModel.from_xml_path(str(SCENE))
+    arm = ArmDescription.from_prefix(model, "right_")
+    closure = FingerClosure(model, arm)
+    assert closure.palm_protrusion > 0.01  # ARoS's knuckles stand proud of the palm pad
+    res = closure.solve(r, "full")
+    assert res.converged
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    a, b = arm.hand_map()
+    hand = a @ [0.0, res.angles[0]] + b
+    for name, value in zip(arm.hand_joints, hand, strict=True):
+        data.qpos[model.joint(name).qposadr[0]] = value
+    mujoco.mj_kinematics(model, data)
+    sid = model.site(arm.palm_site).id
+    rot = data.site_xmat[sid].reshape(3, 3)
+    centre = data.site_xpos[sid] + res.standoff * rot[:, 2]
+    spec = mujoco.MjSpec.from_file(str(SCENE))
+    quat = np.zeros(4)  # cylinder axis along the palm x axis: fingers close across it
+    mujoco.mju_mat2Quat(quat, np.column_stack([rot[:, 1], rot[:, 2], rot[:, 0]]).ravel())
+    spec.worldbody.add_geom(name="probe", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                            size=[r, 0.1, 0], pos=centre, quat=quat)
+    model2 = spec.compile()
+    data2 = mujoco.MjData(model2)
+    data2.qpos[:] = data.qpos
+    mujoco.mj_kinematics(model2, data2)
+    probe = model2.geom("probe").id
+    fromto = np.zeros(6)
+
+    def gap(prefix: str) -> float:
+        geoms = [g for g in range(model2.ngeom) if model2.geom(g).name.startswith(prefix)
+                 and model2.geom_contype[g]]
+        return min(mujoco.mj_geomDistance(model2, data2, g, probe, 0.1, fromto) for g in geoms)
+
+    assert gap("right_palm") >= 0.004
+    assert gap("right_f1_knuckle") >= -1e-6 and gap("right_f3_knuckle") >= -1e-6
+    for k in (1, 2, 3):
+        assert abs(gap(f"right_f{k}_")) < 0.006  # the closed finger is at the surface
