@@ -29,7 +29,7 @@
   <worldbody>
     <light name="sun" pos="-0.5 1.5 3.5" dir="0.1 -0.4 -1" directional="true" castshadow="true" diffuse="0.6 0.6 0.6"/>
     <light name="fill" pos="-2 -1 3" dir="0.6 0.3 -1" castshadow="false" diffuse="0.3 0.3 0.3"/>
-    <geom name="floor" type="plane" size="0 0 0.05" material="floor"/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="4" conaffinity="1"/>
     <camera name="front_left" pos="-1.75 -1.55 1.95" xyaxes="0.7482 -0.6634 0 0.2641 0.2979 0.9173" fovy="45"/>
     <camera name="side" pos="-0.55 2.2 1.45" xyaxes="-0.9997 -0.0227 0 0.0036 -0.157 0.9876" fovy="45"/>
     <camera name="front" pos="-1.45 1.95 1.9" xyaxes="-0.9412 -0.3379 0 0.1282 -0.3572 0.9252" fovy="50"/>

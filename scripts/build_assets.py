@@ -54,6 +54,11 @@ FINGER_HALF_WIDTH = 0.012
 PALM_RADIUS, PALM_DEPTH = 0.045, 0.08
 HAND_MASS = 0.8  # palm; each finger adds base 0.05 + proximal 0.06 + distal 0.04
 
+# Contact bitmasks (MuJoCo: a pair collides if contype1 & conaffinity2 or contype2 &
+# conaffinity1). Everything else keeps the default contype = conaffinity = 1.
+ROBOT_COLLISION = 'contype="2" conaffinity="3"'  # robot vs world, objects, human, robot
+FLOOR_COLLISION = 'contype="4" conaffinity="1"'  # floor vs objects only
+
 
 def rot_x(deg: float) -> np.ndarray:
     c, s = math.cos(deg * DEG), math.sin(deg * DEG)
@@ -251,12 +256,18 @@ def aros_xml() -> str:
     L.append('      <default class="visual">')
     L.append('        <geom contype="0" conaffinity="0" group="2" density="0"/>')
     L.append("      </default>")
+    # Collision bits: the robot's geoms are type 2 and collide with types 1 and 2 (the world,
+    # the objects, the human, the robot itself); scene.xml's floor is type 4, which the robot
+    # does not collide with: it cannot reach it (tests/test_model.py checks the bound), and
+    # this keeps MuJoCo from pairing every awake robot body with the world body every step.
     L.append('      <default class="collision">')
-    L.append('        <geom group="3" density="0" rgba="0.4 0.6 0.9 0.4" friction="0.8 0.01 0.001"/>')
+    L.append(f'        <geom group="3" density="0" {ROBOT_COLLISION} rgba="0.4 0.6 0.9 0.4" '
+             'friction="0.8 0.01 0.001"/>')
     L.append("      </default>")
     L.append('      <default class="pad">')
-    L.append('        <geom group="3" density="0" condim="6" friction="1.5 0.02 0.008" '
-             'solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.1 0.1 0.1 0.5"/>')
+    L.append(f'        <geom group="3" density="0" {ROBOT_COLLISION} condim="6" '
+             'friction="1.5 0.02 0.008" solref="0.004 1" solimp="0.95 0.99 0.001" '
+             'rgba="0.1 0.1 0.1 0.5"/>')
     L.append("      </default>")
     for n in range(1, 8):
         L.append(f'      <default class="arm_j{n}">')
@@ -461,7 +472,7 @@ def scene_xml() -> str:
     L.append("  <worldbody>")
     L.append('    <light name="sun" pos="-0.5 1.5 3.5" dir="0.1 -0.4 -1" directional="true" castshadow="true" diffuse="0.6 0.6 0.6"/>')
     L.append('    <light name="fill" pos="-2 -1 3" dir="0.6 0.3 -1" castshadow="false" diffuse="0.3 0.3 0.3"/>')
-    L.append('    <geom name="floor" type="plane" size="0 0 0.05" material="floor"/>')
+    L.append(f'    <geom name="floor" type="plane" size="0 0 0.05" material="floor" {FLOOR_COLLISION}/>')
     cams = {  # name: (eye, target)
         "front_left": ((-1.75, -1.55, 1.95), (-0.42, -0.05, 1.08)),
         "side": ((-0.55, 2.2, 1.45), (-0.5, 0.0, 1.1)),

@@ -226,3 +226,38 @@ def test_assets_are_found_through_the_package() -> None:
     root = aros_model.assets_dir()
     assert (root / "aros.xml").is_file() and (root / "scene.xml").is_file()
     assert {p.stem for p in (root / "objects").glob("*.xml")} >= {"wheel", "nut", "column"}
+
+
+def test_robot_cannot_reach_the_floor_it_does_not_collide_with(
+    scene_model: mujoco.MjModel,
+) -> None:
+    """The robot's geoms skip the floor (contact bits, to spare the collision pass); that is
+    safe only while no posture brings one down to it. Bound: every point of a moving geom
+    lies within the summed body offsets, geom offset and bounding radius of its arm's first
+    moving body, whose origin the first joint's axis passes through."""
+    m = scene_model
+    data = mujoco.MjData(m)
+    aros_model.reset_home(m, data)
+    floor = m.geom("floor").id
+    robot = set(aros_model.robot_body_ids(m).tolist())
+
+    def collide(g1: int, g2: int) -> bool:
+        return bool(m.geom_contype[g1] & m.geom_conaffinity[g2]
+                    or m.geom_contype[g2] & m.geom_conaffinity[g1])
+
+    colliding = [g for g in range(m.ngeom) if m.geom_contype[g] or m.geom_conaffinity[g]]
+    assert not any(collide(floor, g) for g in colliding if m.geom_bodyid[g] in robot)
+    wheel = m.geom_bodyid == m.body("wheel1").id
+    assert all(collide(floor, g) for g in np.flatnonzero(wheel))  # dropped objects still land
+    assert np.all(m.jnt_pos[[j for j in range(m.njnt) if m.jnt_bodyid[j] in robot]] == 0)
+    lowest = np.inf
+    for g in colliding:
+        b = int(m.geom_bodyid[g])
+        if b not in robot or m.body_weldid[b] == 0:
+            continue  # torso, pedestal and head stand still
+        reach = np.linalg.norm(m.geom_pos[g]) + m.geom_rbound[g]
+        while m.body_weldid[m.body_parentid[b]] != 0:  # up to the arm's first moving body
+            reach += np.linalg.norm(m.body_pos[b])
+            b = int(m.body_parentid[b])
+        lowest = min(lowest, data.xpos[b][2] - reach)
+    assert lowest > 0.1, f"a robot geom can come within {lowest:.3f} m of the floor"
