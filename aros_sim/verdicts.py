@@ -48,6 +48,10 @@ class ContactMonitor:
             hand = set(aros_model.ArmIndex.build(model, side).hand_bodies.tolist())
             self.hand_of[[g for g in range(model.ngeom) if body[g] in hand]] = k
         self.geom_body = body.copy()
+        # The same tables as Python lists, for the per-contact rules in check().
+        self._robot = self.is_robot.tolist()
+        self._hand_of = self.hand_of.tolist()
+        self._body = self.geom_body.tolist()
         self.names = [model.geom(g).name or f"geom{g}" for g in range(model.ngeom)]
         self.allowed_object: dict[int, int] = {}  # object body -> hand index allowed to touch
         self.carried: dict[int, set[int]] = {}  # carried object body -> extra allowed geoms
@@ -74,39 +78,39 @@ class ContactMonitor:
         self.carried.pop(obj_body, None)
 
     def check(self, data: mujoco.MjData) -> int:
-        """Classify the current contacts; return the number of colliding contacts."""
-        n = data.ncon
-        if n == 0:
+        """Classify the current contacts (every one, every step); return the number of
+        colliding contacts.
+
+        A step has a few dozen contacts at most, so after one vectorised test for
+        penetration the rules run on Python lists: cheaper than numpy on arrays this small.
+        """
+        if data.ncon == 0:
             return 0
         con = data.contact
-        g1, g2, dist = con.geom1[:n], con.geom2[:n], con.dist[:n]
-        r1, r2 = self.is_robot[g1], self.is_robot[g2]
-        candidates = np.nonzero((r1 | r2) & (dist < 0))[0]
+        dist = con.dist
+        touching = np.flatnonzero(dist < 0)
+        if len(touching) == 0:
+            return 0
+        g1, g2 = con.geom1.tolist(), con.geom2.tolist()
+        robot, body, carried = self._robot, self._body, self.carried
         bad = 0
-        for i in candidates:
-            a, b = int(g1[i]), int(g2[i])
-            if self._robot_contact_ok(a, b) or self._robot_contact_ok(b, a):
-                continue
+        for i in touching.tolist():
+            a, b = g1[i], g2[i]
+            if robot[a] or robot[b]:
+                if self._robot_contact_ok(a, b) or self._robot_contact_ok(b, a):
+                    continue
+            else:  # no robot geom: only a carried object's contacts are judged
+                ok_a, ok_b = carried.get(body[a]), carried.get(body[b])
+                if (ok_a is None or b in ok_a) and (ok_b is None or a in ok_b):
+                    continue
             bad += 1
             self._record(data.time, a, b, float(-dist[i]))
-        if self.carried:
-            ba, bb = self.geom_body[g1], self.geom_body[g2]
-            for obj, allowed in self.carried.items():
-                for i in np.nonzero(((ba == obj) | (bb == obj)) & (dist < 0))[0]:
-                    a, b = int(g1[i]), int(g2[i])
-                    other = b if self.geom_body[a] == obj else a
-                    if self.is_robot[other] or other in allowed:
-                        continue  # robot contacts are judged above
-                    bad += 1
-                    self._record(data.time, a, b, float(-dist[i]))
         return bad
 
     def _robot_contact_ok(self, robot_geom: int, other: int) -> bool:
-        if not self.is_robot[robot_geom]:
-            return False
-        hand = self.hand_of[robot_geom]
-        obj = int(self.geom_body[other])
-        return hand >= 0 and self.allowed_object.get(obj) == hand
+        """The first rule for one pair: a hand geom touching the object it may touch."""
+        hand = self._hand_of[robot_geom]
+        return hand >= 0 and self.allowed_object.get(self._body[other]) == hand
 
     def _record(self, t: float, a: int, b: int, depth: float) -> None:
         key = (self.movement, min(a, b), max(a, b))
