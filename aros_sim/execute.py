@@ -186,6 +186,8 @@ class Executor:
                 self.human_holds = self.model.body(o.name).id
         self.panels: list[tuple[float, str, str]] = []
         self.sim_wall = 0.0
+        self._scratch = mujoco.MjData(self.model)
+        self._fingers = {s: self._finger_table(s) for s in names.SIDES}
 
     # ------------------------------------------------------------------ stepping
 
@@ -220,8 +222,6 @@ class Executor:
             v[:n], a[:n] = v0, a0
             phase = Phase(phase.name, phase.variables, phase.joints,
                           Eq1Trajectory(tr.theta0, tr.thetaf, tr.thetab, v, a, tr.T, tr.tb),
-        self._scratch = mujoco.MjData(self.model)
-        self._fingers = {s: self._finger_table(s) for s in names.SIDES}
                           phase.hand_a, phase.hand_b)
         cols = self._hand_columns(phase)
         dt = self.model.opt.timestep
@@ -273,46 +273,6 @@ class Executor:
             acc = (rec.qvel[-1][a.dof] - rec.qvel[-2][a.dof]) / self.model.opt.timestep
         return d.qpos[a.qpos].copy(), d.qvel[a.dof].copy(), acc
 
-    def _finger_angles(self, side: str) -> np.ndarray:
-        """Measured proximal angles of the three fingers [rad] (where an object stopped them)."""
-        joints = self.model.actuator_trnid[self.arms[side].hand_act[1:], 0]
-        return self.data.qpos[self.model.jnt_qposadr[joints]].copy()
-
-    def hand_state(self, side: str) -> tuple[float, float]:
-        """The hand's (spread, finger) for planning [rad]: the servo commands, or while an
-        object stops the fingers, their measured mean angle (the planner's hand model has
-        equal fingers)."""
-        cmd = self.hand_cmd[side]
-        if side in self.held:
-            return float(cmd[0]), float(np.mean(self._finger_angles(side)))
-        return float(cmd[0]), float(np.mean(cmd[1:]))
-
-    def body_pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
-        return self.data.xpos[body].copy(), self.data.xmat[body].reshape(3, 3).copy()
-
-    # ------------------------------------------------------------------ movements
-
-    def run_movement(self, mv: MovementSpec) -> MovementResult:
-        side = mv.arm
-        self.monitor.begin(mv.name)
-        res = MovementResult(mv.name, mv.type, side, mv.object, self.data.time, self.data.time)
-        obj = self.model.body(mv.object).id if mv.object else None
-        q0, v0, a0 = self.measured_state(side)
-        hand0 = self.hand_state(side)
-        held = self.held.get(side)
-        if mv.type in ("reach_to_grasp",) and held is not None:
-            res.message = f"the {side} hand already holds '{self.model.body(held).name}'"
-            return self._finish(res, [])
-        if mv.type == "transport" and held != obj:
-            res.message = f"the {side} hand does not hold '{mv.object}' (grasp it first)"
-            return self._finish(res, [])
-        exclude = set() if obj is None else {obj}
-        if held is not None:
-            exclude.add(held)
-        if side in self.released:
-            exclude.add(self.released[side])
-        obstacles = self.planner.obstacles(self.data, side, exclude)
-        data = self.data
     def _finger_table(self, side: str) -> list[tuple[int, int, list[int]]]:
         """Per finger: qpos addresses of its proximal and distal joints, and its collision
         geoms."""
@@ -365,6 +325,46 @@ class Executor:
             out[k] = max(now[k] - best, OPEN_FINGER)
         return out
 
+    def _finger_angles(self, side: str) -> np.ndarray:
+        """Measured proximal angles of the three fingers [rad] (where an object stopped them)."""
+        joints = self.model.actuator_trnid[self.arms[side].hand_act[1:], 0]
+        return self.data.qpos[self.model.jnt_qposadr[joints]].copy()
+
+    def hand_state(self, side: str) -> tuple[float, float]:
+        """The hand's (spread, finger) for planning [rad]: the servo commands, or while an
+        object stops the fingers, their measured mean angle (the planner's hand model has
+        equal fingers)."""
+        cmd = self.hand_cmd[side]
+        if side in self.held:
+            return float(cmd[0]), float(np.mean(self._finger_angles(side)))
+        return float(cmd[0]), float(np.mean(cmd[1:]))
+
+    def body_pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.data.xpos[body].copy(), self.data.xmat[body].reshape(3, 3).copy()
+
+    # ------------------------------------------------------------------ movements
+
+    def run_movement(self, mv: MovementSpec) -> MovementResult:
+        side = mv.arm
+        self.monitor.begin(mv.name)
+        res = MovementResult(mv.name, mv.type, side, mv.object, self.data.time, self.data.time)
+        obj = self.model.body(mv.object).id if mv.object else None
+        q0, v0, a0 = self.measured_state(side)
+        hand0 = self.hand_state(side)
+        held = self.held.get(side)
+        if mv.type in ("reach_to_grasp",) and held is not None:
+            res.message = f"the {side} hand already holds '{self.model.body(held).name}'"
+            return self._finish(res, [])
+        if mv.type == "transport" and held != obj:
+            res.message = f"the {side} hand does not hold '{mv.object}' (grasp it first)"
+            return self._finish(res, [])
+        exclude = set() if obj is None else {obj}
+        if held is not None:
+            exclude.add(held)
+        if side in self.released:
+            exclude.add(self.released[side])
+        obstacles = self.planner.obstacles(self.data, side, exclude)
+        data = self.data
         pre_errs: list[float] = []
         support: set[int] = set()
         if mv.type == "transport":
