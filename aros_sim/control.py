@@ -1,17 +1,24 @@
-"""Joint-space PD control of ARoS's arms with gravity, bias and inertia feed-forward.
+"""Joint-space PD control of ARoS's arms with gravity, bias, damping and inertia feed-forward.
 
 The arm actuators are torque motors; this controller closes the loop in Python at the physics
 rate (500 Hz with the shipped 2 ms timestep):
 
-    tau = clip(qfrc_bias + M qdd_ref + Kp (q_ref - q) + Kd (qd_ref - qd), -tau_max, tau_max)
+    tau = clip(qfrc_bias + M qdd_ref + B qd_ref + Kp (q_ref - q) + Kd (qd_ref - qd),
+               -tau_max, tau_max)
 
 ``qfrc_bias`` (gravity, Coriolis, centrifugal) comes from MuJoCo; ``M qdd_ref`` from
-``mj_mulM``. The hands' actuators are position servos: their commands are finger angles.
+``mj_mulM``; ``B qd_ref`` (with ``PDGains.damping_ff``) cancels the joints' own viscous
+damping (``dof_damping``), which otherwise drags every movement behind its reference in
+proportion to its speed (about 0.3 deg at reaching speeds, several times what the inertia
+terms leave). One controller may drive
+several arms at once (one call per physics step for both); it works in place on preallocated
+arrays. The hands' actuators are position servos: their commands are finger angles.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -26,25 +33,45 @@ class PDGains:
     Attributes:
         kp: proportional gains for j1..j7 [N m/rad].
         kd: derivative gains for j1..j7 [N m s/rad].
+        damping_ff: add the joints' viscous damping times the reference velocity (the
+            executor does; off by default, the law of the environments' MuJoCo-side PD).
     """
 
     kp: tuple[float, ...] = (1600.0, 1600.0, 900.0, 900.0, 250.0, 250.0, 120.0)
     kd: tuple[float, ...] = (90.0, 90.0, 50.0, 45.0, 10.0, 9.0, 5.0)
+    damping_ff: bool = False
 
 
-@dataclass
 class ArmController:
-    """PD tracking of one arm's 7 joints; resolve indices once, call :meth:`apply` every step."""
+    """PD tracking of the 7 joints of one arm, or of several arms stacked (7 per arm, in the
+    order given); indices are resolved once, :meth:`apply` runs every step."""
 
-    model: mujoco.MjModel
-    arm: ArmIndex
-    gains: PDGains = field(default_factory=PDGains)
+    def __init__(self, model: mujoco.MjModel, arm: ArmIndex | Sequence[ArmIndex],
+                 gains: PDGains | None = None) -> None:
+        arms = (arm,) if isinstance(arm, ArmIndex) else tuple(arm)
+        gains = gains or PDGains()
+        self.model = model
+        self.arm = arms[0]
+        self.arms = arms
+        self.gains = gains
+        self._qpos = np.concatenate([a.qpos for a in arms])
+        self._dof = np.concatenate([a.dof for a in arms])
+        self._act = np.concatenate([a.arm_act for a in arms])
+        self._tau_max = np.concatenate([a.torque_limit for a in arms])
+        n = len(self._dof)
+        self._kp = np.tile(np.asarray(gains.kp, dtype=float), len(arms))
+        self._kd = np.tile(np.asarray(gains.kd, dtype=float), len(arms))
+        # Gain on the reference velocity: Kd, plus the joints' damping when it is fed forward.
+        self._kd_ff = self._kd + (model.dof_damping[self._dof] if gains.damping_ff else 0.0)
+        self._err = np.zeros(n)
+        self._tmp = np.zeros(n)
+        self._acc = np.zeros(model.nv)
+        self._force = np.zeros(model.nv)
 
-    def __post_init__(self) -> None:
-        self._kp = np.asarray(self.gains.kp, dtype=float)
-        self._kd = np.asarray(self.gains.kd, dtype=float)
-        self._acc = np.zeros(self.model.nv)
-        self._force = np.zeros(self.model.nv)
+    @property
+    def size(self) -> int:
+        """Number of joints driven (7 per arm)."""
+        return len(self._dof)
 
     def apply(
         self,
@@ -53,17 +80,29 @@ class ArmController:
         qd_ref: np.ndarray | None = None,
         qdd_ref: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Write the arm torques into ``data.ctrl`` and return the joint error [rad]."""
-        dof = self.arm.dof
-        err = q_ref - data.qpos[self.arm.qpos]
-        derr = (0.0 if qd_ref is None else qd_ref) - data.qvel[dof]
-        tau = data.qfrc_bias[dof] + self._kp * err + self._kd * derr
+        """Write the arm torques into ``data.ctrl`` and return the joint error [rad].
+
+        ``q_ref``, ``qd_ref`` [rad/s] and ``qdd_ref`` [rad/s^2] have 7 entries per arm; the
+        velocity and acceleration default to zero. The returned array is reused by the next
+        call: copy it to keep it.
+        """
+        err, tmp = self._err, self._tmp
+        np.subtract(q_ref, data.qpos[self._qpos], out=err)
+        tau = data.qfrc_bias[self._dof]
+        np.multiply(self._kp, err, out=tmp)
+        tau += tmp
+        np.multiply(self._kd, data.qvel[self._dof], out=tmp)
+        tau -= tmp
+        if qd_ref is not None:
+            np.multiply(self._kd_ff, qd_ref, out=tmp)
+            tau += tmp
         if qdd_ref is not None:
-            self._acc[:] = 0.0
-            self._acc[dof] = qdd_ref
+            self._acc[self._dof] = qdd_ref
             mujoco.mj_mulM(self.model, data, self._force, self._acc)
-            tau += self._force[dof]
-        data.ctrl[self.arm.arm_act] = np.clip(tau, -self.arm.torque_limit, self.arm.torque_limit)
+            tau += self._force[self._dof]
+        np.minimum(tau, self._tau_max, out=tau)
+        np.maximum(tau, -self._tau_max, out=tau)
+        data.ctrl[self._act] = tau
         return err
 
     def hold(self, data: mujoco.MjData, q_ref: np.ndarray) -> np.ndarray:

@@ -21,7 +21,7 @@ import numpy as np
 
 from aros_sim import model as aros_model
 from aros_sim import names
-from aros_sim.control import ArmController
+from aros_sim.control import ArmController, PDGains
 from aros_sim.objects import euler_deg_to_quat
 from aros_sim.planning import OPEN_FINGER, MotionPlanner, PlanResult
 from aros_sim.scenario import MovementSpec, Scenario
@@ -86,34 +86,63 @@ class MovementResult:
         return asdict(self)
 
 
-@dataclass
 class Recording:
-    """The run at the control rate, in the compiled scene's qpos layout."""
+    """The run at the control rate, in the compiled scene's qpos layout.
 
-    time: list[float] = field(default_factory=list)
-    qpos: list[np.ndarray] = field(default_factory=list)
-    qvel: list[np.ndarray] = field(default_factory=list)
-    ctrl: list[np.ndarray] = field(default_factory=list)
-    err: list[float] = field(default_factory=list)  # max |arm tracking error| [rad]
-    palm: list[np.ndarray] = field(default_factory=list)  # (2, 3): right, left palm [m]
-    palm_sites: tuple[int, int] = (0, 0)
+    Rows are copied into preallocated arrays that double when full (a step costs a few row
+    copies, no Python lists of arrays). ``time``, ``qpos``, ``qvel``, ``ctrl``, ``err`` (max
+    |arm tracking error| [rad]) and ``palm`` ((2, 3) per row: right, left palm [m]) are views
+    of the rows recorded so far.
+    """
+
+    def __init__(self, palm_sites: tuple[int, int] = (0, 0), capacity: int = 4096) -> None:
+        self.palm_sites = tuple(palm_sites)
+        self.n = 0
+        self._capacity = capacity
+        self._buf: dict[str, np.ndarray] | None = None
+
+    def _grow(self, data: mujoco.MjData) -> None:
+        if self._buf is None:
+            rows = self._capacity
+            shapes = {"time": (), "qpos": (data.qpos.size,), "qvel": (data.qvel.size,),
+                      "ctrl": (data.ctrl.size,), "err": (), "palm": (2, 3)}
+            self._buf = {k: np.zeros((rows, *s)) for k, s in shapes.items()}
+            return
+        self._buf = {k: np.concatenate([v, np.zeros_like(v)]) for k, v in self._buf.items()}
 
     def add(self, data: mujoco.MjData, err: float) -> None:
-        self.time.append(data.time)
-        self.qpos.append(data.qpos.copy())
-        self.qvel.append(data.qvel.copy())
-        self.ctrl.append(data.ctrl.copy())
-        self.err.append(err)
-        self.palm.append(data.site_xpos[list(self.palm_sites)].copy())
+        if self._buf is None or self.n == len(self._buf["time"]):
+            self._grow(data)
+        b, i = self._buf, self.n
+        b["time"][i] = data.time
+        b["qpos"][i] = data.qpos
+        b["qvel"][i] = data.qvel
+        b["ctrl"][i] = data.ctrl
+        b["err"][i] = err
+        b["palm"][i, 0] = data.site_xpos[self.palm_sites[0]]
+        b["palm"][i, 1] = data.site_xpos[self.palm_sites[1]]
+        self.n = i + 1
+
+    def _rows(self, key: str) -> np.ndarray:
+        if self._buf is None:
+            return np.zeros((0, 2, 3) if key == "palm" else 0)
+        return self._buf[key][: self.n]
+
+    time = property(lambda self: self._rows("time"))
+    qpos = property(lambda self: self._rows("qpos"))
+    qvel = property(lambda self: self._rows("qvel"))
+    ctrl = property(lambda self: self._rows("ctrl"))
+    err = property(lambda self: self._rows("err"))
+    palm = property(lambda self: self._rows("palm"))
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
-            "time": np.asarray(self.time),
-            "qpos": np.asarray(self.qpos),
-            "qvel": np.asarray(self.qvel),
-            "ctrl": np.asarray(self.ctrl),
-            "tracking_error": np.asarray(self.err),
-            "palm": np.asarray(self.palm).reshape(-1, 2, 3),
+            "time": self.time.copy(),
+            "qpos": self.qpos.copy(),
+            "qvel": self.qvel.copy(),
+            "ctrl": self.ctrl.copy(),
+            "tracking_error": self.err.copy(),
+            "palm": self.palm.copy(),
         }
 
 
@@ -153,7 +182,12 @@ class Executor:
         aros_model.reset_home(self.model, self.data)
         check_placement(self.model, self.data, scenario)
         self.arms = {s: aros_model.ArmIndex.build(self.model, s) for s in names.SIDES}
-        self.ctrl = {s: ArmController(self.model, a) for s, a in self.arms.items()}
+        # One controller drives both arms (7 joints each, in names.SIDES order) every step.
+        self.control = ArmController(self.model, [self.arms[s] for s in names.SIDES],
+                                     PDGains(damping_ff=True))
+        self._slots = {s: slice(7 * k, 7 * k + 7) for k, s in enumerate(names.SIDES)}
+        self._ref, self._vel, self._acc = (np.zeros(self.control.size) for _ in range(3))
+        self._hand_ctrl = {s: _as_slice(a.hand_act) for s, a in self.arms.items()}
         self.home = {s: self.data.qpos[a.qpos].copy() for s, a in self.arms.items()}
         self.hold_ref = dict(self.home)
         self.hand_cmd = {s: self.data.ctrl[a.hand_act].copy() for s, a in self.arms.items()}
@@ -192,18 +226,24 @@ class Executor:
     # ------------------------------------------------------------------ stepping
 
     def _step(self, side: str, q: np.ndarray | None = None, qd=None, qdd=None) -> float:
-        """One physics step: track (q, qd, qdd) on ``side``, hold the other arm."""
+        """One physics step: track (q, qd, qdd) on ``side``, hold the other arm (and ``side``
+        too when ``q`` is None) at ``hold_ref``; return ``side``'s largest arm joint error
+        before the step [rad]."""
         d = self.data
-        err = 0.0
-        for s, c in self.ctrl.items():
-            if s == side and q is not None:
-                e = c.apply(d, q, qd, qdd)
-                err = float(np.abs(e).max())
-            else:
-                e = c.hold(d, self.hold_ref[s])
-                if s == side:
-                    err = float(np.abs(e).max())
-            d.ctrl[self.arms[s].hand_act] = self.hand_cmd[s]
+        ref, vel, acc = self._ref, self._vel, self._acc
+        for s, k in self._slots.items():
+            ref[k] = self.hold_ref[s]
+            d.ctrl[self._hand_ctrl[s]] = self.hand_cmd[s]
+        vel[:] = 0.0
+        acc[:] = 0.0
+        k = self._slots[side]
+        if q is not None:
+            ref[k] = q
+            if qd is not None:
+                vel[k] = qd
+            if qdd is not None:
+                acc[k] = qdd
+        err = float(np.abs(self.control.apply(d, ref, vel, acc)[k]).max())
         t0 = time.perf_counter()
         mujoco.mj_step(self.model, d)
         self.sim_wall += time.perf_counter() - t0
@@ -634,6 +674,13 @@ class Executor:
             sim_wall_s=self.sim_wall,
             sim_time_s=float(self.data.time),
         )
+
+
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """A run of consecutive indices as a slice (cheaper to assign through), else as is."""
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
 
 
 def _minjerk(s: float) -> float:
