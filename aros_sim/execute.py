@@ -247,6 +247,8 @@ class Executor:
         t0 = time.perf_counter()
         mujoco.mj_step(self.model, d)
         self.sim_wall += time.perf_counter() - t0
+        if d.xfrc_applied.any():  # a wake-up force (_wake) acts for one step: left on, it
+            d.xfrc_applied[:] = 0.0  # would keep its body awake (and in collision) for good
         self.monitor.check(d)
         self.recording.add(d, err)
         return err
