@@ -174,19 +174,25 @@ def sequence(scenario_obj=None) -> dict:
 
 
 def physics_realtime_factor(seconds: float = 4.0) -> float:
-    """Simulated seconds per wall second of the scene under the arm PD controllers."""
-    from aros_sim.control import ArmController
+    """Simulated seconds per wall second of the scene, both arms swinging up and away from
+    home and back (clear of everything, objects at rest) under the executor's controller:
+    one call a step for both arms, damping feed-forward; control included."""
+    from aros_sim.control import ArmController, PDGains
 
     model = aros_model.load_scene()
     data = mujoco.MjData(model)
     aros_model.reset_home(model, data)
     arms = [aros_model.ArmIndex.build(model, s) for s in ("right", "left")]
-    ctrl = [(ArmController(model, a), data.qpos[a.qpos].copy()) for a in arms]
+    ctrl = ArmController(model, arms, PDGains(damping_ff=True))
+    q0 = np.concatenate([data.qpos[a.qpos] for a in arms])
+    swing = np.radians([30, 0, 0, -40, 30, 30, -20, -30, 0, 0, -40, -30, 30, 20])
+    w = 2 * np.pi * 0.5  # one swing out and back per 2 s [rad/s]
     steps = int(seconds / model.opt.timestep)
     t0 = time.perf_counter()
     for _ in range(steps):
-        for c, q in ctrl:
-            c.hold(data, q + 0.2 * np.sin(2 * np.pi * 0.5 * data.time))
+        t = data.time
+        ctrl.apply(data, q0 + 0.5 * (1 - np.cos(w * t)) * swing, 0.5 * w * np.sin(w * t) * swing,
+                   0.5 * w * w * np.cos(w * t) * swing)
         mujoco.mj_step(model, data)
     return seconds / (time.perf_counter() - t0)
 
