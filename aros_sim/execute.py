@@ -47,6 +47,7 @@ HANDOVER_S = 0.4  # the human lets go, then the wheel's weight goes to the hand 
 PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
 RETRACT_S = 1.0  # backing off from a placed object [s]
 DISTAL_RATIO = 1.0 / 3.0  # distal = proximal / 3 + phi3 (the hand's joint coupling)
+CORRECT_S = 0.5  # re-aligning a held object with its insertion line at the approach [s]
 WITHDRAW_M = 0.10  # how far the open hand backs off a placed object [m]
 LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
 GRASP_MIN_CONTACTS = 3
@@ -468,14 +469,20 @@ class Executor:
             start_rel = relative_pose(self.data, arm.palm_site, obj)
         drift_m = drift_rad = 0.0
         _, v0, a0 = self.measured_state(side)
-        for k, phase in enumerate(plan.phases):
-            errs_move += self._track_phase(side, phase, v0 if k == 0 else None,
+        phases = list(plan.phases)
+        k = 0
+        while k < len(phases):
+            errs_move += self._track_phase(side, phases[k], v0 if k == 0 else None,
                                            a0 if k == 0 else None)
             phase_ends.append(self.data.time)
-            if start_rel is not None:
+            if start_rel is not None and k < len(phases) - 1:
+                # carrying (the last phase seats the object: its contacts are intended)
                 p, r = relative_pose(self.data, arm.palm_site, obj)
                 drift_m = max(drift_m, float(np.linalg.norm(p - start_rel[0])))
                 drift_rad = max(drift_rad, self._turn(obj, start_rel[1], r))
+            if k == 0 and mv.type == "transport" and len(phases) > 1:
+                phases[1:] = self._replan_insertion(mv, res, side, obj, phases[1:])
+            k += 1
         res.t_motion_end = self.data.time
         if mv.type == "reach_to_grasp":
             closed = self.hand_cmd[side].copy()
@@ -507,9 +514,6 @@ class Executor:
             else:  # the hand is still around the object: leaving may touch it
                 self.released[side] = obj
         elif mv.type == "transport":
-            p, r = relative_pose(self.data, arm.palm_site, obj)
-            drift_m = max(drift_m, float(np.linalg.norm(p - start_rel[0])))
-            drift_rad = max(drift_rad, self._turn(obj, start_rel[1], r))
             res.grasp_drift_m, res.grasp_drift_deg = drift_m, math.degrees(drift_rad)
             res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
             res.grasp_success = bool(
@@ -542,6 +546,24 @@ class Executor:
         res.settled_tracking_error_deg = math.degrees(errs_settle[-1] if errs_settle else 0.0)
         self._panels(mv, res.t_start, phase_ends, self.data.time)
         return self._finish(res, errs_move)
+
+    def _replan_insertion(self, mv: MovementSpec, res: MovementResult, side: str, obj: int,
+                          planned: list[Phase]) -> list[Phase]:
+        """At the approach pose, the insertion re-planned for where the object sits in the
+        hand now (see :meth:`MotionPlanner.insertion`); the planned one if that fails."""
+        q0, _, _ = self.measured_state(side)
+        exclude = {obj} | ({self.released[side]} if side in self.released else set())
+        seat_pos, seat_rot = self._seat_pose(mv, obj)
+        again = self.planner.insertion(side, self.data, q0, self.hand_state(side), obj,
+                                       self.object_kinds[obj], seat_pos, seat_rot,
+                                       self.planner.obstacles(self.data, side, exclude),
+                                       CORRECT_S, sum(p.T for p in planned))
+        res.subproblems += again.subproblems
+        res.plan_cpu_s += again.cpu_s
+        if not again.success:
+            LOG.info("%s: keeping the planned insertion (%s)", mv.name, again.message)
+            return planned
+        return again.phases
 
     def _withdraw(self, mv: MovementSpec, res: MovementResult, side: str, plan: PlanResult,
                   opened: np.ndarray) -> list[float]:

@@ -398,17 +398,67 @@ class MotionPlanner:
             out.phases = [planner.phase(name, x0, np.concatenate([res.x, hand0]), None, T)]
         return out
 
-    def _straight_insertion(self, planner: ArmPlanner, result: PlanResult, targets,
-                            obstacles, waypoints: int = INSERT_WAYPOINTS) -> None:
-        """Split the insertion (a direct movement in joint space, whose hand path bows away
-        from the insertion line) into direct movements through postures on the line.
+    def insertion(self, side, data, q0, hand0, obj: int, kind: str, seat_pos, seat_rot,
+                  obstacles, T_correct: float, T_insert: float) -> PlanResult:
+        """Re-plan an insertion from where the hand is now (near the approach pose), for the
+        held object's *measured* pose in the hand: a grip that shifted by a few millimetres
+        on the way no longer pushes the hole past the axle or the column past its socket.
 
-        Each waypoint posture is a Pa (``planner.final_posture``) for the palm target moved
-        along the line; the hole then stays on the axle's line within a few millimetres.
+        Phases: a direct correction to the approach pose for the object as it is held
+        (Pa2), then the insertion through postures on the line (Pw..., Pa1).
         """
+        planner = self.arm(side)
+        held = HeldObject.from_data(self.model, data, self.model.body(obj).name,
+                                    f"{side}_palm", held_spheres(self.model, obj, kind),
+                                    finger=hand0[1], spread=hand0[0])
+        placement = Placement(seat_pos, seat_rot, -seat_rot[:, 2],
+                              symmetric=kind in ("wheel", "nut", "column", "cylinder"))
+        distance = APPROACH_DISTANCE.get(kind, planner.settings.approach_distance)
+        insert_t, approach_t = placement.palm_targets(held, distance)
+        hand = np.asarray(hand0, dtype=float)
+        x0 = np.concatenate([q0, hand])
+        delta = planner.settings.place_delta
+        out = PlanResult(success=False)
+        ra = planner.final_posture(x0, approach_t, obstacles, hand=hand, name="Pa2",
+                                   delta=delta)
+        out.subproblems += _stats_of([ra.stats])
+        out.cpu_s += ra.stats.cpu_s
+        if not ra.success:
+            out.message = f"re-planned approach: {ra.stats.status}"
+            return out
+        qa = np.concatenate([ra.x, hand])
+        ri = planner.final_posture(qa, insert_t, obstacles, hand=hand, name="Pa1", delta=delta)
+        out.subproblems += _stats_of([ri.stats])
+        out.cpu_s += ri.stats.cpu_s
+        if not ri.success:
+            out.message = f"re-planned insertion: {ri.stats.status}"
+            return out
+        qi = np.concatenate([ri.x, hand])
+        out.phases = [planner.phase("correct", x0, qa, None, T_correct),
+                      *self._line_phases(planner, out, qa, qi, insert_t, approach_t,
+                                         obstacles, T_insert)]
+        out.success = True
+        return out
+
+    def _straight_insertion(self, planner: ArmPlanner, result: PlanResult, targets,
+                            obstacles) -> None:
+        """Split the insertion (a direct movement in joint space, whose hand path bows away
+        from the insertion line) into direct movements through postures on the line."""
         insert_t, approach_t = targets
-        insert_ph = result.phases[-1]
-        qa, qi = insert_ph.theta0, insert_ph.thetaf
+        ph = result.phases[-1]
+        result.phases = [*result.phases[:-1], *self._line_phases(
+            planner, result, ph.theta0, ph.thetaf, insert_t, approach_t, obstacles, ph.T)]
+
+    def _line_phases(self, planner: ArmPlanner, result: PlanResult, qa, qi, insert_t,
+                     approach_t, obstacles, T: float,
+                     waypoints: int = INSERT_WAYPOINTS) -> list[Phase]:
+        """Direct movements qa -> ... -> qi through postures on the insertion line.
+
+        Each waypoint posture is a Pa (``planner.final_posture``, the placing tolerance) for
+        the palm target moved along the line; the hole then stays on the axle's line within
+        a few millimetres. Their statistics go into ``result``; if a waypoint has no
+        posture, the insertion stays one direct movement.
+        """
         n = len(planner.description.arm_joints)
         chain = [qa]
         for k in range(1, waypoints):
@@ -417,15 +467,12 @@ class MotionPlanner:
             target = PalmTarget(pos, insert_t.approach, insert_t.x_axis, insert_t.point,
                                 insert_t.approach_palm, insert_t.x_axis_palm)
             res = planner.final_posture(chain[-1], target, obstacles, hand=qa[n:],
-                                        name=f"Pw{k}")
+                                        name=f"Pw{k}", delta=planner.settings.place_delta)
             result.subproblems += _stats_of([res.stats])
             result.cpu_s += res.stats.cpu_s
             if not res.success:
-                return  # keep the single direct insertion
+                return [planner.phase("insert", qa, qi, None, T)]
             chain.append(np.concatenate([res.x, qa[n:]]))
         chain.append(qi)
-        T = insert_ph.T / waypoints
-        result.phases = [*result.phases[:-1], *(
-            planner.phase(f"insert{k + 1}", chain[k], chain[k + 1], None, T)
-            for k in range(waypoints))]
-
+        return [planner.phase(f"insert{k + 1}", chain[k], chain[k + 1], None, T / waypoints)
+                for k in range(waypoints)]

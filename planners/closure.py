@@ -161,7 +161,7 @@ class FingerClosure:
         self.range = (float(model.jnt_range[jid, 0]), float(model.jnt_range[jid, 1]))
         self.palm_protrusion = _palm_protrusion(model, arm)
 
-    def solve(self, radius: float, grip: Grip = "precision", palm_clearance: float = 0.005,
+    def solve(self, radius: float, grip: Grip = "precision", palm_clearance: float = 0.001,
               tol: float = 1e-10, grid: int = 60) -> GraspClosure:
         """Finger angles that close the hand on an object of ``radius`` [m].
 

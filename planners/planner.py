@@ -221,13 +221,14 @@ class ArmPlanner:
 
     def final_posture(self, q0: np.ndarray, target: PalmTarget,
                       obstacles: Sequence[Obstacle] = (), hand: np.ndarray | None = None,
-                      name: str = "Pa") -> SubproblemResult:
+                      name: str = "Pa", delta: float | None = None) -> SubproblemResult:
         """Pa alone: the arm posture nearest ``q0`` that puts the palm at ``target``, with the
-        hand variables ``hand`` ([spread, finger], default those of ``q0``)."""
+        hand variables ``hand`` ([spread, finger], default those of ``q0``); ``delta``
+        overrides the orientation tolerance (e.g. the settings' ``place_delta``)."""
         q0 = self._check_posture("q0", q0)
         hand = q0[self.arm.n_arm:] if hand is None else np.asarray(hand, dtype=float)
         obstacles = list(obstacles)
-        return self._solve_final(name, q0, target, hand, obstacles)
+        return self._solve_final(name, q0, target, hand, obstacles, delta=delta)
 
     def request(self, q0: np.ndarray, qf: np.ndarray, obstacles: Sequence[Obstacle] = (),
                 data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:

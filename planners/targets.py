@@ -171,6 +171,17 @@ class Placement:
         if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
             raise InvalidInputError("placement rotation must be a finite 3x3 matrix")
 
+    def palm_targets(self, held: HeldObject, distance: float) -> tuple[PalmTarget, PalmTarget]:
+        """Palm targets that put ``held`` (at its pose in the palm) at the insertion pose
+        and at the approach pose ``distance`` [m] behind it along the insertion line."""
+        rot = np.asarray(self.rotation, dtype=float)
+        common = dict(approach=rot[:, 2], point=held.position,
+                      approach_palm=held.rotation[:, 2])
+        if not self.symmetric:
+            common.update(x_axis=rot[:, 0], x_axis_palm=held.rotation[:, 0])
+        return (PalmTarget(self.position, **common),
+                PalmTarget(self.position - distance * self.direction, **common))
+
     @classmethod
     def from_site(cls, model: mujoco.MjModel, data: mujoco.MjData, site: str,
                   direction: np.ndarray | None = None, symmetric: bool = True) -> Placement:
