@@ -23,6 +23,13 @@ interior sample): Pb keeps N_T - 1 rows, which keeps IPOPT's per-iteration work 
 solves use L-BFGS (fewer CPU seconds than the exact Hessian here); the nearly-direct case
 keeps the exact Hessian with warm-start options.
 
+Row i depends on thetab only through the sample's posture (Eq. 1 at t_i), so the row, its
+gradient and its Hessian are SX functions of one sample, differentiated once and mapped
+over the samples; IPOPT gets them as its constraint Jacobian and Hessian. A build then
+costs one sample's differentiation (about 0.2 s), and an evaluation one SX sweep per
+sample (differentiating the whole NLP in SX cost ~2 s a structure, in MX ~3x the solve
+time).
+
 A slot is a fixed-size block of parameters: a sphere entry (which arm, finger or
 held-object sphere, and its inflated radius, see :mod:`planners.slots`) and the obstacle's
 15 parameters. The structure therefore depends only on the number of slots per obstacle
@@ -90,27 +97,55 @@ class SlotBounceProblem:
         self.settings, self.n_t = settings, n_t
         self.width = frames.width + N_PARAMS  # entry, obstacle
         self.n_slots = sum(c for _, c in slots)
-        na = arm.n_arm
+        n_s = n_t - 1
+        per = self.n_slots * self.width
         x = ca.MX.sym("thetab", nj)
         P = Parameters(ca.MX)
         theta0, thetaf = P.add("theta0", nj), P.add("thetaf", nj)
         v0, a0, T = P.add("v0", nj), P.add("a0", nj), P.add("T", 1)
-        lam, hand_fixed = P.add("lambdas", nj), P.add("hand", 2)
-        per = self.n_slots * self.width
-        slot_p = P.add("slots", (n_t - 1) * per)
-        qs = [evaluate_casadi(i / n_t, theta0, thetaf, x, v0, a0, T, settings.tb)[0]
-              for i in range(1, n_t)]
-        hands = [q[na:na + 2] if nj > na else hand_fixed for q in qs]
-        # One call of the per-sample function mapped over the samples: its derivatives are
-        # generated once, on a small SX graph, which keeps the build cheap.
-        g = ca.vec(self._sample_function().map(n_t - 1)(
-            ca.horzcat(*[q[:na] for q in qs]), ca.horzcat(*hands),
-            ca.reshape(slot_p, per, n_t - 1)))
+        lam, hand = P.add("lambdas", nj), P.add("hand", 2)
+        slots_p = ca.reshape(P.add("slots", n_s * per), per, n_s)
+        p = P.symbol
+        g, derivatives = ca.MX(0, 1), {}
+        if self.n_slots:  # else nothing to avoid: no rows
+            row, grad, hess = self._sample_rows(per)
+            common = ca.vertcat(theta0, thetaf, v0, a0, T, hand)
+            taus = ca.DM(np.arange(1, n_t) / n_t).T
+            g = row.map(n_s)(x, common, taus, slots_p).T
+            g_j, jac = grad.map(n_s)(x, common, taus, slots_p)
+            lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_s)
+            h = hess.map("row_hess_sum", "serial", n_s, [], [0])(x, common, taus, slots_p,
+                                                                  lam_g.T)
+            derivatives = dict(
+                jac_g=ca.Function("jac_g", [x, p], [g_j.T, ca.reshape(jac, nj, n_s).T],
+                                  ["x", "p"], ["g", "jac_g_x"]),
+                hess_lag=ca.Function("hess_lag", [x, p, lam_f, lam_g],
+                                     [ca.triu(h + lam_f * ca.diag(2 * lam))],
+                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]))
         self.n_g = g.shape[0]
-        f = ca.sum1(lam * (theta0 - x) ** 2)
         self.params = P
-        self.nlp = NlpStructure(name, x, P.symbol, f, g, [], n_t, settings.solver,
-                                settings.solver.tol_bounce, cold_hessian="limited-memory")
+        self.nlp = NlpStructure(name, x, p, ca.sum1(lam * (theta0 - x) ** 2), g, [], n_t,
+                                settings.solver, settings.solver.tol_bounce,
+                                cold_hessian="limited-memory", **derivatives)
+
+    def _sample_rows(self, per: int) -> tuple[ca.Function, ca.Function, ca.Function]:
+        """One sample's avoidance row as SX functions of ``(thetab, common, tau, slots)``
+        (``common`` = theta0, thetaf, v0, a0, T, hand): the row, the row with its gradient,
+        and its Hessian times a multiplier. Derivatives are generated on this one small
+        graph and the functions are mapped over the samples, so a build costs about one
+        sample's differentiation and an evaluation one sweep per sample."""
+        nj, na = self.nj, self.arm.n_arm
+        x, common = ca.SX.sym("thetab", nj), ca.SX.sym("common", 4 * nj + 3)
+        tau, sl, w = ca.SX.sym("tau"), ca.SX.sym("slots", per), ca.SX.sym("w")
+        theta0, thetaf, v0, a0 = (common[k * nj:(k + 1) * nj] for k in range(4))
+        T, hand_fixed = common[4 * nj], common[4 * nj + 1:]
+        q = evaluate_casadi(tau, theta0, thetaf, x, v0, a0, T, self.settings.tb)[0]
+        hand = q[na:na + 2] if nj > na else hand_fixed
+        value = self._sample_function()(q[:na], hand, sl)
+        args = [x, common, tau, sl]
+        return (ca.Function("row", args, [value]),
+                ca.Function("row_grad", args, [value, ca.jacobian(value, x)]),
+                ca.Function("row_hess", [*args, w], [ca.hessian(w * value, x)[0]]))
 
     def _sample_function(self) -> ca.Function:
         """The avoidance row at one sample: a smooth minimum (conservative, see

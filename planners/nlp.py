@@ -130,18 +130,24 @@ class NlpStructure:
             uses exact gradients, so its answer is still a KKT point); worth it for rows
             whose curvature costs most of the Hessian and whose multipliers are mostly 0
             (avoidance rows at a final posture).
+        jac_g, hess_lag: Fast mode's own derivative functions, ``(x, p) -> (g, jac_g_x)``
+            and ``(x, p, lam_f, lam_g) -> triu_hess_gamma_x_x`` (None: generated from
+            ``g`` by CasADi), for transcriptions that know a cheaper way to them.
     """
 
     def __init__(self, name: str, x: ca.SX, p: ca.SX, f: ca.SX, g: ca.SX, eq_rows: list[int],
                  n_t: int, solver: SolverSettings, tol: float, warm: bool = False,
-                 cold_hessian: str = "exact", curvature_rows: int | None = None) -> None:
+                 cold_hessian: str = "exact", curvature_rows: int | None = None,
+                 jac_g: ca.Function | None = None,
+                 hess_lag: ca.Function | None = None) -> None:
         self.name = name
         self.settings = solver
         t0 = time.perf_counter()
         self._nlp = {"x": x, "p": p, "f": f, "g": g}
         self._tol = tol
         self._cold_hessian = cold_hessian
-        self._hess_lag = None
+        self._hess_lag = hess_lag if solver.mode == "fast" else None
+        self._jac_g = jac_g if solver.mode == "fast" else None
         if curvature_rows is not None and solver.mode == "fast":
             sigma, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
             lag = sigma * f + ca.dot(lam[:curvature_rows], g[:curvature_rows])
@@ -171,6 +177,8 @@ class NlpStructure:
         if warm not in self._solvers:
             hessian = "exact" if warm else self._cold_hessian
             opts = ipopt_options(self.settings, self._tol, warm, hessian)
+            if self._jac_g is not None:
+                opts["jac_g"] = self._jac_g
             if self._hess_lag is not None and "ipopt.hessian_approximation" not in opts:
                 opts["hess_lag"] = self._hess_lag
             self._solvers[warm] = ca.nlpsol(self.name, "ipopt", self._nlp, opts)

@@ -146,3 +146,50 @@ def test_screened_pa_equals_full_pa_on_the_paper_problems():
         assert res.success and full.success, name
         np.testing.assert_allclose(res.stats.obj, full.stats.obj, rtol=1e-5, atol=1e-8)
         np.testing.assert_allclose(res.x, full.x, atol=1e-4)  # [rad]
+
+
+@pytest.mark.parametrize("nj", [9, 7])
+def test_screened_pb_derivatives_equal_finite_differences(nj):
+    # The screened Pb hands IPOPT its own Jacobian and Hessian (one sample's derivatives,
+    # mapped over the samples): both must equal central differences of the rows it solves.
+    # Step 1e-6 rad: truncation and rounding errors ~1e-9 on values of order 1.
+    from planners import bounce_screened as bs
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = _planner(model)
+    frames = SphereFrames(planner.arm)
+    prob = bs.SlotBounceProblem(planner.arm, frames, nj, (("box", 2), ("cylinder", 2)),
+                                planner.settings, 6)
+    rng = np.random.default_rng(1)
+    rows = []
+    for _ in range(prob.n_t - 1):  # sphere entries of the body, boxes and cylinders nearby
+        per = {}
+        for kind in ("box", "cylinder"):
+            ent = frames.entries(planner.arm.radii, np.zeros(0))[rng.integers(0, 20, 2)]
+            rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+            par = np.concatenate([[0.3, -0.2, 0.2] + 0.1 * rng.normal(size=3), rot.ravel(),
+                                  rng.uniform(0.03, 0.1, 3)])
+            per[kind] = [(e, par) for e in ent]
+        rows.append(per)
+    p = prob.params.pack(theta0=Q0[:nj], thetaf=QF[:nj], v0=np.zeros(nj), a0=np.zeros(nj),
+                         T=1.0, lambdas=np.ones(nj), hand=HAND, slots=prob.pack_slots(rows))
+    x = Q0[:nj] + 0.3 * rng.normal(size=nj)
+
+    def g(x):
+        return np.array(prob.nlp.g_fun(x, p)[0]).ravel()
+
+    lam_g = rng.normal(size=prob.n_g)
+
+    def grad_lag(x):
+        jac = np.array(prob.nlp._jac_g(x, p)[1])
+        return 0.5 * (-2.0) * (Q0[:nj] - x) + jac.T @ lam_g
+
+    g0, jac = (np.array(v) for v in prob.nlp._jac_g(x, p))
+    np.testing.assert_allclose(g0.ravel(), g(x), atol=1e-12)
+    h = 1e-6
+    fd = np.column_stack([(g(x + h * e) - g(x - h * e)) / (2 * h) for e in np.eye(nj)])
+    np.testing.assert_allclose(jac, fd, atol=1e-7)
+    hess = np.array(prob.nlp._hess_lag(x, p, 0.5, lam_g))
+    fd = np.column_stack([(grad_lag(x + h * e) - grad_lag(x - h * e)) / (2 * h)
+                          for e in np.eye(nj)])
+    np.testing.assert_allclose(hess, np.triu(fd), atol=1e-6)
+    assert np.abs(jac).max() > 1e-2  # the rows do depend on thetab here
