@@ -162,14 +162,16 @@ class ScreenedFinalSolver:
               obstacles: Sequence[Obstacle], pairs: tuple[tuple[int, ...], ...],
               target_obstacle: Obstacle | None = None, held: np.ndarray | None = None,
               x0: np.ndarray | None = None, delta: float | None = None,
-              fallback: Callable[[np.ndarray], SubproblemResult] | None = None
-              ) -> SubproblemResult:
+              fallback: Callable[[np.ndarray], SubproblemResult] | None = None,
+              start: SubproblemResult | None = None) -> SubproblemResult:
         """Pa by screening. Arguments as :meth:`FinalPostureProblem.solve`; ``pairs``: per
         obstacle, the spheres the reach pruning keeps (held-object spheres follow the
         arm's); ``fallback(x0)`` solves the full transcription from ``x0`` when the checks
         keep failing. Starts from ``x0``, else from IK seeds (further seeds only while the
-        solves fail). The statistics add up the CPU time and iterations of every solve and
-        the screening's own numerics."""
+        solves fail). ``start``: a Pa answer for a nearby target (e.g. the previous one of a
+        chain), tried first from its posture and target-row multipliers with IPOPT's
+        warm-start options. The statistics add up the CPU time and iterations of every
+        solve and the screening's own numerics."""
         s, arm, n = self.settings, self.arm, self.arm.n_arm
         hand = np.asarray(hand, dtype=float)
         held_v = np.zeros(0) if held is None else np.asarray(held, dtype=float)
@@ -199,9 +201,11 @@ class ScreenedFinalSolver:
             return [implicit_values(o.kind, params[i], pts[allowed[i]], radii[allowed[i]],
                                     exp)[0] for i, o in enumerate(obs)]
 
-        def relaxed(start: np.ndarray) -> SubproblemResult:
-            """Screened solves from ``start``, then the fallback if the checks keep failing:
-            the last answer, with the CPU time and iterations of all the rounds."""
+        def relaxed(start: np.ndarray, warm: SubproblemResult | None = None
+                    ) -> SubproblemResult:
+            """Screened solves from ``start`` (the first with warm-start options and the
+            target rows' multipliers of ``warm``, if given), then the fallback if the checks
+            keep failing: the last answer, with the CPU time and iterations of all rounds."""
             x = np.clip(start, lo, hi)
             t0, self._build_s = time.process_time(), 0.0
             gv = values(x)
@@ -212,7 +216,11 @@ class ScreenedFinalSolver:
                 lbg = np.concatenate([np.zeros(3), [-np.inf], np.zeros(prob.n_g - 4)])
                 ubg = np.concatenate([np.zeros(4), np.full(prob.n_g - 4, np.inf)])
                 screen_s = time.process_time() - t0 - self._build_s
-                res = prob.nlp.solve(x, p, lo, hi, lbg, ubg)
+                if rnd == 0 and warm is not None:  # the target rows' multipliers carry over
+                    lam_g = np.concatenate([warm.lam_g[:4], np.zeros(prob.n_g - 4)])
+                    res = prob.nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, warm.lam_x, warm=True)
+                else:
+                    res = prob.nlp.solve(x, p, lo, hi, lbg, ubg)
                 t0 = time.process_time()
                 if not res.success:
                     rounds.append(_with_cpu(res, screen_s))
@@ -237,8 +245,14 @@ class ScreenedFinalSolver:
                 rounds.append(fallback(x))
             return _summed(rounds)
 
-        starts = [x0] if x0 is not None else [self.seed.solve(theta0[:n], hand, target)[0]]
         tries: list[SubproblemResult] = []
+        if start is not None:  # a nearby answer; the IK seeds if it fails from there
+            tries.append(relaxed(start.x[:n], start))
+            if tries[-1].success:
+                return replace(tries[-1], stats=replace(tries[-1].stats, name=name))
+            LOG.debug("%s: warm start failed (%s), trying the IK seeds", name,
+                      tries[-1].stats.status)
+        starts = [x0] if x0 is not None else [self.seed.solve(theta0[:n], hand, target)[0]]
         k = 0
         while k < len(starts):
             tries.append(relaxed(starts[k]))

@@ -119,10 +119,11 @@ class ArmPlanner:
 
     def _solve_final(self, name: str, q0: np.ndarray, target: PalmTarget, hand: np.ndarray,
                      obstacles: Sequence[Obstacle], target_obstacle: Obstacle | None = None,
-                     held: np.ndarray | None = None,
-                     delta: float | None = None) -> SubproblemResult:
+                     held: np.ndarray | None = None, delta: float | None = None,
+                     start: SubproblemResult | None = None) -> SubproblemResult:
         """Pa: in fast mode by screening (:mod:`planners.final_screened`, the full
-        transcription as its fallback), in paper mode with all the reach-pruned pairs."""
+        transcription as its fallback; ``start``: warm-start from that nearby answer), in
+        paper mode with all the reach-pruned pairs, cold as in the paper."""
         nh = 0 if held is None else len(held) // 4
 
         def full(x0: np.ndarray | None = None) -> SubproblemResult:
@@ -133,7 +134,8 @@ class ArmPlanner:
             return full()
         return self._screened_final.solve(name, q0, target, hand, obstacles,
                                           self.arm.pairs(obstacles), target_obstacle,
-                                          held=held, delta=delta, fallback=full)
+                                          held=held, delta=delta, fallback=full,
+                                          start=start)
 
     def _bounce_problem(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
                         held: int, n_t: int) -> BouncePostureProblem:
@@ -221,14 +223,20 @@ class ArmPlanner:
 
     def final_posture(self, q0: np.ndarray, target: PalmTarget,
                       obstacles: Sequence[Obstacle] = (), hand: np.ndarray | None = None,
-                      name: str = "Pa", delta: float | None = None) -> SubproblemResult:
+                      name: str = "Pa", delta: float | None = None,
+                      start: SubproblemResult | None = None) -> SubproblemResult:
         """Pa alone: the arm posture nearest ``q0`` that puts the palm at ``target``, with the
         hand variables ``hand`` ([spread, finger], default those of ``q0``); ``delta``
-        overrides the orientation tolerance (e.g. the settings' ``place_delta``)."""
+        overrides the orientation tolerance (e.g. the settings' ``place_delta``).
+
+        ``start``: the answer of a Pa for a nearby target and ``q0`` (e.g. the previous
+        waypoint of a chain); fast mode starts IPOPT there, with its multipliers and
+        warm-start options, and falls back to the IK seeds if that fails. The paper
+        setting ignores it (cold start)."""
         q0 = self._check_posture("q0", q0)
         hand = q0[self.arm.n_arm:] if hand is None else np.asarray(hand, dtype=float)
         obstacles = list(obstacles)
-        return self._solve_final(name, q0, target, hand, obstacles, delta=delta)
+        return self._solve_final(name, q0, target, hand, obstacles, delta=delta, start=start)
 
     def request(self, q0: np.ndarray, qf: np.ndarray, obstacles: Sequence[Obstacle] = (),
                 data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:

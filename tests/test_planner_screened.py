@@ -193,3 +193,26 @@ def test_screened_pb_derivatives_equal_finite_differences(nj):
                           for e in np.eye(nj)])
     np.testing.assert_allclose(hess, np.triu(fd), atol=1e-6)
     assert np.abs(jac).max() > 1e-2  # the rows do depend on thetab here
+
+
+@pytest.mark.parametrize("mode", ["fast", "paper"])
+def test_a_warm_start_from_a_nearby_answer_finds_the_cold_answer(mode):
+    # A chain of nearby Pa's (e.g. waypoints 1 cm apart): started from the previous answer
+    # and its multipliers, fast mode must find the same posture as from the IK seed
+    # (IPOPT's tol 1e-8: postures within 1e-5 rad) in fewer iterations; the paper
+    # setting ignores the start (cold, as in the paper), so its answer is unchanged.
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = _planner(model, mode=mode)
+    target = _palm_target(model, planner, QF)
+    first = planner.final_posture(Q0, target, [], hand=HAND)
+    q1 = np.concatenate([first.x, HAND])
+    near = PalmTarget(target.position + [0.0, 0.01, -0.005], target.approach)
+    cold = planner.final_posture(q1, near, [], hand=HAND)
+    warm = planner.final_posture(q1, near, [], hand=HAND, start=first)
+    assert first.success and cold.success and warm.success
+    np.testing.assert_allclose(warm.x, cold.x, atol=1e-5)
+    np.testing.assert_allclose(warm.stats.obj, cold.stats.obj, rtol=1e-6, atol=1e-9)
+    if mode == "paper":
+        assert warm.stats.iterations == cold.stats.iterations
+    else:
+        assert warm.stats.iterations < cold.stats.iterations  # 4 vs 10 when written
