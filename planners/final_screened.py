@@ -194,12 +194,23 @@ class ScreenedFinalSolver:
         entries = self.frames.entries(radii, held_v)
         exp, sharp = s.body.exponent, s.body.sharpness
 
+        by_kind: dict[str, list[int]] = {}
+        for i, o in enumerate(obs):
+            by_kind.setdefault(o.kind, []).append(i)
+        kind_params = {kind: np.array([params[i] for i in idx])
+                       for kind, idx in by_kind.items()}
+
         def values(x: np.ndarray) -> list[np.ndarray]:
-            """Per obstacle, ``g`` of its allowed spheres at posture ``x``."""
+            """Per obstacle, ``g`` of its allowed spheres at posture ``x`` (one vectorised
+            evaluation per obstacle kind, against every sphere)."""
             c, pos, rot = (np.array(v) for v in self._geometry(x, hand))
             pts = np.vstack([c.T, pos.ravel() + held_v.reshape(-1, 4)[:, :3] @ rot.T])
-            return [implicit_values(o.kind, params[i], pts[allowed[i]], radii[allowed[i]],
-                                    exp)[0] for i, o in enumerate(obs)]
+            out: list[np.ndarray] = [np.zeros(0)] * len(obs)
+            for kind, idx in by_kind.items():
+                v = implicit_values(kind, kind_params[kind], pts, radii, exp)
+                for row, i in zip(v, idx, strict=True):
+                    out[i] = row[allowed[i]]
+            return out
 
         def relaxed(start: np.ndarray, warm: SubproblemResult | None = None
                     ) -> SubproblemResult:
