@@ -1,7 +1,7 @@
 """Benchmark of the human-like planner on the paper's problems P1-P4 in the ARoS scene.
 
 Prints the paper's Tables 2 and 3 for the ``fast`` (ours: screened transcriptions, exact
-Hessian for Pa, warm starts) and ``paper`` (L-BFGS, IPOPT defaults, cold start) settings
+Hessian for Pa, Pb's derivatives from one sample's, warm starts) and ``paper`` (L-BFGS, IPOPT defaults, cold start) settings
 side by side, with the ratio. The problems live in :mod:`aros_sim.bench` (also behind
 ``aros bench``).
 
@@ -40,7 +40,9 @@ def print_table(rows: dict[str, dict]) -> None:
     print("CPU ms: median over repeats of the subproblem's process time (IK-seed retries "
           "included, the IK seeds themselves not; ours includes its screening's numerics); "
           "a/b = ours/paper where the transcriptions differ in size or one setting re-solved "
-          "Pb with N_T = 20.")
+          "Pb with N_T = 20. A Pb row is the solve that produced the plan: where the dense "
+          "check sent Pb to N_T = 20 (P2b), the N_T = 10 solve before it is not counted, in "
+          "either setting.")
 
 
 def main() -> int:
