@@ -428,18 +428,19 @@ class Executor:
         if mv.type in ("request", "return_home"):
             data = self.planner.without(self.data, exclude)
         if mv.type == "request":
-            plan = self.planner.request(side, data, q0, hand0, obstacles)
+            plan = self.planner.request(side, data, q0, hand0, obstacles, T=mv.duration_s)
         elif mv.type == "return_home":
-            plan = self.planner.return_home(side, data, q0, hand0, self.home[side], obstacles)
+            plan = self.planner.return_home(side, data, q0, hand0, self.home[side], obstacles,
+                                            T=mv.duration_s)
         elif mv.type == "reach_to_grasp":
             spec = self.scenario.object(mv.object)
             plan = self.planner.reach_to_grasp(side, data, q0, hand0, obj, spec.kind, mv.grip,
-                                               obstacles, spec.size)
+                                               obstacles, spec.size, T=mv.duration_s)
         else:
             seat_pos, seat_rot = self._seat_pose(mv, obj)
             plan = self.planner.transport(side, data, q0, hand0, obj,
                                           self.object_kinds[obj], seat_pos, seat_rot,
-                                          obstacles)
+                                          obstacles, T=mv.duration_s)
         res.subproblems += plan.subproblems
         res.plan_cpu_s += plan.cpu_s
         res.plan_success = plan.success
@@ -486,7 +487,7 @@ class Executor:
         res.t_motion_end = self.data.time
         if mv.type == "reach_to_grasp":
             closed = self.hand_cmd[side].copy()
-            closed[1:] = self._grip_command(plan)
+            closed[1:] = self._grip_command(plan, mv)
             errs_settle += self._hold(side, CLOSE_S, closed)
             errs_settle += self._hold(side, GRIP_SETTLE_S)  # the squeeze settles
             res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
@@ -596,13 +597,14 @@ class Executor:
             return axis_angle_between(r0[:, 2], r1[:, 2]) if kind != "sphere" else 0.0
         return rotation_angle(r0.T @ r1)
 
-    def _grip_command(self, plan: PlanResult) -> np.ndarray:
+    def _grip_command(self, plan: PlanResult, mv: MovementSpec) -> np.ndarray:
         """Finger commands that close the hand: each finger's contact angle plus the squeeze.
 
         Finger 3 opposes fingers 1 and 2 together, so it gets twice their squeeze: the
         servo forces then balance and the object is not pushed across the table.
         """
-        squeeze = math.radians(self.scenario.settings.squeeze_deg)
+        squeeze = math.radians(self.scenario.settings.squeeze_deg if mv.squeeze_deg is None
+                               else mv.squeeze_deg)
         angles = np.array(plan.finger_angles or (plan.grip_angle,) * 3)
         return np.clip(angles + squeeze * np.array([1.0, 1.0, 2.0]), 0.0,
                        self.model.jnt_range[self.model.joint("right_f1_prox").id, 1])

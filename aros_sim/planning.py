@@ -317,20 +317,20 @@ class MotionPlanner:
         """The request gesture's final posture: arm and an open hand [rad]."""
         return np.concatenate([np.radians(REQUEST_POSTURE_DEG[side]), [0.0, OPEN_FINGER]])
 
-    def request(self, side, data, q0, hand0, obstacles) -> PlanResult:
+    def request(self, side, data, q0, hand0, obstacles, T=None) -> PlanResult:
         planner = self.arm(side)
         qf = self.request_posture(side)
-        plan = planner.request(np.concatenate([q0, hand0]), qf, obstacles, data)
+        plan = planner.request(np.concatenate([q0, hand0]), qf, obstacles, data, T=T)
         return _result(self._direct(plan))
 
-    def return_home(self, side, data, q0, hand0, q_home, obstacles) -> PlanResult:
+    def return_home(self, side, data, q0, hand0, q_home, obstacles, T=None) -> PlanResult:
         planner = self.arm(side)
         home = np.concatenate([q_home, [0.0, HOME_FINGER]])
-        plan = planner.return_home(np.concatenate([q0, hand0]), home, obstacles, data)
+        plan = planner.return_home(np.concatenate([q0, hand0]), home, obstacles, data, T=T)
         return _result(self._direct(plan))
 
     def reach_to_grasp(self, side, data, q0, hand0, obj: int, kind: str, grip: str,
-                       obstacles, size=None) -> PlanResult:
+                       obstacles, size=None, T=None) -> PlanResult:
         planner = self.arm(side)
         pos = data.xpos[obj].copy()
         rot = data.xmat[obj].reshape(3, 3).copy()
@@ -347,11 +347,11 @@ class MotionPlanner:
             grasps.append(Grasp(fr.centre, fr.approach, radius, grip, x_axis))
         target = object_obstacle(self.model, data, obj, kind)
         plan = planner.reach_to_grasp(np.concatenate([q0, hand0]), grasps, target, obstacles,
-                                      data, target_body=self.model.body(obj).name)
+                                      data, target_body=self.model.body(obj).name, T=T)
         return _result(self._direct(plan))
 
     def transport(self, side, data, q0, hand0, obj: int, kind: str, seat_pos, seat_rot,
-                  obstacles) -> PlanResult:
+                  obstacles, T=None) -> PlanResult:
         planner = self.arm(side)
         held = HeldObject.from_data(self.model, data, self.model.body(obj).name,
                                     f"{side}_palm", held_spheres(self.model, obj, kind),
@@ -361,7 +361,7 @@ class MotionPlanner:
         # Wheels and nuts start their insertion clear of the axle's end.
         approach = APPROACH_DISTANCE.get(kind)
         plan = planner.transport(np.concatenate([q0, hand0]), placement, held, obstacles, data,
-                                 approach_distance=approach)
+                                 T=T, T_insert=T, approach_distance=approach)
         result = _result(self._direct(plan))
         if plan.success and len(plan.palm_targets) == 2:
             self._straight_insertion(planner, result, plan.palm_targets, obstacles)

@@ -102,6 +102,8 @@ class MovementSpec:
     euler_deg: tuple[float, float, float] | None = None
     name: str = ""
     panels: tuple[str, ...] = ()
+    duration_s: float | None = None  # this movement's T; None: the settings' duration_s
+    squeeze_deg: float | None = None  # this grasp's squeeze; None: the settings' squeeze_deg
 
 
 @dataclass(frozen=True)
@@ -284,11 +286,19 @@ def _movement(table: Any, i: int) -> MovementSpec:
     name = table.get("name", "")
     if not isinstance(name, str):
         raise ScenarioError(f"{where}.name must be a string")
+    duration = table.get("duration_s")
+    if duration is not None:
+        duration = _number(duration, f"{where}.duration_s", positive=True)
+    squeeze = table.get("squeeze_deg")
+    if squeeze is not None:
+        if mtype != "reach_to_grasp":
+            raise ScenarioError(f"{where}.squeeze_deg is only for reach_to_grasp movements")
+        squeeze = _number(squeeze, f"{where}.squeeze_deg", minimum=0.0, maximum=45.0)
     return MovementSpec(
         type=mtype, arm=arm, object=obj,
         grip=_choice(table.get("grip", "precision"), GRIPS, f"{where}.grip"),
         slot=slot, pos=pos, euler_deg=euler, name=name or f"{mtype}_{obj or arm}",
-        panels=tuple(panels),
+        panels=tuple(panels), duration_s=duration, squeeze_deg=squeeze,
     )
 
 

@@ -7,7 +7,7 @@
        Arm actuators are torque motors (the PD controller lives in Python); the
        finger actuators are position servos. -->
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10" noslip_iterations="3"/>
   <default>
     <default class="aros">
       <joint type="hinge" axis="0 0 1" limited="true"/>

@@ -248,7 +248,7 @@ def aros_xml() -> str:
     L.append("       Arm actuators are torque motors (the PD controller lives in Python); the")
     L.append("       finger actuators are position servos. -->")
     L.append('  <compiler angle="radian" autolimits="true"/>')
-    L.append('  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>')
+    L.append('  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10" noslip_iterations="3"/>')
     L.append("  <default>")
     L.append('    <default class="aros">')
     L.append('      <joint type="hinge" axis="0 0 1" limited="true"/>')
