@@ -1,6 +1,7 @@
 """The ``aros`` command line: ``aros info`` (and, as they land, demo, run, bench, sweep).
 
-Errors are one line on stderr and an exit code (2: invalid input), never a traceback.
+Errors are one line on stderr and an exit code (2: invalid input), never a traceback; so is
+Ctrl-C ("aros: interrupted", 130), which leaves no partial output files behind.
 """
 
 from __future__ import annotations
@@ -14,8 +15,10 @@ from collections.abc import Sequence
 
 from aros_sim import __version__
 from aros_sim.errors import ArosError
+from aros_sim.interrupt import sticky_interrupts
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report Ctrl-C
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -294,19 +297,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_INVALID
+    ctrl_c = None
     try:
-        # Before anything imports mujoco: pick (or check the user's) off-screen GL backend.
-        from aros_sim.render import ensure_gl_backend
+        with sticky_interrupts() as ctrl_c:  # CasADi's IPOPT solves swallow KeyboardInterrupt
+            # Before anything imports mujoco: pick (or check the user's) off-screen GL backend.
+            from aros_sim.render import ensure_gl_backend
 
-        renders = args.command in ("demo", "run", "bench") and not args.no_render
-        ensure_gl_backend(required=renders)
-        return args.func(args)
-    except ArosError as exc:
-        print(f"aros: error: {exc}", file=sys.stderr)
-        return EXIT_INVALID
-    except KeyboardInterrupt:
-        print("aros: interrupted", file=sys.stderr)
-        return 130
+            renders = args.command in ("demo", "run", "bench") and not args.no_render
+            ensure_gl_backend(required=renders)
+            return args.func(args)
+    except BaseException as exc:
+        # After Ctrl-C, whatever error follows is its doing (an extension interrupted half-way
+        # raises its own error): report the interrupt.
+        if isinstance(exc, KeyboardInterrupt) or (ctrl_c is not None and ctrl_c.received):
+            print("aros: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        if isinstance(exc, ArosError):
+            print(f"aros: error: {exc}", file=sys.stderr)
+            return EXIT_INVALID
+        raise
 
 
 if __name__ == "__main__":

@@ -14,13 +14,17 @@ number of peaks of the palm's speed profile (one for a human-like reach).
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import json
 import logging
 import math
 import os
+import shutil
+import signal
+import threading
 import time
-from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -200,9 +204,34 @@ def summarise(runs: list[dict]) -> dict:
     }
 
 
+def _ignore_sigint() -> None:
+    """Pool initializer: Ctrl-C reaches the whole process group, but only the parent acts on it
+    (it terminates the workers), so a worker never dies half-way with its own traceback.
+    Workers started under :func:`_children_ignore_sigint` ignore it from the start; this
+    covers a worker that the pool starts later in place of one that died."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def _children_ignore_sigint() -> Iterator[None]:
+    """Processes started in the block inherit an ignored SIGINT, so a worker that is still
+    starting up does not die of Ctrl-C with a traceback of its own; a Ctrl-C that comes
+    meanwhile is held (blocked, not lost) and delivered here at the end of the block."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def _local(seed: int, n: int, workers: int, progress: Callable[[], None]) -> list[dict]:
+    runs = []
     if workers <= 1:
-        runs = []
         for i in range(n):
             runs.append(run_one(seed, i))
             progress()
@@ -210,21 +239,26 @@ def _local(seed: int, n: int, workers: int, progress: Callable[[], None]) -> lis
     import multiprocessing
 
     ctx = multiprocessing.get_context("spawn")
-    runs = []
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run_one, seed, i) for i in range(n)]
-        try:
-            for f in as_completed(futures):
-                runs.append(f.result())
-                progress()
-        except BaseException:
-            for f in futures:
-                f.cancel()
-            raise
+    pool = None
+    try:
+        with _children_ignore_sigint():
+            pool = ctx.Pool(min(workers, n), initializer=_ignore_sigint)
+        for run in pool.imap_unordered(functools.partial(run_one, seed), range(n)):
+            runs.append(run)
+            progress()
+        pool.close()
+    except BaseException:  # Ctrl-C or a failed scene: stop the scenes still running now
+        if pool is not None:
+            pool.terminate()
+        raise
+    finally:
+        if pool is not None:
+            pool.join()
     return runs
 
 
-def _ray(seed: int, n: int, address: str | None, progress: Callable[[], None]) -> list[dict]:
+def _ray(seed: int, n: int, address: str | None, progress: Callable[[], None]) -> tuple[list, int]:
+    """The scenes as Ray tasks; the runs and the number of CPUs Ray had for them."""
     try:
         import ray
     except ImportError:
@@ -232,8 +266,9 @@ def _ray(seed: int, n: int, address: str | None, progress: Callable[[], None]) -
     started = not ray.is_initialized()
     if started:
         ray.init(address=address or None, include_dashboard=False, log_to_driver=False,
-                 ignore_reinit_error=True)
+                 logging_level=logging.WARNING)
     try:
+        cpus = int(ray.cluster_resources().get("CPU", 0))
         remote = ray.remote(run_one)
         pending = [remote.remote(seed, i) for i in range(n)]
         runs = []
@@ -241,7 +276,7 @@ def _ray(seed: int, n: int, address: str | None, progress: Callable[[], None]) -
             done, pending = ray.wait(pending, num_returns=1)
             runs.extend(ray.get(done))
             progress()
-        return runs
+        return runs, cpus
     finally:
         if started:
             ray.shutdown()
@@ -267,7 +302,7 @@ def run_sweep(n: int, seed: int = 0, workers: int = 1, ray_address: str | None =
     t0 = time.perf_counter()
     try:
         if use_ray:
-            runs = _ray(seed, n, ray_address, tick)
+            runs, workers = _ray(seed, n, ray_address, tick)
         else:
             runs = _local(seed, n, workers, tick)
     finally:
@@ -281,12 +316,27 @@ def run_sweep(n: int, seed: int = 0, workers: int = 1, ray_address: str | None =
 
 
 def write_sweep(out_dir: Path, doc: dict) -> Path:
-    """Write ``sweep.json`` and ``sweep.png`` into ``out_dir`` atomically."""
+    """Write ``sweep.json`` and ``sweep.png`` into ``out_dir``; each is whole or not there.
+
+    Both are written to hidden temporary files first and renamed at the end, so an error or
+    Ctrl-C leaves the folder as it was (a folder this call created is removed again).
+    """
+    created = not out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
-    tmp = out_dir / f".sweep.json.partial-{os.getpid()}"
-    tmp.write_text(json.dumps(json_safe(doc), indent=2))
-    tmp.replace(out_dir / "sweep.json")
-    _plot(out_dir / "sweep.png", doc)
+    json_tmp = out_dir / f".sweep.json.partial-{os.getpid()}"
+    png_tmp = out_dir / f".sweep.png.partial-{os.getpid()}.png"
+    try:
+        json_tmp.write_text(json.dumps(json_safe(doc), indent=2))
+        _plot(png_tmp, doc)
+        json_tmp.replace(out_dir / "sweep.json")
+        png_tmp.replace(out_dir / "sweep.png")
+    except BaseException:
+        if created and not any(p for p in out_dir.iterdir() if p not in (json_tmp, png_tmp)):
+            shutil.rmtree(out_dir, ignore_errors=True)
+        raise
+    finally:
+        json_tmp.unlink(missing_ok=True)
+        png_tmp.unlink(missing_ok=True)
     return out_dir
 
 
@@ -310,8 +360,8 @@ def _plot(path: Path, doc: dict) -> None:
     axes[1].set_xlabel("planning time per movement [ms CPU]")
     axes[1].set_ylabel("movements")
     fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.partial.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
+    try:
+        fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
 

@@ -1,9 +1,13 @@
-"""The ``aros`` command line: help, info, and hostile input (one line, exit 2, nothing written)."""
+"""The ``aros`` command line: help, info, hostile input (one line, exit 2, nothing written) and
+Ctrl-C (one line, exit 130, no files, no processes left)."""
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -91,3 +95,113 @@ def test_bad_render_options(args: list[str], fragment: str, tmp_path: Path) -> N
     if "camera" in args:
         assert "front" in lines[0]  # the cameras that do exist are listed
     assert not (tmp_path / "out").exists()
+
+
+def _session_pids(sid: int) -> list[int]:
+    """Live processes of session ``sid`` (Linux /proc)."""
+    pids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            state, _ppid, _pgrp, session = stat.read_text().rsplit(")", 1)[1].split()[:4]
+        except (OSError, IndexError):
+            continue
+        if int(session) == sid and state != "Z":
+            pids.append(int(stat.parent.name))
+    return pids
+
+
+def _interrupt(args: list[str], *, ready, group: bool) -> tuple[subprocess.CompletedProcess, int]:
+    """Start ``aros ARGS`` in a session of its own, wait for ``ready(pid)``, then Ctrl-C it:
+    SIGINT to the whole process group as a terminal does, or (``group=False``) to the main
+    process only, as ``kill -INT`` does."""
+    p = subprocess.Popen([sys.executable, "-m", "aros_sim.cli", *args], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        while not ready(p.pid):
+            assert p.poll() is None, p.communicate()
+            assert time.monotonic() < deadline, "never got going"
+            time.sleep(0.1)
+        if group:
+            os.killpg(p.pid, signal.SIGINT)
+        else:
+            p.send_signal(signal.SIGINT)
+        # The old process pool waited for the scenes still running (15-40 s here).
+        out, err = p.communicate(timeout=15)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.communicate()
+    return subprocess.CompletedProcess(p.args, p.returncode, out, err), p.pid
+
+
+def _assert_clean_interrupt(r: subprocess.CompletedProcess, sid: int) -> None:
+    assert r.returncode == 130, r.stderr
+    assert r.stderr == "aros: interrupted\n", r.stderr
+    deadline = time.monotonic() + 5
+    while _session_pids(sid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _session_pids(sid), "processes left running"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("group", [True, False], ids=["ctrl-c", "kill-int"])
+def test_ctrl_c_stops_a_parallel_sweep_at_once(group: bool, tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    started = {}
+
+    def workers_busy(pid: int) -> bool:  # the main process and its two workers, for 3 s
+        if len(_session_pids(pid)) >= 3:
+            started.setdefault("t", time.monotonic())
+        return "t" in started and time.monotonic() - started["t"] > 3.0
+
+    r, sid = _interrupt(["sweep", "--n", "4", "--workers", "2", "--out", str(out)],
+                        ready=workers_busy, group=group)
+    _assert_clean_interrupt(r, sid)
+    assert not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_ctrl_c_stops_a_demo_without_leaving_files(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    t0 = time.monotonic()
+    r, sid = _interrupt(["demo", "--out", str(out), "--no-render"],
+                        ready=lambda pid: time.monotonic() - t0 > 6.0, group=True)
+    _assert_clean_interrupt(r, sid)
+    assert list(tmp_path.iterdir()) == []  # neither the folder nor a hidden partial one
+
+
+STICKY_SCRIPT = """
+import contextlib, os, signal, sys, threading, time
+import casadi as ca
+from aros_sim.interrupt import sticky_interrupts
+x = ca.SX.sym("x", 1000)
+f = ca.sum1(100 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2)
+opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": 400,
+        "ipopt.tol": 1e-30}  # never converges: each solve runs its 400 iterations
+solver = ca.nlpsol("s", "ipopt", {"x": x, "f": f}, opts)
+guard = sticky_interrupts() if sys.argv[1] == "sticky" else contextlib.nullcontext()
+try:
+    with guard:
+        threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT)).start()
+        for _ in range(2):
+            solver(x0=[-1.2] * 1000)
+            print(solver.stats()["return_status"])
+except KeyboardInterrupt:
+    print("interrupted")
+"""
+
+
+def test_ctrl_c_is_not_lost_in_an_ipopt_solve() -> None:
+    plain = subprocess.run([sys.executable, "-c", STICKY_SCRIPT, "plain"], capture_output=True,
+                           text=True, timeout=120, check=False)
+    # CasADi catches the KeyboardInterrupt: the solve fails, a warning, and the loop goes on.
+    assert plain.stdout.split() == ["NonIpopt_Exception_Thrown", "Maximum_Iterations_Exceeded"], (
+        plain.stdout + plain.stderr)
+    assert "KeyboardInterruptException" in plain.stderr
+    sticky = subprocess.run([sys.executable, "-c", STICKY_SCRIPT, "sticky"], capture_output=True,
+                            text=True, timeout=120, check=False)
+    assert sticky.stdout.split() == ["interrupted"], sticky.stdout + sticky.stderr
+    assert sticky.stderr == ""

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pytest
 
 from aros_sim import model as aros_model
+from aros_sim import sweep
 from aros_sim.sweep import palm_metrics, random_scenario, summarise
 from aros_sim.world import check_placement, compile_world
 
@@ -45,3 +47,34 @@ def test_summary_counts_disagreements() -> None:
     s = summarise(runs)
     assert s["verified_free_but_collided"] == 1 and s["collision_rate_pct"] == 100.0
     assert s["reachable_success_rate_pct"] == 0.0
+
+
+def _doc() -> dict:
+    runs = [{"index": 0, "success": True, "reachable": True, "movements": []}]
+    summary = summarise(runs)
+    summary["seed"] = 0
+    return {"summary": summary, "runs": runs}
+
+
+def test_interrupted_write_leaves_no_partial_files(tmp_path, monkeypatch) -> None:
+    def interrupted_plot(path, doc) -> None:
+        path.write_bytes(b"half a PNG")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep, "_plot", interrupted_plot)
+    with pytest.raises(KeyboardInterrupt):
+        sweep.write_sweep(tmp_path / "new", _doc())
+    assert not (tmp_path / "new").exists()  # the folder it made is gone again
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "sweep.json").write_text('{"previous": true}')
+    with pytest.raises(KeyboardInterrupt):
+        sweep.write_sweep(old, _doc())
+    assert [p.name for p in old.iterdir()] == ["sweep.json"]  # no hidden temporary files
+    assert (old / "sweep.json").read_text() == '{"previous": true}'
+
+
+def test_write_sweep_writes_both_files(tmp_path) -> None:
+    sweep.write_sweep(tmp_path / "out", _doc())
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["sweep.json", "sweep.png"]
+    assert (tmp_path / "out" / "sweep.png").read_bytes()[:4] == b"\x89PNG"
