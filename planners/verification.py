@@ -17,6 +17,8 @@ from planners.obstacles import geoms_of, subtree_bodies
 from planners.plan import Phase, Verification
 
 RANGE = 0.05  # distances beyond this are reported as this [m]
+REFINE = 0.02  # samples closer than this to something get neighbours in between [m]
+REFINE_STEPS = 8  # extra samples per sample interval around a close sample
 
 
 def _colliding(model: mujoco.MjModel, bodies: set[int]) -> np.ndarray:
@@ -86,41 +88,62 @@ class PlanVerifier:
         scene = _colliding(m, set(range(m.nbody)) - moving)
         movers = np.concatenate([self.robot, held_geoms])
         pairs_ok = {(int(a), int(b)) for a in movers for b in scene if self._allowed(a, b)}
-        best = (np.inf, ("", 0.0, "", ""))
-        tbest = np.inf
-        ibest = np.inf
+        best = [np.inf, ("", 0.0, "", "")]
+        tbest = [np.inf]
+        ibest = [np.inf]
         fromto = np.zeros(6)
         count = 0
+
+        def check(ph: Phase, t: float, q: np.ndarray, last: bool) -> float:
+            """Distances at one sample; returns the nearest (unintended) one."""
+            nonlocal count
+            d.qpos[qadr] = q
+            if held_rel is not None:
+                mujoco.mj_kinematics(m, d)
+                pos, quat = self._carry(palm_body, held_rel)
+                d.qpos[held_adr:held_adr + 3] = pos
+                d.qpos[held_adr + 3:held_adr + 7] = quat
+            mujoco.mj_kinematics(m, d)
+            count += 1
+            window = last and t >= (1 - contact_window) * ph.T
+            nearest = RANGE
+            for g1, g2 in self._near(movers, scene):
+                if (g1, g2) not in pairs_ok:
+                    continue
+                dist = mujoco.mj_geomDistance(m, d, g1, g2, RANGE, fromto)
+                if g1 in held_geoms and window:
+                    ibest[0] = min(ibest[0], dist)
+                    continue
+                if g2 in target_geoms:
+                    if not window:
+                        tbest[0] = min(tbest[0], dist)
+                        nearest = min(nearest, dist)
+                    continue
+                nearest = min(nearest, dist)
+                if dist < best[0]:
+                    best[:] = [dist, (ph.name, float(t), m.geom(g1).name or f"geom{g1}",
+                                      m.geom(g2).name or f"geom{g2}")]
+            return nearest
+
         for k, ph in enumerate(phases):
             last = k == len(phases) - 1
             ts = np.linspace(0.0, ph.T, density * n_t + 1)
             q = ph.sample(ts).q
-            for t, qi in zip(ts, q, strict=True):
-                d.qpos[qadr] = qi
-                if held_rel is not None:
-                    mujoco.mj_kinematics(m, d)
-                    pos, quat = self._carry(palm_body, held_rel)
-                    d.qpos[held_adr:held_adr + 3] = pos
-                    d.qpos[held_adr + 3:held_adr + 7] = quat
-                mujoco.mj_kinematics(m, d)
-                count += 1
-                window = last and t >= (1 - contact_window) * ph.T
-                cand = self._near(movers, scene)
-                for g1, g2 in cand:
-                    if (g1, g2) not in pairs_ok:
-                        continue
-                    is_held = g1 in held_geoms
-                    dist = mujoco.mj_geomDistance(m, d, g1, g2, RANGE, fromto)
-                    if is_held and window:
-                        ibest = min(ibest, dist)
-                        continue
-                    if g2 in target_geoms:
-                        if not window:
-                            tbest = min(tbest, dist)
-                        continue
-                    if dist < best[0]:
-                        best = (dist, (ph.name, float(t), m.geom(g1).name or f"geom{g1}",
-                                       m.geom(g2).name or f"geom{g2}"))
+            near = [check(ph, t, qi, last) for t, qi in zip(ts, q, strict=True)]
+            # A fast hand can graze something between two samples: wherever a sample comes
+            # within REFINE, check REFINE_STEPS more samples on both sides of it.
+            close = [i for i, v in enumerate(near) if v < REFINE]
+            if close:
+                dt = ts[1] - ts[0]
+                fine = np.unique(np.concatenate([
+                    ts[i] + dt * np.arange(-REFINE_STEPS + 1, REFINE_STEPS) / REFINE_STEPS
+                    for i in close]))
+                fine = fine[(fine > 0.0) & (fine < ph.T)]
+                fine = np.setdiff1d(fine, ts)
+                if len(fine):
+                    for t, qi in zip(fine, ph.sample(fine).q, strict=True):
+                        check(ph, t, qi, last)
+        best, tbest, ibest = tuple(best), tbest[0], ibest[0]
         clearance = min(best[0], RANGE)
         target = None if target_body is None else float(min(tbest, RANGE))
         ok = clearance >= 0 and (target is None or target >= 0)
