@@ -14,6 +14,11 @@ puts the palm on its target, with every obstacle row ``softmin_j g(sphere j, obs
    ``-CHECK_TOL``, the pairs with ``g < ADD`` join and the solve repeats from the last
    solution. After ``MAX_ROUNDS`` failed checks the full transcription decides.
 
+A chain of nearby Pa's (e.g. insertion waypoints) may pass the previous answer as
+``start``: the first solve then starts at its posture with its target rows' multipliers
+and IPOPT's warm-start options (4-5 iterations instead of 6-8 along P3's insertion line),
+and the IK seeds follow only if it fails.
+
 A relaxed solve that fails moves on to the next IK seed, as the full Pa does; when no seed
 succeeds the failure is the answer (a relaxation that is locally infeasible from every
 seed leaves the full problem no better start).
