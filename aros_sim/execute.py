@@ -348,24 +348,22 @@ class Executor:
         out = now.copy()
         for k, (prox, dist, geoms) in enumerate(self._fingers[side]):
             q_prox, q_dist = scratch.qpos[prox], scratch.qpos[dist]
-
-            def clearance(delta: float) -> float:
+            clearance = []
+            for delta in steps:  # the finger opened by delta, the rest as it is
                 scratch.qpos[prox] = q_prox - delta
                 scratch.qpos[dist] = q_dist - delta * DISTAL_RATIO
                 mujoco.mj_kinematics(m, scratch)
-                return min((mujoco.mj_geomDistance(m, scratch, a, b, 0.05, fromto)
-                            for a in geoms for b in scene
-                            if np.linalg.norm(scratch.geom_xpos[a] - scratch.geom_xpos[b])
-                            < m.geom_rbound[a] + m.geom_rbound[b] + 0.05), default=0.05)
-
-            need = min(clearance(0.0), RELEASE_CLEARANCE)
-            best = 0.0
-            for delta in steps[1:]:
-                if clearance(delta) < need:
-                    break
-                best = delta
+                clearance.append(min(
+                    (mujoco.mj_geomDistance(m, scratch, a, b, 0.05, fromto)
+                     for a in geoms for b in scene
+                     if np.linalg.norm(scratch.geom_xpos[a] - scratch.geom_xpos[b])
+                     < m.geom_rbound[a] + m.geom_rbound[b] + 0.05), default=0.05))
             scratch.qpos[prox], scratch.qpos[dist] = q_prox, q_dist
-            out[k] = max(now[k] - best, OPEN_FINGER)
+            need = min(clearance[0], RELEASE_CLEARANCE)
+            room = 0
+            while room + 1 < len(steps) and clearance[room + 1] >= need:
+                room += 1
+            out[k] = max(now[k] - steps[room], OPEN_FINGER)
         return out
 
     def _finger_angles(self, side: str) -> np.ndarray:

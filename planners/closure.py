@@ -13,9 +13,10 @@ safeguarded by a bracket found on a grid over the proximal joint's range:
   the approach axis along the closing direction, ``|c . p_tip(theta)| = r``. The palm
   stands off so that the object's centre is level with the fingertips.
 - ``full`` (wrap): the object touches the palm (centre at ``r + palm_clearance`` along the
-  approach axis, plus however far the finger bases protrude past the palm site) and the finger closes until its links (segments proximal anchor -> distal
-  anchor -> fingertip) are at ``r + pad`` from the centre; ``pad`` is the fingertip site's
-  offset from its link's axis (its distance from the distal body's x axis).
+  approach axis, plus however far the finger bases protrude past the palm site) and the
+  finger closes until its links (segments proximal anchor -> distal anchor -> fingertip) are
+  at ``r + pad`` from the centre; ``pad`` is the fingertip site's offset from its link's
+  axis (its distance from the distal body's x axis).
 
 Units: metres and radians.
 """

@@ -22,15 +22,21 @@ def test_primitives_of_the_default_scenario() -> None:
         "request",
         "grasp_wheel1",
         "transport_wheel1",
-        "grasp_nut1",
-        "transport_nut1",
-        "grasp_red_column",
-        "transport_red_column",
+        "grasp_nut2",
+        "transport_nut2",
+        "grasp_blue_column",
+        "transport_blue_column",
         "return_home",
+        "return_home_left",
     ]
     by_name = {p.name: p.movement for p in prims}
-    assert by_name["grasp_red_column"].grip == "full"  # the scenario's grip, not a default
-    assert by_name["transport_nut1"].slot == "nut1_slot"
+    assert by_name["grasp_blue_column"].grip == "full"  # the scenario's grip, not a default
+    assert by_name["transport_nut2"].slot == "nut2_slot"
+    # each object keeps its own arm, squeeze and duration; each working arm goes home
+    assert by_name["grasp_nut2"].arm == by_name["transport_nut2"].arm == "left"
+    assert by_name["grasp_nut2"].squeeze_deg == 5.0
+    assert by_name["transport_blue_column"].duration_s == 3.0
+    assert by_name["return_home"].arm == "right" and by_name["return_home_left"].arm == "left"
     assert by_name["transport_wheel1"].panels == ()
 
 
@@ -42,8 +48,8 @@ def test_a_scenario_without_transport_has_nothing_to_assemble() -> None:
 
 def test_spaces() -> None:
     env = gymnasium.make(TOY_VEHICLE_ID).unwrapped
-    assert env.action_space == gymnasium.spaces.Discrete(8)
-    assert env.observation_space.shape == (4 * 3 + 9,)
+    assert env.action_space == gymnasium.spaces.Discrete(9)
+    assert env.observation_space.shape == (4 * 3 + 9 * 2,)
     assert env.observation_space.dtype == np.float32
     assert np.all(np.isfinite(env.observation_space.low))
     assert STATUSES == ("on_table", "in_hand", "held_by_human", "inserted")
@@ -55,7 +61,8 @@ def test_invalid_actions_raise() -> None:
     with pytest.raises(EnvError, match="reset"):
         env.step(0)
     env.executor = object()  # past the reset check; the action check comes first
-    for bad, match in ((8, "out of range"), (-1, "out of range"), (1.5, "integer"),
+    n = env.action_space.n
+    for bad, match in ((n, "out of range"), (-1, "out of range"), (1.5, "integer"),
                        (np.array([1, 2]), "integer"), (np.nan, "integer")):  # fmt: skip
         with pytest.raises(EnvError, match=match):
             env.step(bad)
@@ -69,22 +76,17 @@ def test_registration_has_a_time_limit() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="2026-12-13: `aros demo` does not assemble yet (the wheel slips in the pinch on "
-    "its way to the axle; the nut-1 insertion has no feasible final posture); remove once "
-    "it does (issue 4)",
-    strict=False,
-)
 def test_the_paper_order_assembles_the_vehicle() -> None:
     # The scenario's own sequence, one primitive per step: every insertion is rewarded and
     # the episode ends when the last object is in its slot.
     env = gymnasium.make(TOY_VEHICLE_ID)
     obs, info = env.reset(seed=0)
-    assert info["status"] == {"wheel1": "held_by_human", "nut1": "on_table",
-                              "red_column": "on_table"}  # fmt: skip
+    assert info["status"] == {"wheel1": "held_by_human", "nut2": "on_table",
+                              "blue_column": "on_table"}  # fmt: skip
     assert env.observation_space.contains(obs)
-    order = ["request", "grasp_wheel1", "transport_wheel1", "return_home", "grasp_nut1",
-             "transport_nut1", "grasp_red_column", "transport_red_column"]  # fmt: skip
+    order = ["request", "grasp_wheel1", "transport_wheel1", "return_home", "grasp_nut2",
+             "transport_nut2", "return_home_left", "grasp_blue_column",
+             "transport_blue_column"]  # fmt: skip
     names = env.unwrapped.primitive_names
     total, terminated = 0.0, False
     for name in order:
@@ -104,7 +106,7 @@ def test_an_impossible_primitive_is_penalised_without_moving() -> None:
     env = ToyVehicleEnv()
     obs, _ = env.reset(seed=0)
     q = env.executor.data.qpos.copy()
-    obs2, reward, terminated, _, info = env.step(env.primitive_names.index("transport_nut1"))
+    obs2, reward, terminated, _, info = env.step(env.primitive_names.index("transport_nut2"))
     assert reward == -env.failure_penalty and not terminated
     assert "does not hold" in info["movement"]["message"]
     np.testing.assert_array_equal(obs2, obs)
@@ -139,9 +141,9 @@ def test_async_vector_env_with_two_envs() -> None:
     envs = gymnasium.make_vec(TOY_VEHICLE_ID, num_envs=2, vectorization_mode="async")
     try:
         obs, _ = envs.reset(seed=[0, 1])
-        assert obs.shape == (2, 21)
+        assert obs.shape == (2, 30)
         np.testing.assert_array_equal(obs[0], obs[1])  # no jitter: the same scenario
-        transport = ToyVehicleEnv().primitive_names.index("transport_nut1")  # fails at once
+        transport = ToyVehicleEnv().primitive_names.index("transport_nut2")  # fails at once
         obs, reward, terminated, truncated, info = envs.step(np.array([transport, transport]))
         np.testing.assert_allclose(reward, [-0.5, -0.5])
     finally:

@@ -155,3 +155,24 @@ def test_a_grip_without_squeeze_is_reported(tmp_path: Path) -> None:
     assert r.returncode == 1
     assert grasp["grasp_success"] is False or carry["grasp_success"] is False \
         or carry["success"] is False
+
+
+def test_the_embedded_sequence_completes(tmp_path: Path) -> None:
+    """`aros demo`: panels A-L in one simulation, every plan, grasp and placement successful,
+    no collision, within the issue's tolerances."""
+    out = tmp_path / "demo"
+    r = aros("demo", "--out", str(out), "--no-render")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    res = json.loads((out / "result.json").read_text())
+    assert res["success"]
+    moves = res["movements"]
+    assert [m["type"] for m in moves].count("transport") == 3
+    for m in moves:
+        assert m["success"] and m["plan_success"] and not m["collisions"], m["name"]
+        if m["type"] in ("reach_to_grasp", "transport"):
+            assert m["grasp_success"] and m["grasp_contacts"] >= 3, m["name"]
+            assert m["grasp_drift_m"] <= 0.005 and m["grasp_drift_deg"] <= 3.0, m["name"]
+        if m["type"] == "transport":
+            assert m["placement_error_m"] <= 0.01 and m["placement_error_deg"] <= 10.0
+        assert m["max_tracking_error_deg"] <= 1.0, m["name"]
+    assert sorted(p["letter"] for p in res["panels"]) == list("ABCDEFGHIJKL")

@@ -46,34 +46,43 @@ class TaskPrimitive:
 
 def task_primitives(scenario: Scenario) -> tuple[TaskPrimitive, ...]:
     """The primitives of a scenario: request, then grasp and transport of every object that the
-    scenario inserts somewhere (in the scenario's order), then return home.
+    scenario inserts somewhere (in the scenario's order), then return home, once per arm.
 
-    The grip of a grasp and the slot of a transport are the scenario's own; the arm is the one
-    of the scenario's first movement.
+    The arm, grip, squeeze and duration of a grasp, and the arm, slot and duration of a
+    transport, are the scenario's own (a grasp without a movement in the scenario uses the
+    transport's arm and a precision grip). The request and the first ``return_home`` use the
+    arm of the scenario's first movement; every other arm that works gets its own
+    ``return_home_<arm>``.
     """
     if not scenario.movements:
         raise EnvError(f"scenario '{scenario.name}' has no movements to take primitives from")
     arm = scenario.movements[0].arm
-    grips = {m.object: m.grip for m in scenario.movements if m.type == "reach_to_grasp"}
+    grasps = {m.object: m for m in scenario.movements if m.type == "reach_to_grasp"}
     out = [TaskPrimitive("request", MovementSpec(type="request", arm=arm, name="request"))]
+    arms = [arm]
     for mv in scenario.movements:
         if mv.type != "transport" or mv.object is None:
             continue
+        own = grasps.get(mv.object)
         grasp = MovementSpec(
             type="reach_to_grasp",
-            arm=arm,
+            arm=mv.arm,
             object=mv.object,
-            grip=grips.get(mv.object, "precision"),
+            grip=own.grip if own else "precision",
             name=f"grasp_{mv.object}",
+            duration_s=own.duration_s if own else None,
+            squeeze_deg=own.squeeze_deg if own else None,
         )
         out.append(TaskPrimitive(grasp.name, grasp))
-        transport = replace(mv, arm=arm, name=f"transport_{mv.object}", panels=())
+        transport = replace(mv, name=f"transport_{mv.object}", panels=())
         out.append(TaskPrimitive(transport.name, transport))
-    out.append(
-        TaskPrimitive("return_home", MovementSpec(type="return_home", arm=arm, name="return_home"))
-    )
-    if len(out) == 2:
+        if mv.arm not in arms:
+            arms.append(mv.arm)
+    if len(out) == 1:
         raise EnvError(f"scenario '{scenario.name}' has no transport movement: nothing to insert")
+    for side in arms:
+        name = "return_home" if side == arm else f"return_home_{side}"
+        out.append(TaskPrimitive(name, MovementSpec(type="return_home", arm=side, name=name)))
     return tuple(out)
 
 
@@ -82,16 +91,17 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     ## Action space
 
-    ``Discrete(2 + 2 k)`` for the ``k`` objects the scenario inserts (default scenario:
-    ``k = 3``, wheel1, nut1, red_column; 8 actions). ``env.unwrapped.primitive_names`` lists
-    them:
+    ``Discrete(1 + 2 k + a)`` for the ``k`` objects the scenario inserts and the ``a`` arms
+    that work (default scenario: ``k = 3``, wheel1, nut2, blue_column, ``a = 2``; 9 actions).
+    ``env.unwrapped.primitive_names`` lists them:
 
     | action | primitive |
     |---|---|
     | 0 | ``request``: the request gesture to the human partner |
     | 1 + 2 i | ``grasp_<object i>``: reach to grasp (from the table or the human's hand) |
     | 2 + 2 i | ``transport_<object i>``: transport and insert it at its slot |
-    | 1 + 2 k | ``return_home``: back to the park posture |
+    | 1 + 2 k | ``return_home``: the first arm back to the park posture |
+    | 2 + 2 k .. | ``return_home_<arm>``: another arm back to the park posture |
 
     A primitive that cannot run in the current state (transporting what the hand does not
     hold, grasping with a full hand) is a failed step; nothing moves. Anything that is not an
@@ -99,14 +109,16 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     ## Observation space
 
-    ``Box(low, high, (4 k + 9,), float32)``:
+    ``Box(low, high, (4 k + 9 a,), float32)``:
 
     | index | observation | unit |
     |---|---|---|
     | 4 i .. 4 i + 3 | one-hot status of object i: on_table, in_hand, held_by_human, inserted | - |
-    | 4 k .. 4 k + 6 | the working arm's joint angles j1..j7 (clipped to the range +- 0.1) | rad |
-    | 4 k + 7 | hand spread command | rad |
-    | 4 k + 8 | hand finger command (mean of the three) | rad |
+    | 4 k + 9 j .. + 6 | arm j's joint angles j1..j7 (clipped to the range +- 0.1) | rad |
+    | 4 k + 9 j + 7 | arm j's hand spread command | rad |
+    | 4 k + 9 j + 8 | arm j's hand finger command (mean of the three) | rad |
+
+    Arms in the order of ``env.unwrapped.sides`` (the request's arm first).
 
     "inserted" is measured, not remembered: the object is within the executor's placement
     tolerance (1 cm, 10 deg) of its slot and not in the hand. "on_table" means anywhere else.
@@ -169,7 +181,7 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.objects = tuple(
             p.movement.object for p in self.primitives if p.movement.type == "transport"
         )
-        self.side = self.primitives[0].movement.arm
+        self.sides = tuple(dict.fromkeys(p.movement.arm for p in self.primitives))
         self.insertion_reward = insertion_reward
         self.failure_penalty = failure_penalty
         self.collision_penalty = collision_penalty
@@ -310,19 +322,22 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     def _observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         robot = aros_model.load_robot()
-        arm = aros_model.ArmIndex.build(robot, self.side)
-        k = len(self.objects)
-        low, high = np.zeros(4 * k + 9), np.ones(4 * k + 9)
-        low[4 * k : 4 * k + 7], high[4 * k : 4 * k + 7] = arm.lower - 0.1, arm.upper + 0.1
-        ctrl = robot.actuator_ctrlrange[arm.hand_act]
-        low[4 * k + 7 :], high[4 * k + 7 :] = ctrl[0:2, 0], ctrl[0:2, 1]
+        k, n = len(self.objects), 4 * len(self.objects) + 9 * len(self.sides)
+        low, high = np.zeros(n), np.ones(n)
+        for j, side in enumerate(self.sides):
+            arm = aros_model.ArmIndex.build(robot, side)
+            b = 4 * k + 9 * j
+            low[b : b + 7], high[b : b + 7] = arm.lower - 0.1, arm.upper + 0.1
+            ctrl = robot.actuator_ctrlrange[arm.hand_act]
+            low[b + 7 : b + 9], high[b + 7 : b + 9] = ctrl[0:2, 0], ctrl[0:2, 1]
         return low, high
 
     def _status(self) -> list[str]:
         ex = self.executor
         out = []
+        held = set(ex.held.values())
         for body, (seat_pos, seat_rot) in zip(self._object_bodies, self._seats, strict=True):
-            if ex.held.get(self.side) == body:
+            if body in held:
                 out.append("in_hand")
             elif ex.human_holds == body:
                 out.append("held_by_human")
@@ -346,13 +361,13 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
         ex = self.executor
         status = self._status()
         k = len(self.objects)
-        obs = np.zeros(4 * k + 9)
+        obs = np.zeros(len(self._obs_low))
         for i, s in enumerate(status):
             obs[4 * i + STATUSES.index(s)] = 1.0
-        arm = ex.arms[self.side]
-        obs[4 * k : 4 * k + 7] = ex.data.qpos[arm.qpos]
-        spread, finger = ex.hand_state(self.side)
-        obs[4 * k + 7], obs[4 * k + 8] = spread, finger
+        for j, side in enumerate(self.sides):
+            b = 4 * k + 9 * j
+            obs[b : b + 7] = ex.data.qpos[ex.arms[side].qpos]
+            obs[b + 7], obs[b + 8] = ex.hand_state(side)
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         return obs.astype(np.float32), status
 
