@@ -427,7 +427,8 @@ class MotionPlanner:
             out.message = f"re-planned approach: {ra.stats.status}"
             return out
         qa = np.concatenate([ra.x, hand])
-        ri = planner.final_posture(qa, insert_t, obstacles, hand=hand, name="Pa1", delta=delta)
+        ri = planner.final_posture(qa, insert_t, obstacles, hand=hand, name="Pa1", delta=delta,
+                                   start=ra)
         out.subproblems += _stats_of([ri.stats])
         out.cpu_s += ri.stats.cpu_s
         if not ri.success:
@@ -461,13 +462,15 @@ class MotionPlanner:
         """
         n = len(planner.description.arm_joints)
         chain = [qa]
+        res = None
         for k in range(1, waypoints):
             s = k / waypoints
             pos = approach_t.position + s * (insert_t.position - approach_t.position)
             target = PalmTarget(pos, insert_t.approach, insert_t.x_axis, insert_t.point,
                                 insert_t.approach_palm, insert_t.x_axis_palm)
             res = planner.final_posture(chain[-1], target, obstacles, hand=qa[n:],
-                                        name=f"Pw{k}", delta=planner.settings.place_delta)
+                                        name=f"Pw{k}", delta=planner.settings.place_delta,
+                                        start=res)  # warm: the previous waypoint's answer
             result.subproblems += _stats_of([res.stats])
             result.cpu_s += res.stats.cpu_s
             if not res.success:
