@@ -48,6 +48,7 @@ PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
 RETRACT_S = 1.0  # backing off from a placed object [s]
 DISTAL_RATIO = 1.0 / 3.0  # distal = proximal / 3 + phi3 (the hand's joint coupling)
 CORRECT_S = 0.5  # re-aligning a held object with its insertion line at the approach [s]
+RELEASED_GAP = 0.01  # a placed object this close to the hand stays out of the next plan [m]
 WITHDRAW_M = 0.10  # how far the open hand backs off a placed object [m]
 LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
 GRASP_MIN_CONTACTS = 3
@@ -531,7 +532,11 @@ class Executor:
             self.held.pop(side, None)
             errs_settle += self._withdraw(mv, res, side, plan, opened)
             errs_settle += self._hold(side, PLACE_SETTLE_S)
-            self.released[side] = obj
+            if self._hand_gap(side, obj) < RELEASED_GAP:
+                # still around it: the next movement may touch it, and plans without it
+                self.released[side] = obj
+            else:  # clear of it: from now on an obstacle like any other
+                self.released.pop(side, None)
             seat_pos, seat_rot = self._seat_pose(mv, obj)
             pos, rot = self.body_pose(obj)
             res.placement_error_m = float(np.linalg.norm(pos - seat_pos))
@@ -563,6 +568,15 @@ class Executor:
             LOG.info("%s: keeping the planned insertion (%s)", mv.name, again.message)
             return planned
         return again.phases
+
+    def _hand_gap(self, side: str, obj: int) -> float:
+        """Smallest distance between the ``side`` hand's collision geoms and ``obj`` [m]."""
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == obj]
+        fromto = np.zeros(6)
+        return min((mujoco.mj_geomDistance(m, d, int(a), b, 0.05, fromto)
+                    for a in self.hand_geoms[side] for b in geoms), default=0.05)
 
     def _withdraw(self, mv: MovementSpec, res: MovementResult, side: str, plan: PlanResult,
                   opened: np.ndarray) -> list[float]:

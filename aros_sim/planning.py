@@ -32,6 +32,10 @@ from planners.settings import PlannerSettings, SolverSettings
 from planners.targets import Grasp, HeldObject, PalmTarget, Placement, disc_spheres
 
 OPEN_FINGER = math.radians(20.0)  # finger angle of an open hand [rad]
+# A plan must keep this far from everything (true geoms) to count as collision-free: the
+# executed movement is within a few tenths of a degree of the plan, a few millimetres at the
+# hand, and a hand passing something at speed needs that room [m].
+VERIFY_MARGIN = 0.003
 UP = np.array([0.0, 0.0, 1.0])
 HOME_FINGER = math.radians(70.0)  # the park posture's fingers [rad]
 # Request gesture (panel A), the given final posture: the open hand held out toward the
@@ -269,7 +273,8 @@ class MotionPlanner:
         self.model = model
         mode = "paper" if settings.solver == "paper" else "fast"
         self.settings = PlannerSettings(T=settings.duration_s, tb=settings.tb,
-                                        n_t=settings.n_t, solver=SolverSettings(mode=mode))
+                                        n_t=settings.n_t, solver=SolverSettings(mode=mode),
+                                        verify_margin=VERIFY_MARGIN)
         self.bounce = settings.bounce
         self.object_kinds = object_kinds
         self._arms: dict[str, ArmPlanner] = {}

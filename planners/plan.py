@@ -81,7 +81,8 @@ class Verification:
         intended_clearance: Smallest distance over the intended contacts (a held object
             during the insertion), reported, not counted [m] (None if there are none).
         samples: Samples checked.
-        collision_free: ``min_clearance >= 0`` (and ``target_clearance >= 0``).
+        collision_free: ``min_clearance >= margin`` (the settings' ``verify_margin``, 0 by
+            default) and ``target_clearance >= 0``.
     """
 
     min_clearance: float

@@ -202,10 +202,11 @@ class ArmPlanner:
         if ok and self.verify and data is not None and phases:
             verification = self.verifier.verify(data, phases, n_t or self.settings.n_t,
                                                 target_body=target_body, held_body=held_body,
-                                                contact_window=window)
+                                                contact_window=window,
+                                                margin=self.settings.verify_margin)
             if not verification.collision_free:
                 ok = False
-                if verification.min_clearance < 0:
+                if verification.min_clearance < self.settings.verify_margin:
                     message = (f"verification: clearance {verification.min_clearance:.4f} m "
                                f"at {verification.where}")
                 else:

@@ -95,6 +95,9 @@ class PlannerSettings:
         place_delta: Orientation tolerance of the insertion and approach poses (tighter
             than ``delta``: the insertion is a straight slide along the axis).
         thetab_margin: Bounds on thetab: joint limits widened by this much [rad].
+        verify_margin: A plan counts as collision-free only if its true clearance (the
+            dense MuJoCo check) is at least this [m]: room for the tracking error of the
+            robot that executes it (0: touching is enough).
         body: Body-model spheres.
         solver: IPOPT options.
     """
@@ -109,6 +112,7 @@ class PlannerSettings:
     approach_distance: float = 0.12
     place_delta: float = 1e-4
     thetab_margin: float = 0.5
+    verify_margin: float = 0.0
     body: BodyModelSettings = field(default_factory=BodyModelSettings)
     solver: SolverSettings = field(default_factory=SolverSettings)
 

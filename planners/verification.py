@@ -55,7 +55,8 @@ class PlanVerifier:
 
     def verify(self, data: mujoco.MjData, phases: Sequence[Phase], n_t: int,
                density: int = 10, target_body: int | None = None,
-               held_body: int | None = None, contact_window: float = 0.1) -> Verification:
+               held_body: int | None = None, contact_window: float = 0.1,
+               margin: float = 0.0) -> Verification:
         """Check ``phases`` in the scene state of ``data`` (other bodies where they are now).
 
         Args:
@@ -65,6 +66,7 @@ class PlanVerifier:
                 contacts with the robot, and with anything in the last ``contact_window``
                 of the last phase (the insertion), are intended.
             contact_window: Fraction of the last phase where those contacts are intended.
+            margin: The clearance a collision-free plan needs [m] (the target's is 0).
         """
         m, d = self.model, self.data
         d.qpos[:] = data.qpos
@@ -146,7 +148,7 @@ class PlanVerifier:
         best, tbest, ibest = tuple(best), tbest[0], ibest[0]
         clearance = min(best[0], RANGE)
         target = None if target_body is None else float(min(tbest, RANGE))
-        ok = clearance >= 0 and (target is None or target >= 0)
+        ok = clearance >= margin and (target is None or target >= 0)
         intended = None if not np.isfinite(ibest) else float(min(ibest, RANGE))
         return Verification(float(clearance), best[1], target, intended, count, bool(ok))
 
