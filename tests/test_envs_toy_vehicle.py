@@ -34,7 +34,7 @@ def test_primitives_of_the_default_scenario() -> None:
     assert by_name["transport_nut2"].slot == "nut2_slot"
     # each object keeps its own arm, squeeze and duration; each working arm goes home
     assert by_name["grasp_nut2"].arm == by_name["transport_nut2"].arm == "left"
-    assert by_name["grasp_nut2"].squeeze_deg == 5.0
+    assert by_name["grasp_nut2"].squeeze_deg == 7.0
     assert by_name["transport_blue_column"].duration_s == 3.0
     assert by_name["return_home"].arm == "right" and by_name["return_home_left"].arm == "left"
     assert by_name["transport_wheel1"].panels == ()
