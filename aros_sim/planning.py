@@ -355,14 +355,21 @@ class MotionPlanner:
                                       data, target_body=self.model.body(obj).name, T=T)
         return _result(self._direct(plan))
 
-    def transport(self, side, data, q0, hand0, obj: int, kind: str, seat_pos, seat_rot,
-                  obstacles, T=None) -> PlanResult:
-        planner = self.arm(side)
+    def _held_and_placement(self, data, side, obj: int, kind: str, hand0, seat_pos,
+                            seat_rot) -> tuple[HeldObject, Placement]:
+        """The object as the hand holds it now, and where it goes (along -seat z)."""
         held = HeldObject.from_data(self.model, data, self.model.body(obj).name,
                                     f"{side}_palm", held_spheres(self.model, obj, kind),
                                     finger=hand0[1], spread=hand0[0])
         placement = Placement(seat_pos, seat_rot, -seat_rot[:, 2],
                               symmetric=kind in ("wheel", "nut", "column", "cylinder"))
+        return held, placement
+
+    def transport(self, side, data, q0, hand0, obj: int, kind: str, seat_pos, seat_rot,
+                  obstacles, T=None) -> PlanResult:
+        planner = self.arm(side)
+        held, placement = self._held_and_placement(data, side, obj, kind, hand0, seat_pos,
+                                                   seat_rot)
         # Wheels and nuts start their insertion clear of the axle's end.
         approach = APPROACH_DISTANCE.get(kind)
         plan = planner.transport(np.concatenate([q0, hand0]), placement, held, obstacles, data,
@@ -413,31 +420,29 @@ class MotionPlanner:
         (Pa2), then the insertion through postures on the line (Pw..., Pa1).
         """
         planner = self.arm(side)
-        held = HeldObject.from_data(self.model, data, self.model.body(obj).name,
-                                    f"{side}_palm", held_spheres(self.model, obj, kind),
-                                    finger=hand0[1], spread=hand0[0])
-        placement = Placement(seat_pos, seat_rot, -seat_rot[:, 2],
-                              symmetric=kind in ("wheel", "nut", "column", "cylinder"))
+        held, placement = self._held_and_placement(data, side, obj, kind, hand0, seat_pos,
+                                                   seat_rot)
         distance = APPROACH_DISTANCE.get(kind, planner.settings.approach_distance)
         insert_t, approach_t = placement.palm_targets(held, distance)
         hand = np.asarray(hand0, dtype=float)
         x0 = np.concatenate([q0, hand])
-        delta = planner.settings.place_delta
         out = PlanResult(success=False)
-        ra = planner.final_posture(x0, approach_t, obstacles, hand=hand, name="Pa2",
-                                   delta=delta)
-        out.subproblems += _stats_of([ra.stats])
-        out.cpu_s += ra.stats.cpu_s
+
+        def pa(q, target, name, what, start=None):  # noqa: ANN001, ANN202
+            r = planner.final_posture(q, target, obstacles, hand=hand, name=name,
+                                      delta=planner.settings.place_delta, start=start)
+            out.subproblems += _stats_of([r.stats])
+            out.cpu_s += r.stats.cpu_s
+            if not r.success:
+                out.message = f"re-planned {what}: {r.stats.status}"
+            return r
+
+        ra = pa(x0, approach_t, "Pa2", "approach")
         if not ra.success:
-            out.message = f"re-planned approach: {ra.stats.status}"
             return out
         qa = np.concatenate([ra.x, hand])
-        ri = planner.final_posture(qa, insert_t, obstacles, hand=hand, name="Pa1", delta=delta,
-                                   start=ra)
-        out.subproblems += _stats_of([ri.stats])
-        out.cpu_s += ri.stats.cpu_s
+        ri = pa(qa, insert_t, "Pa1", "insertion", start=ra)
         if not ri.success:
-            out.message = f"re-planned insertion: {ri.stats.status}"
             return out
         qi = np.concatenate([ri.x, hand])
         out.phases = [planner.phase("correct", x0, qa, None, T_correct),

@@ -29,6 +29,30 @@ from planners.settings import PlannerSettings
 from planners.targets import PalmTarget
 
 
+def pa_parameters(n: int) -> tuple[Parameters, tuple[ca.SX, ...]]:
+    """The parameters every transcription of Pa starts with, in this order (the solvers
+    pack them the same way): theta0, lambdas (n each), the target's position, approach and
+    x axis, the palm-frame point and axes, the x-axis weight, delta and the hand (2)."""
+    P = Parameters()
+    theta0, lam = P.add("theta0", n), P.add("lambdas", n)
+    pos_t, z_t, x_t = P.add("position", 3), P.add("approach", 3), P.add("x_axis", 3)
+    o, u1, u2 = P.add("point", 3), P.add("approach_palm", 3), P.add("x_axis_palm", 3)
+    w_x, delta = P.add("x_weight", 1), P.add("delta", 1)
+    return P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, P.add("hand", 2))
+
+
+def pa_values(settings: PlannerSettings, n: int, theta0: np.ndarray, target: PalmTarget,
+              delta: float | None, hand: np.ndarray) -> dict:
+    """Values of :func:`pa_parameters` for one solve (``delta`` None: the settings')."""
+    lam = np.ones(n) if settings.lambdas is None else np.asarray(settings.lambdas)[:n]
+    xa = np.zeros(3) if target.x_axis is None else target.x_axis
+    return dict(theta0=theta0[:n], lambdas=lam, position=target.position,
+                approach=target.approach, x_axis=xa,
+                x_weight=0.0 if target.x_axis is None else 1.0, point=target.point,
+                approach_palm=target.approach_palm, x_axis_palm=target.x_axis_palm,
+                delta=settings.delta if delta is None else delta, hand=hand)
+
+
 class FinalPostureProblem:
     """Pa for one structure: obstacle kinds, whether a target / a held object is checked.
 
@@ -54,12 +78,7 @@ class FinalPostureProblem:
         self.settings = settings
         n = arm.n_arm
         x = ca.SX.sym("x", n)
-        P = Parameters()
-        theta0, lam = P.add("theta0", n), P.add("lambdas", n)
-        pos_t, z_t, x_t = P.add("position", 3), P.add("approach", 3), P.add("x_axis", 3)
-        o, u1, u2 = P.add("point", 3), P.add("approach_palm", 3), P.add("x_axis_palm", 3)
-        w_x, delta = P.add("x_weight", 1), P.add("delta", 1)
-        hand = P.add("hand", 2)
+        P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, hand) = pa_parameters(n)
         held_p = P.add("held", 4 * held) if held else None
         tgt = P.add("target", N_PARAMS) if target_kind else None
         obs = [P.add(f"obs{i}", N_PARAMS) for i in range(len(obstacle_kinds))]
@@ -93,15 +112,8 @@ class FinalPostureProblem:
         """Solve Pa from ``x0``, or else from IK seeds (:class:`IkSeed`): the seed from
         theta0 first, further seeds only while the solves fail. The statistics of the
         returned result add up the CPU time and iterations of all the tries."""
-        s = self.settings
         n = self.arm.n_arm
-        lam = np.ones(n) if s.lambdas is None else np.asarray(s.lambdas)[:n]
-        xa = np.zeros(3) if target.x_axis is None else target.x_axis
-        values = dict(theta0=theta0[:n], lambdas=lam, position=target.position,
-                      approach=target.approach, x_axis=xa,
-                      x_weight=0.0 if target.x_axis is None else 1.0, point=target.point,
-                      approach_palm=target.approach_palm, x_axis_palm=target.x_axis_palm,
-                      delta=s.delta if delta is None else delta, hand=hand)
+        values = pa_values(self.settings, n, theta0, target, delta, hand)
         for i, o in enumerate(obstacles):
             values[f"obs{i}"] = o.params()
         if self.target_kind:

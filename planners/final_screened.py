@@ -42,8 +42,9 @@ import casadi as ca
 import numpy as np
 
 from planners.arm_model import ArmModel
+from planners.final_posture import pa_parameters, pa_values
 from planners.ik_seed import IkSeed
-from planners.nlp import NlpStructure, Parameters, SubproblemResult, combine_tries
+from planners.nlp import NlpStructure, SubproblemResult, combine_tries
 from planners.obstacles import (
     N_PARAMS,
     Obstacle,
@@ -87,12 +88,7 @@ class SlotFinalProblem:
         self.arm, self.frames, self.layout, self.settings = arm, frames, layout, settings
         n = arm.n_arm
         x = ca.SX.sym("x", n)
-        P = Parameters()
-        theta0, lam = P.add("theta0", n), P.add("lambdas", n)
-        pos_t, z_t, x_t = P.add("position", 3), P.add("approach", 3), P.add("x_axis", 3)
-        o, u1, u2 = P.add("point", 3), P.add("approach_palm", 3), P.add("x_axis_palm", 3)
-        w_x, delta = P.add("x_weight", 1), P.add("delta", 1)
-        hand = P.add("hand", 2)
+        P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, hand) = pa_parameters(n)
         per = [N_PARAMS + e * frames.width for _, _, e in layout]
         slot_p = P.add("slots", sum(s * w for (_, s, _), w in zip(layout, per, strict=True)))
         pf, palm_pos, rot = frames.positions(x, hand)
@@ -181,13 +177,7 @@ class ScreenedFinalSolver:
         hand = np.asarray(hand, dtype=float)
         held_v = np.zeros(0) if held is None else np.asarray(held, dtype=float)
         nh = len(held_v) // 4
-        lam = np.ones(n) if s.lambdas is None else np.asarray(s.lambdas)[:n]
-        xa = np.zeros(3) if target.x_axis is None else target.x_axis
-        common = dict(theta0=theta0[:n], lambdas=lam, position=target.position,
-                      approach=target.approach, x_axis=xa,
-                      x_weight=0.0 if target.x_axis is None else 1.0, point=target.point,
-                      approach_palm=target.approach_palm, x_axis_palm=target.x_axis_palm,
-                      delta=s.delta if delta is None else delta, hand=hand)
+        common = pa_values(s, n, theta0, target, delta, hand)
         obs = list(obstacles) + ([target_obstacle] if target_obstacle is not None else [])
         held_idx = tuple(range(len(arm.spheres), len(arm.spheres) + nh))
         allowed = [np.array(p + held_idx, dtype=int) for p in pairs]
