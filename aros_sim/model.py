@@ -18,8 +18,17 @@ from aros_sim.errors import ModelError
 
 
 def assets_dir() -> Path:
-    """The folder holding ``aros.xml``, ``scene.xml`` and ``objects/``."""
-    return Path(str(resources.files("aros_sim.assets")))
+    """The folder holding ``aros.xml``, ``scene.xml`` and ``objects/``: the installed
+    ``aros_sim.assets`` package, or in a source checkout used without an install (on
+    ``PYTHONPATH``) the repository's ``assets/`` folder that the package is built from."""
+    try:
+        return Path(str(resources.files("aros_sim.assets")))
+    except ModuleNotFoundError:
+        source = Path(__file__).resolve().parent.parent / "assets"
+        if (source / "aros.xml").is_file():
+            return source
+        raise ModelError("the ARoS assets are missing: install the package "
+                         "(pip install -e .) or run from a source checkout") from None
 
 
 def robot_xml() -> Path:

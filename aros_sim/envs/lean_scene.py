@@ -20,6 +20,9 @@ reach-and-grasp episode touches and removes the rest:
 
 ``model.opt`` is left as shipped (2 ms, implicitfast, elliptic cones, impratio 10): those are
 the friction-grasp settings of ``../shared/mujoco_notes.md`` and the grasp depends on them.
+The one exception: no noslip iterations. The executor uses them to stop a long carried
+object creeping through the grip (about 0.8 mm/s for a column); an episode here holds the
+object for half a second, and they cost 5-18 % of a step.
 """
 
 from __future__ import annotations
@@ -95,6 +98,7 @@ def build_lean_spec(
         if geom.name == "floor" or geom.name.startswith("table_leg") or "_socket" in geom.name:
             geom.contype = 0
             geom.conaffinity = 0
+    spec.option.noslip_iterations = 0
     other = next(s for s in names.SIDES if s != config.side)
     _weld_arm(spec, other, home_qpos())
 
