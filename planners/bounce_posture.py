@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from planners.arm_model import ArmModel
-from planners.nlp import NlpStructure, Parameters, SubproblemResult
+from planners.nlp import NlpStructure, Parameters, SubproblemResult, scene_values
 from planners.obstacles import N_PARAMS, Obstacle, implicit, softmin
 from planners.settings import PlannerSettings
 from planners.trajectory import evaluate_casadi
@@ -133,12 +133,8 @@ class BouncePostureProblem:
                       a0=zeros if a0 is None else a0, T=s.T, lambdas=lam,
                       hand=np.zeros(2) if hand is None else hand,
                       eps0=s.target_clearance if eps0 is None else eps0)
-        for i, o in enumerate(obstacles):
-            values[f"obs{i}"] = o.params()
-        if self.target_kind:
-            values["target"] = target_obstacle.params()
-        if self.held:
-            values["held"] = held
+        values.update(scene_values(obstacles, target_obstacle if self.target_kind else None,
+                                   held if self.held else None))
         p = self.params.pack(**values)
         lo, hi = self.arm.var_lower[:nj], self.arm.var_upper[:nj]
         nrep = self.n_t - 1

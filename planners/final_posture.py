@@ -23,7 +23,7 @@ import numpy as np
 
 from planners.arm_model import ArmModel
 from planners.ik_seed import IkSeed
-from planners.nlp import NlpStructure, Parameters, SubproblemResult, combine_tries
+from planners.nlp import NlpStructure, Parameters, SubproblemResult, combine_tries, scene_values
 from planners.obstacles import N_PARAMS, Obstacle, implicit, softmin
 from planners.settings import PlannerSettings
 from planners.targets import PalmTarget
@@ -114,12 +114,8 @@ class FinalPostureProblem:
         returned result add up the CPU time and iterations of all the tries."""
         n = self.arm.n_arm
         values = pa_values(self.settings, n, theta0, target, delta, hand)
-        for i, o in enumerate(obstacles):
-            values[f"obs{i}"] = o.params()
-        if self.target_kind:
-            values["target"] = target_obstacle.params()
-        if self.held:
-            values["held"] = held
+        values.update(scene_values(obstacles, target_obstacle if self.target_kind else None,
+                                   held if self.held else None))
         p = self.params.pack(**values)
         lbg = np.concatenate([np.zeros(3), [-np.inf], np.zeros(self.n_g - 4)])
         ubg = np.concatenate([np.zeros(4), np.full(self.n_g - 4, np.inf)])

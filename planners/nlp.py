@@ -228,6 +228,18 @@ class NlpStructure:
                                 np.array(sol["lam_x"]).ravel(), stats, g)
 
 
+def scene_values(obstacles, target=None, held=None) -> dict:  # noqa: ANN001
+    """Parameter values of a problem's scene, by the names the problems declare them under:
+    ``obs<i>`` per obstacle, ``target`` (the target object's obstacle) and ``held`` (the
+    held object's spheres), the last two only when given."""
+    values = {f"obs{i}": o.params() for i, o in enumerate(obstacles)}
+    if target is not None:
+        values["target"] = target.params()
+    if held is not None:
+        values["held"] = held
+    return values
+
+
 class Parameters:
     """Named slices of an NLP parameter vector: symbols at build time, packing at solve time."""
 

@@ -6,6 +6,16 @@ import mujoco
 import numpy as np
 
 
+def warn_no_render_mode() -> None:
+    """What an environment's ``render()`` says when it was made without a render mode."""
+    import gymnasium
+
+    gymnasium.logger.warn(
+        "render() called without a render_mode; make the env with "
+        "render_mode='rgb_array' or 'human'"
+    )
+
+
 class EnvDisplay:
     """Renders ``rgb_array`` frames (fast preset) or syncs a ``human`` viewer; reuses both."""
 

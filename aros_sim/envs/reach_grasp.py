@@ -26,7 +26,7 @@ from gymnasium import spaces
 from aros_sim import model as aros_model
 from aros_sim import names
 from aros_sim.control import ArmController, PDGains, set_hand
-from aros_sim.envs.display import EnvDisplay
+from aros_sim.envs.display import EnvDisplay, warn_no_render_mode
 from aros_sim.envs.lean_scene import (
     OBSTACLE_PREFIX,
     TARGET,
@@ -464,10 +464,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
-            gymnasium.logger.warn(
-                "render() called without a render_mode; make the env with "
-                "render_mode='rgb_array' or 'human'"
-            )
+            warn_no_render_mode()
             return None
         return self._display.show(self.model, self.data)
 

@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from aros_sim import model as aros_model
-from aros_sim.envs.display import EnvDisplay
+from aros_sim.envs.display import EnvDisplay, warn_no_render_mode
 from aros_sim.envs.reach_grasp import has_display
 from aros_sim.errors import EnvError
 from aros_sim.scenario import MovementSpec, Scenario, default_scenario, load_scenario
@@ -275,10 +275,7 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
-            gymnasium.logger.warn(
-                "render() called without a render_mode; make the env with "
-                "render_mode='rgb_array' or 'human'"
-            )
+            warn_no_render_mode()
             return None
         if self.executor is None:
             raise EnvError("call reset() before render()")
