@@ -23,11 +23,12 @@ from aros_sim import model as aros_model
 from aros_sim import names
 from aros_sim.control import ArmController, PDGains
 from aros_sim.objects import euler_deg_to_quat
-from aros_sim.planning import OPEN_FINGER, MotionPlanner, PlanResult
+from aros_sim.planning import OPEN_FINGER, MotionPlanner, PlanResult, body_geoms
 from aros_sim.scenario import MovementSpec, Scenario
 from aros_sim.verdicts import (
     ContactMonitor,
     axis_angle_between,
+    geom_gap,
     hand_contacts,
     relative_pose,
     rotation_angle,
@@ -46,7 +47,6 @@ RELEASE_CLEARANCE = 0.002  # a releasing finger keeps this far from the scene [m
 HANDOVER_S = 0.4  # the human lets go, then the wheel's weight goes to the hand [s]
 PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
 RETRACT_S = 1.0  # backing off from a placed object [s]
-DISTAL_RATIO = 1.0 / 3.0  # distal = proximal / 3 + phi3 (the hand's joint coupling)
 CORRECT_S = 0.5  # re-aligning a held object with its insertion line at the approach [s]
 RELEASED_GAP = 0.01  # a placed object this close to the hand stays out of the next plan [m]
 WITHDRAW_M = 0.10  # how far the open hand backs off a placed object [m]
@@ -317,17 +317,21 @@ class Executor:
             acc = (rec.qvel[-1][a.dof] - rec.qvel[-2][a.dof]) / self.model.opt.timestep
         return d.qpos[a.qpos].copy(), d.qvel[a.dof].copy(), acc
 
-    def _finger_table(self, side: str) -> list[tuple[int, int, list[int]]]:
-        """Per finger: qpos addresses of its proximal and distal joints, and its collision
-        geoms."""
+    def _finger_table(self, side: str) -> list[tuple[int, int, float, list[int]]]:
+        """Per finger: qpos addresses of its proximal and distal joints, how far the distal
+        follows the proximal (the linear term of their joint equality in the model), and
+        the finger's collision geoms."""
         m = self.model
         out = []
         for k in (1, 2, 3):
             prox, dist = m.joint(f"{side}_f{k}_prox"), m.joint(f"{side}_f{k}_dist")
-            bodies = {int(prox.bodyid[0]), int(dist.bodyid[0])}
-            geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in bodies
-                     and (m.geom_contype[g] or m.geom_conaffinity[g])]
-            out.append((int(prox.qposadr[0]), int(dist.qposadr[0]), geoms))
+            coupling = next(e for e in range(m.neq)
+                            if m.eq_type[e] == int(mujoco.mjtEq.mjEQ_JOINT)
+                            and m.eq_obj1id[e] == dist.id and m.eq_obj2id[e] == prox.id)
+            geoms = (body_geoms(m, int(prox.bodyid[0]))
+                     + body_geoms(m, int(dist.bodyid[0])))
+            out.append((int(prox.qposadr[0]), int(dist.qposadr[0]),
+                        float(m.eq_data[coupling, 1]), geoms))
         return out
 
     def _release_angles(self, side: str, obj: int) -> np.ndarray:
@@ -345,20 +349,15 @@ class Executor:
                  and (m.geom_contype[g] or m.geom_conaffinity[g])]
         now = self._finger_angles(side)
         steps = np.linspace(0.0, RELEASE_OPEN, 8)
-        fromto = np.zeros(6)
         out = now.copy()
-        for k, (prox, dist, geoms) in enumerate(self._fingers[side]):
+        for k, (prox, dist, ratio, geoms) in enumerate(self._fingers[side]):
             q_prox, q_dist = scratch.qpos[prox], scratch.qpos[dist]
             clearance = []
             for delta in steps:  # the finger opened by delta, the rest as it is
                 scratch.qpos[prox] = q_prox - delta
-                scratch.qpos[dist] = q_dist - delta * DISTAL_RATIO
+                scratch.qpos[dist] = q_dist - delta * ratio
                 mujoco.mj_kinematics(m, scratch)
-                clearance.append(min(
-                    (mujoco.mj_geomDistance(m, scratch, a, b, 0.05, fromto)
-                     for a in geoms for b in scene
-                     if np.linalg.norm(scratch.geom_xpos[a] - scratch.geom_xpos[b])
-                     < m.geom_rbound[a] + m.geom_rbound[b] + 0.05), default=0.05))
+                clearance.append(geom_gap(m, scratch, geoms, scene))
             scratch.qpos[prox], scratch.qpos[dist] = q_prox, q_dist
             need = min(clearance[0], RELEASE_CLEARANCE)
             room = 0
@@ -400,11 +399,7 @@ class Executor:
         if mv.type == "transport" and held != obj:
             res.message = f"the {side} hand does not hold '{mv.object}' (grasp it first)"
             return self._finish(res, [])
-        exclude = set() if obj is None else {obj}
-        if held is not None:
-            exclude.add(held)
-        if side in self.released:
-            exclude.add(self.released[side])
+        exclude = self._exclude(side, obj, held)
         obstacles = self.planner.obstacles(self.data, side, exclude)
         data = self.data
         pre_errs: list[float] = []
@@ -530,7 +525,7 @@ class Executor:
             self.monitor.allow(obj, hand_idx)
             errs_settle += self._hold(side, RELEASE_S, opened)
             self.held.pop(side, None)
-            errs_settle += self._withdraw(mv, res, side, plan, opened)
+            errs_settle += self._withdraw(res, side, obj, plan, opened)
             errs_settle += self._hold(side, PLACE_SETTLE_S)
             if self._hand_gap(side, obj) < RELEASED_GAP:
                 # still around it: the next movement may touch it, and plans without it
@@ -556,7 +551,7 @@ class Executor:
         """At the approach pose, the insertion re-planned for where the object sits in the
         hand now (see :meth:`MotionPlanner.insertion`); the planned one if that fails."""
         q0, _, _ = self.measured_state(side)
-        exclude = {obj} | ({self.released[side]} if side in self.released else set())
+        exclude = self._exclude(side, obj)
         seat_pos, seat_rot = self._seat_pose(mv, obj)
         again = self.planner.insertion(side, self.data, q0, self.hand_state(side), obj,
                                        self.object_kinds[obj], seat_pos, seat_rot,
@@ -569,16 +564,21 @@ class Executor:
             return planned
         return again.phases
 
+    def _exclude(self, side: str, *bodies: int | None) -> set[int]:
+        """Bodies the ``side`` arm's next plan leaves out: the given ones (the object to
+        grasp or carry) and an object that hand has just let go of and is still around."""
+        out = {b for b in bodies if b is not None}
+        if side in self.released:
+            out.add(self.released[side])
+        return out
+
     def _hand_gap(self, side: str, obj: int) -> float:
         """Smallest distance between the ``side`` hand's collision geoms and ``obj`` [m]."""
-        m, d = self.model, self.data
-        mujoco.mj_kinematics(m, d)
-        geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == obj]
-        fromto = np.zeros(6)
-        return min((mujoco.mj_geomDistance(m, d, int(a), b, 0.05, fromto)
-                    for a in self.hand_geoms[side] for b in geoms), default=0.05)
+        mujoco.mj_kinematics(self.model, self.data)
+        return geom_gap(self.model, self.data, self.hand_geoms[side],
+                        body_geoms(self.model, obj))
 
-    def _withdraw(self, mv: MovementSpec, res: MovementResult, side: str, plan: PlanResult,
+    def _withdraw(self, res: MovementResult, side: str, obj: int, plan: PlanResult,
                   opened: np.ndarray) -> list[float]:
         """Back the open hand off a placed object along the palm's approach axis (a Pa
         posture, a direct movement); if no such posture exists, back off along the
@@ -586,9 +586,7 @@ class Executor:
         arm = self.arms[side]
         q0, _, _ = self.measured_state(side)
         hand = (float(opened[0]), float(np.mean(opened[1:])))
-        exclude = {self.released.get(side, -1)} | ({self.model.body(mv.object).id}
-                                                   if mv.object else set())
-        obstacles = self.planner.obstacles(self.data, side, exclude)
+        obstacles = self.planner.obstacles(self.data, side, self._exclude(side, obj))
         back = self.planner.withdraw(side, self.data, q0, hand, obstacles, WITHDRAW_M,
                                      RETRACT_S)
         res.subproblems += back.subproblems

@@ -127,6 +127,18 @@ class ContactMonitor:
         return [e for e in self.events if e.movement == movement]
 
 
+def geom_gap(model: mujoco.MjModel, data: mujoco.MjData, geoms_a, geoms_b,
+             cutoff: float = 0.05) -> float:
+    """Smallest signed distance between two sets of geoms at ``data``'s kinematics [m]
+    (``cutoff`` when none is nearer; pairs whose bounding spheres are farther apart are
+    skipped)."""
+    fromto = np.zeros(6)
+    pos, rb = data.geom_xpos, model.geom_rbound
+    return min((mujoco.mj_geomDistance(model, data, int(a), int(b), cutoff, fromto)
+                for a in geoms_a for b in geoms_b
+                if np.linalg.norm(pos[a] - pos[b]) < rb[a] + rb[b] + cutoff), default=cutoff)
+
+
 def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: np.ndarray,
                   obj_body: int) -> int:
     """Number of distinct hand geoms (fingers, pads, palm) touching the object."""
