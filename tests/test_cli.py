@@ -179,16 +179,20 @@ import casadi as ca
 from aros_sim.interrupt import sticky_interrupts
 x = ca.SX.sym("x", 1000)
 f = ca.sum1(100 * (x[1:] - x[:-1] ** 2) ** 2 + (1 - x[:-1]) ** 2)
-opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": 400,
-        "ipopt.tol": 1e-30}  # never converges: each solve runs its 400 iterations
-solver = ca.nlpsol("s", "ipopt", {"x": x, "f": f}, opts)
+def solver(max_iter):  # tol 1e-30 never converges: a solve runs all its iterations
+    opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes",
+            "ipopt.max_iter": max_iter, "ipopt.tol": 1e-30}
+    return ca.nlpsol("s", "ipopt", {"x": x, "f": f}, opts)
+# The first solve runs for minutes, so the Ctrl-C 0.5 s in lands in it on any machine; the
+# second is short and shows whether the program went on.
+solvers = [solver(10 ** 7), solver(20)]
 guard = sticky_interrupts() if sys.argv[1] == "sticky" else contextlib.nullcontext()
 try:
     with guard:
         threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT)).start()
-        for _ in range(2):
-            solver(x0=[-1.2] * 1000)
-            print(solver.stats()["return_status"])
+        for s in solvers:
+            s(x0=[-1.2] * 1000)
+            print(s.stats()["return_status"])
 except KeyboardInterrupt:
     print("interrupted")
 """
