@@ -40,18 +40,18 @@ class PlanVerifier:
         self.data = mujoco.MjData(model)
         self.arm_bodies = subtree_bodies(model, arm_root_body)
         self.robot = _colliding(model, self.arm_bodies)
-        excl = {int(s) for s in model.exclude_signature}
-        self._excluded = excl
+        self._excluded = np.asarray(model.exclude_signature, dtype=np.int64)
 
-    def _allowed(self, g1: int, g2: int) -> bool:
+    def _allowed(self, g1: np.ndarray, g2: np.ndarray) -> np.ndarray:
+        """Which pairs ``(g1[i], g2[i])`` MuJoCo would let collide: contype/conaffinity,
+        neither the same body nor parent and child, no ``<exclude>``."""
         m = self.model
-        if not ((m.geom_contype[g1] & m.geom_conaffinity[g2])
-                or (m.geom_contype[g2] & m.geom_conaffinity[g1])):
-            return False
-        b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
-        if b1 == b2 or int(m.body_parentid[b1]) == b2 or int(m.body_parentid[b2]) == b1:
-            return False
-        return ((b1 << 16) + b2) not in self._excluded and ((b2 << 16) + b1) not in self._excluded
+        ok = ((m.geom_contype[g1] & m.geom_conaffinity[g2]) != 0) | (
+            (m.geom_contype[g2] & m.geom_conaffinity[g1]) != 0)
+        b1, b2 = m.geom_bodyid[g1].astype(np.int64), m.geom_bodyid[g2].astype(np.int64)
+        ok &= (b1 != b2) & (m.body_parentid[b1] != b2) & (m.body_parentid[b2] != b1)
+        return ok & ~np.isin((b1 << 16) + b2, self._excluded) & ~np.isin((b2 << 16) + b1,
+                                                                          self._excluded)
 
     def verify(self, data: mujoco.MjData, phases: Sequence[Phase], n_t: int,
                density: int = 10, target_body: int | None = None,
@@ -88,8 +88,16 @@ class PlanVerifier:
         target_geoms = set() if target_body is None else set(
             _colliding(m, {target_body}).tolist())
         scene = _colliding(m, set(range(m.nbody)) - moving)
-        movers = np.concatenate([self.robot, held_geoms])
-        pairs_ok = {(int(a), int(b)) for a in movers for b in scene if self._allowed(a, b)}
+        movers = np.concatenate([self.robot, held_geoms]).astype(int)
+        # Every (mover, scene) pair MuJoCo would let collide, mover-major; at a sample, the
+        # pairs whose bounding spheres come within RANGE (planes: always) are measured.
+        g1, g2 = (a.ravel() for a in np.meshgrid(movers, scene, indexing="ij"))
+        keep = self._allowed(g1, g2)
+        g1, g2 = g1[keep], g2[keep]
+        reach2 = (m.geom_rbound[g1] + m.geom_rbound[g2] + RANGE) ** 2
+        plane = m.geom_type[g2] == mujoco.mjtGeom.mjGEOM_PLANE
+        is_held = np.isin(g1, held_geoms)
+        is_target = np.isin(g2, list(target_geoms))
         best = [np.inf, ("", 0.0, "", "")]
         tbest = [np.inf]
         ibest = [np.inf]
@@ -108,23 +116,29 @@ class PlanVerifier:
             mujoco.mj_kinematics(m, d)
             count += 1
             window = last and t >= (1 - contact_window) * ph.T
+            diff = d.geom_xpos[g1] - d.geom_xpos[g2]
+            near = np.flatnonzero((np.einsum("ij,ij->i", diff, diff) < reach2) | plane)
+            dist = np.array([mujoco.mj_geomDistance(m, d, a, b, RANGE, fromto)
+                             for a, b in zip(g1[near].tolist(), g2[near].tolist(), strict=True)])
+            counted = np.ones(len(near), dtype=bool)
+            if window:  # the held object's contacts are intended now: reported, not counted
+                held_now = is_held[near]
+                if held_now.any():
+                    ibest[0] = min(ibest[0], float(dist[held_now].min()))
+                counted &= ~held_now
             nearest = RANGE
-            for g1, g2 in self._near(movers, scene):
-                if (g1, g2) not in pairs_ok:
-                    continue
-                dist = mujoco.mj_geomDistance(m, d, g1, g2, RANGE, fromto)
-                if g1 in held_geoms and window:
-                    ibest[0] = min(ibest[0], dist)
-                    continue
-                if g2 in target_geoms:
-                    if not window:
-                        tbest[0] = min(tbest[0], dist)
-                        nearest = min(nearest, dist)
-                    continue
-                nearest = min(nearest, dist)
-                if dist < best[0]:
-                    best[:] = [dist, (ph.name, float(t), m.geom(g1).name or f"geom{g1}",
-                                      m.geom(g2).name or f"geom{g2}")]
+            target_now = counted & is_target[near]
+            if not window and target_now.any():  # the target, touched before its window
+                tbest[0] = min(tbest[0], float(dist[target_now].min()))
+                nearest = min(nearest, float(dist[target_now].min()))
+            others = np.flatnonzero(counted & ~is_target[near])
+            if len(others):
+                j = others[np.argmin(dist[others])]  # the first of the nearest, as in a loop
+                nearest = min(nearest, float(dist[j]))
+                if dist[j] < best[0]:
+                    a, b = int(g1[near[j]]), int(g2[near[j]])
+                    best[:] = [float(dist[j]), (ph.name, float(t), m.geom(a).name or f"geom{a}",
+                                                m.geom(b).name or f"geom{b}")]
             return nearest
 
         for k, ph in enumerate(phases):
@@ -151,16 +165,6 @@ class PlanVerifier:
         ok = clearance >= margin and (target is None or target >= 0)
         intended = None if not np.isfinite(ibest) else float(min(ibest, RANGE))
         return Verification(float(clearance), best[1], target, intended, count, bool(ok))
-
-    def _near(self, movers: np.ndarray, scene: np.ndarray) -> list[tuple[int, int]]:
-        m, d = self.model, self.data
-        pa, pb = d.geom_xpos[movers], d.geom_xpos[scene]
-        ra, rb = m.geom_rbound[movers], m.geom_rbound[scene]
-        gap = np.linalg.norm(pa[:, None] - pb[None], axis=2) - ra[:, None] - rb[None]
-        planes = m.geom_type[scene] == mujoco.mjtGeom.mjGEOM_PLANE
-        gap[:, planes] = -1.0
-        i, j = np.nonzero(gap < RANGE)
-        return [(int(movers[a]), int(scene[b])) for a, b in zip(i, j, strict=True)]
 
     def _relative(self, body: int, palm_body: int) -> tuple[np.ndarray, np.ndarray]:
         d = self.data
