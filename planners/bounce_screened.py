@@ -26,9 +26,11 @@ keeps the exact Hessian with warm-start options.
 Row i depends on thetab only through the sample's posture (Eq. 1 at t_i), so the row, its
 gradient and its Hessian are SX functions of one sample, differentiated once and mapped
 over the samples; IPOPT gets them as its constraint Jacobian and Hessian. A build then
-costs one sample's differentiation (about 0.2 s), and an evaluation one SX sweep per
-sample (differentiating the whole NLP in SX cost ~2 s a structure, in MX ~3x the solve
-time).
+costs one sample's differentiation, and an evaluation one SX sweep per sample
+(differentiating the whole NLP in SX cost ~2 s a structure, in MX ~3x the solve time).
+The Hessian, about nine tenths of a build (~0.8 s of ~0.9 s on 2 loaded cores) and used
+by warm solves only (by one structure of the embedded sequence's 14), is built on the
+first warm solve.
 
 A slot is a fixed-size block of parameters: a sphere entry (which arm, finger or
 held-object sphere, and its inflated radius, see :mod:`planners.slots`) and the obstacle's
@@ -69,6 +71,42 @@ BUCKETS = (2, 4, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256)
 NEARLY_DIRECT = 5e-3
 
 
+class SlotPieces:
+    """The SX functions every structure's sample row is assembled from, built once per arm:
+    the sphere frames at a posture, and one slot's constraint value per obstacle kind.
+    Calling them on SX arguments expands them in place (the same expression as writing
+    them out, built in C++ instead of Python: a structure's row costs milliseconds).
+
+    Args:
+        frames: The sphere frames.
+        exponent: Sharpness of the obstacles' smooth maximum [1/m].
+    """
+
+    def __init__(self, frames: SphereFrames, exponent: float) -> None:
+        self.frames, self.exponent = frames, exponent
+        self._positions: ca.Function | None = None
+        self._slots: dict[str, ca.Function] = {}
+
+    def positions(self, q: ca.SX, hand: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """``P`` (3 x F) and the palm rotation at posture ``(q, hand)``."""
+        if self._positions is None:
+            qs, hs = ca.SX.sym("q", q.shape[0]), ca.SX.sym("hand", 2)
+            pf, _, palm_rot = self.frames.positions(qs, hs)
+            self._positions = ca.Function("frames", [qs, hs], [pf, palm_rot])
+        return self._positions(q, hand)
+
+    def slot(self, kind: str, pf: ca.SX, palm_rot: ca.SX, slot: ca.SX) -> ca.SX:
+        """One slot's constraint value: its entry's centre against its ``kind`` obstacle."""
+        if kind not in self._slots:
+            fw = self.frames.width
+            p, r = ca.SX.sym("pf", *pf.shape), ca.SX.sym("palm_rot", 3, 3)
+            sl = ca.SX.sym("slot", slot.shape[0])
+            c = self.frames.centres(p, r, sl[:fw])
+            self._slots[kind] = ca.Function(f"slot_{kind}", [p, r, sl], [
+                implicit(kind, sl[fw:], c, [sl[fw - 1]], self.exponent)])
+        return self._slots[kind](pf, palm_rot, slot)
+
+
 def bucket(n: int) -> int:
     """The slot count that holds ``n`` slots."""
     for b in BUCKETS:
@@ -88,12 +126,14 @@ class SlotBounceProblem:
         settings: Planner settings.
         n_t: Trajectory samples N_T.
         name: Label for statistics.
+        pieces: The arm's :class:`SlotPieces` (None: built here).
     """
 
     def __init__(self, arm: ArmModel, frames: SphereFrames, nj: int,
                  slots: tuple[tuple[str, int], ...], settings: PlannerSettings, n_t: int,
-                 name: str = "Pb") -> None:
+                 name: str = "Pb", pieces: SlotPieces | None = None) -> None:
         self.arm, self.frames, self.nj, self.slots = arm, frames, nj, slots
+        self.pieces = pieces or SlotPieces(frames, settings.body.exponent)
         self.settings, self.n_t = settings, n_t
         self.width = frames.width + N_PARAMS  # entry, obstacle
         self.n_slots = sum(c for _, c in slots)
@@ -106,34 +146,63 @@ class SlotBounceProblem:
         lam, hand = P.add("lambdas", nj), P.add("hand", 2)
         slots_p = ca.reshape(P.add("slots", n_s * per), per, n_s)
         p = P.symbol
-        g, derivatives = ca.MX(0, 1), {}
+        g, jac_g = ca.MX(0, 1), None
+        self._hessian: Callable[[], ca.Function] | None = None
         if self.n_slots:  # else nothing to avoid: no rows
-            row, grad, hess = self._sample_rows(per)
+            row, grad, sample_hessian = self._sample_rows(per)
             common = ca.vertcat(theta0, thetaf, v0, a0, T, hand)
             taus = ca.DM(np.arange(1, n_t) / n_t).T
             g = row.map(n_s)(x, common, taus, slots_p).T
             g_j, jac = grad.map(n_s)(x, common, taus, slots_p)
-            lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_s)
-            h = hess.map("row_hess_sum", "serial", n_s, [], [0])(x, common, taus, slots_p,
-                                                                  lam_g.T)
-            derivatives = dict(
-                jac_g=ca.Function("jac_g", [x, p], [g_j.T, ca.reshape(jac, nj, n_s).T],
-                                  ["x", "p"], ["g", "jac_g_x"]),
-                hess_lag=ca.Function("hess_lag", [x, p, lam_f, lam_g],
-                                     [ca.triu(h + lam_f * ca.diag(2 * lam))],
-                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]))
+            jac_g = ca.Function("jac_g", [x, p], [g_j.T, ca.reshape(jac, nj, n_s).T],
+                                ["x", "p"], ["g", "jac_g_x"])
+
+            def hessian() -> ca.Function:
+                lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_s)
+                h = sample_hessian().map("row_hess_sum", "serial", n_s, [], [0])(
+                    x, common, taus, slots_p, lam_g.T)
+                return ca.Function("hess_lag", [x, p, lam_f, lam_g],
+                                   [ca.triu(h + lam_f * ca.diag(2 * lam))],
+                                   ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+
+            self._hessian = hessian
         self.n_g = g.shape[0]
         self.params = P
-        self.nlp = NlpStructure(name, x, p, ca.sum1(lam * (theta0 - x) ** 2), g, [], n_t,
-                                settings.solver, settings.solver.tol_bounce,
-                                cold_hessian="limited-memory", **derivatives)
+        # Cold solves (L-BFGS) need no Hessian: the exact one, most of a build's cost, is
+        # built with the warm-start structure, on the first solve that asks for it.
+        self._nlp_args = (name, x, p, ca.sum1(lam * (theta0 - x) ** 2), g, [], n_t,
+                          settings.solver, settings.solver.tol_bounce)
+        self._jac_g = jac_g
+        self._hess_lag: ca.Function | None = None
+        self._warm_nlp: NlpStructure | None = None
+        self.nlp = NlpStructure(*self._nlp_args, cold_hessian="limited-memory", jac_g=jac_g)
 
-    def _sample_rows(self, per: int) -> tuple[ca.Function, ca.Function, ca.Function]:
+    @property
+    def hess_lag(self) -> ca.Function | None:
+        """The exact Hessian of the Lagrangian IPOPT gets in warm solves (None without
+        slots: CasADi's own), built on first use."""
+        if self._hess_lag is None and self._hessian is not None:
+            self._hess_lag = self._hessian()
+        return self._hess_lag
+
+    def solve(self, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+              lbg: np.ndarray, ubg: np.ndarray, warm: bool) -> SubproblemResult:
+        """Solve from ``x0``: cold (L-BFGS) or with warm-start options and the exact
+        Hessian (see :func:`~planners.nlp.ipopt_options`)."""
+        if not warm:
+            return self.nlp.solve(x0, p, lbx, ubx, lbg, ubg, warm=False)
+        if self._warm_nlp is None:
+            self._warm_nlp = NlpStructure(*self._nlp_args, warm=True, jac_g=self._jac_g,
+                                          hess_lag=self.hess_lag)
+        return self._warm_nlp.solve(x0, p, lbx, ubx, lbg, ubg, warm=True)
+
+    def _sample_rows(self, per: int
+                     ) -> tuple[ca.Function, ca.Function, Callable[[], ca.Function]]:
         """One sample's avoidance row as SX functions of ``(thetab, common, tau, slots)``
         (``common`` = theta0, thetaf, v0, a0, T, hand): the row, the row with its gradient,
-        and its Hessian times a multiplier. Derivatives are generated on this one small
-        graph and the functions are mapped over the samples, so a build costs about one
-        sample's differentiation and an evaluation one sweep per sample."""
+        and a builder of its Hessian times a multiplier. Derivatives are generated on this
+        one small graph and the functions are mapped over the samples, so a build costs
+        about one sample's differentiation and an evaluation one sweep per sample."""
         nj, na = self.nj, self.arm.n_arm
         x, common = ca.SX.sym("thetab", nj), ca.SX.sym("common", 4 * nj + 3)
         tau, sl, w = ca.SX.sym("tau"), ca.SX.sym("slots", per), ca.SX.sym("w")
@@ -145,23 +214,21 @@ class SlotBounceProblem:
         args = [x, common, tau, sl]
         return (ca.Function("row", args, [value]),
                 ca.Function("row_grad", args, [value, ca.jacobian(value, x)]),
-                ca.Function("row_hess", [*args, w], [ca.hessian(w * value, x)[0]]))
+                lambda: ca.Function("row_hess", [*args, w], [ca.hessian(w * value, x)[0]]))
 
     def _sample_function(self) -> ca.Function:
         """The avoidance row at one sample: a smooth minimum (conservative, see
         :func:`~planners.obstacles.softmin`) of ``g(slot centre, obstacle, radius)`` over the
         slots; the dummies' values (~1e3) do not count."""
-        arm, frames = self.arm, self.frames
-        q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
+        pieces = self.pieces
+        q, hand = ca.SX.sym("q", self.arm.n_arm), ca.SX.sym("hand", 2)
         slot_p = ca.SX.sym("slots", self.n_slots * self.width)
-        pf, _, palm_rot = frames.positions(q, hand)
-        exp, fw = self.settings.body.exponent, frames.width
+        pf, palm_rot = pieces.positions(q, hand)
         rows, k = [], 0
         for kind, count in self.slots:
             for _ in range(count):
-                sl = slot_p[k * self.width:(k + 1) * self.width]
-                c = frames.centres(pf, palm_rot, sl[:fw])
-                rows.append(implicit(kind, sl[fw:], c, [sl[fw - 1]], exp))
+                rows.append(pieces.slot(kind, pf, palm_rot,
+                                        slot_p[k * self.width:(k + 1) * self.width]))
                 k += 1
         out = softmin(ca.vertcat(*rows), self.settings.body.sharpness) if rows else ca.SX(0, 1)
         return ca.Function("slots", [q, hand, slot_p], [out])
@@ -197,6 +264,7 @@ class ScreenedBounceSolver:
         self.arm, self.settings, self.cache = arm, settings, cache
         self._centres: dict[int, ca.Function] = {}
         self.frames = SphereFrames(arm)
+        self.pieces = SlotPieces(self.frames, settings.body.exponent)
         self.hand_idx = arm.part_index(("finger",)) + [
             i for i, s in enumerate(arm.spheres) if s.part == "arm"][-2:]
 
@@ -214,7 +282,7 @@ class ScreenedBounceSolver:
         key = ("slots", nj, slots, n_t)
         if key not in self.cache:
             self.cache[key] = SlotBounceProblem(self.arm, self.frames, nj, slots,
-                                                self.settings, n_t)
+                                                self.settings, n_t, pieces=self.pieces)
         return self.cache[key]
 
     def solve(self, nj: int, n_t: int, theta0: np.ndarray, thetaf: np.ndarray,
@@ -307,9 +375,9 @@ class ScreenedBounceSolver:
                 direct, viol = prob.nlp.check_point(x, p, blo, bhi, lbg, ubg)
                 if direct is not None:  # left-out triples clear by SCREEN > PAD
                     return direct
-                res = prob.nlp.solve(x, p, blo, bhi, lbg, ubg, warm=viol < NEARLY_DIRECT)
+                res = prob.solve(x, p, blo, bhi, lbg, ubg, warm=viol < NEARLY_DIRECT)
             else:
-                res = prob.nlp.solve(x, p, blo, bhi, lbg, ubg, warm=False)
+                res = prob.solve(x, p, blo, bhi, lbg, ubg, warm=False)
             tries.append(res)
             LOG.debug("Pb round %d (%s): %s, %d iterations, %.1f ms, obj %.3g", rnd, slots,
                       res.stats.status, res.stats.iterations, 1e3 * res.stats.cpu_s,

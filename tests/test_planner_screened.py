@@ -188,7 +188,7 @@ def test_screened_pb_derivatives_equal_finite_differences(nj):
     h = 1e-6
     fd = np.column_stack([(g(x + h * e) - g(x - h * e)) / (2 * h) for e in np.eye(nj)])
     np.testing.assert_allclose(jac, fd, atol=1e-7)
-    hess = np.array(prob.nlp._hess_lag(x, p, 0.5, lam_g))
+    hess = np.array(prob.hess_lag(x, p, 0.5, lam_g))
     fd = np.column_stack([(grad_lag(x + h * e) - grad_lag(x - h * e)) / (2 * h)
                           for e in np.eye(nj)])
     np.testing.assert_allclose(hess, np.triu(fd), atol=1e-6)
