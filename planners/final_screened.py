@@ -14,10 +14,17 @@ puts the palm on its target, with every obstacle row ``softmin_j g(sphere j, obs
    ``-CHECK_TOL``, the pairs with ``g < ADD`` join and the solve repeats from the last
    solution. After ``MAX_ROUNDS`` failed checks the full transcription decides.
 
+Before IPOPT, Newton's method on the target rows (:mod:`planners.pa_newton`) takes the
+start posture to the optimum of Pa without its obstacle rows. Where that posture clears
+every obstacle (the usual case: Pa's optimum has no obstacle row active), it is a KKT point
+of Pa, and the relaxed solve starts there with its multipliers and IPOPT's polish options
+(0-2 iterations instead of 7-17 from an IK seed); screening then happens at that posture.
+Where it does not, or Newton fails, the solve starts at the start posture as before.
+
 A chain of nearby Pa's (e.g. insertion waypoints) may pass the previous answer as
-``start``: the first solve then starts at its posture with its target rows' multipliers
-and IPOPT's warm-start options (4-5 iterations instead of 6-8 along P3's insertion line),
-and the IK seeds follow only if it fails.
+``start``: the first solve then starts at its posture (Newton from there, else its target
+rows' multipliers and IPOPT's warm-start options), and the IK seeds follow only if it
+fails.
 
 A relaxed solve that fails moves on to the next IK seed, as the full Pa does; when no seed
 succeeds the failure is the answer (a relaxation that is locally infeasible from every
@@ -53,6 +60,7 @@ from planners.obstacles import (
     softmin,
     softmin_values,
 )
+from planners.pa_newton import TargetNewton
 from planners.settings import PlannerSettings
 from planners.slots import SphereFrames, far_obstacle, far_point, round_up
 from planners.targets import PalmTarget
@@ -145,6 +153,7 @@ class ScreenedFinalSolver:
         self.arm, self.settings, self.cache = arm, settings, cache
         self.frames = SphereFrames(arm)
         self.seed = IkSeed(model, arm)
+        self.newton = TargetNewton(arm)
         q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
         geo = arm.geometry(q, hand)
         self._geometry = ca.Function("geometry", [q, hand],
@@ -178,6 +187,7 @@ class ScreenedFinalSolver:
         held_v = np.zeros(0) if held is None else np.asarray(held, dtype=float)
         nh = len(held_v) // 4
         common = pa_values(s, n, theta0, target, delta, hand)
+        newton_p = self.newton.params.pack(**common)
         obs = list(obstacles) + ([target_obstacle] if target_obstacle is not None else [])
         held_idx = tuple(range(len(arm.spheres), len(arm.spheres) + nh))
         allowed = [np.array(p + held_idx, dtype=int) for p in pairs]
@@ -214,7 +224,19 @@ class ScreenedFinalSolver:
             keep failing: the last answer, with the CPU time and iterations of all rounds."""
             x = np.clip(start, lo, hi)
             t0, self._build_s = time.process_time(), 0.0
-            gv = values(x)
+            newton = self.newton.solve(x, newton_p, lo, hi,
+                                       None if warm is None else warm.lam_g[:4])
+            if newton.converged:
+                gv = values(newton.x)
+                rows = [softmin_values(v, sharp) for v in gv if v.size]
+                if not rows or min(rows) > 0:  # a KKT point of Pa: start there
+                    x = newton.x
+                else:
+                    LOG.debug("%s: the obstacle-free optimum collides; IPOPT from the start",
+                              name)
+                    newton, gv = None, values(x)
+            else:
+                newton, gv = None, values(x)
             sel = [v < SCREEN for v in gv]
             rounds: list[SubproblemResult] = []
             for rnd in range(MAX_ROUNDS):
@@ -222,7 +244,11 @@ class ScreenedFinalSolver:
                 lbg = np.concatenate([np.zeros(3), [-np.inf], np.zeros(prob.n_g - 4)])
                 ubg = np.concatenate([np.zeros(4), np.full(prob.n_g - 4, np.inf)])
                 screen_s = time.process_time() - t0 - self._build_s
-                if rnd == 0 and warm is not None:  # the target rows' multipliers carry over
+                if rnd == 0 and newton is not None:
+                    lam_g = np.concatenate([newton.lam_g, np.zeros(prob.n_g - 4)])
+                    res = prob.nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, newton.lam_x,
+                                         warm="polish")
+                elif rnd == 0 and warm is not None:  # the target rows' multipliers carry over
                     lam_g = np.concatenate([warm.lam_g[:4], np.zeros(prob.n_g - 4)])
                     res = prob.nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, warm.lam_x, warm=True)
                 else:

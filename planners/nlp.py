@@ -85,7 +85,7 @@ def combine_tries(tries: list[SubproblemResult]) -> SubproblemResult:
     return replace(best, stats=stats)
 
 
-def ipopt_options(solver: SolverSettings, tol: float, warm: bool = False,
+def ipopt_options(solver: SolverSettings, tol: float, warm: bool | str = False,
                   hessian: str = "exact") -> dict:
     """IPOPT options for ``solver.mode`` (see :class:`~planners.settings.SolverSettings`).
 
@@ -93,7 +93,9 @@ def ipopt_options(solver: SolverSettings, tol: float, warm: bool = False,
     exact one costs more than the iterations it saves), adaptive barrier; ``warm`` (bounce
     problems, which start at the direct movement, often already optimal) also keeps the
     start point where it is (``warm_start_init_point``, small bound pushes, small initial
-    barrier)."""
+    barrier). ``warm="polish"``: the start is a KKT point of the problem less its inactive
+    rows, with its multipliers (:mod:`planners.pa_newton`): IPOPT only confirms or polishes
+    it (pushes and barrier at 1e-9, monotone barrier, no scaling; 0-2 iterations)."""
     quiet = {"ipopt.print_level": 5 if solver.verbose else 0, "print_time": 0, "ipopt.sb": "yes"}
     if solver.mode == "paper":
         return {**quiet, "ipopt.hessian_approximation": "limited-memory",
@@ -103,11 +105,43 @@ def ipopt_options(solver: SolverSettings, tol: float, warm: bool = False,
             "ipopt.mu_strategy": "adaptive"}
     if hessian != "exact":
         fast["ipopt.hessian_approximation"] = hessian
-    if warm:
+    if warm == "polish":
+        fast.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+                     "ipopt.warm_start_slack_bound_push": 1e-9,
+                     "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-9,
+                     "ipopt.mu_strategy": "monotone", "ipopt.nlp_scaling_method": "none"})
+    elif warm:
         fast.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
                      "ipopt.warm_start_slack_bound_push": 1e-6,
                      "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4})
     return {**fast, **dict(solver.extra)}
+
+
+class _BufferedCall:
+    """A solver called through CasADi's buffer interface: inputs and outputs are numpy
+    arrays bound once, so a call skips the per-call conversions of the Python interface
+    (~0.35 ms a call on this machine, a third of a 1-iteration Pa solve)."""
+
+    def __init__(self, solver: ca.Function) -> None:
+        self.buffer, self.evaluate = solver.buffer()
+        self.args = {solver.name_in(i): np.zeros(solver.numel_in(i))
+                     for i in range(solver.n_in())}
+        self.defaults = {solver.name_in(i): solver.default_in(i)
+                         for i in range(solver.n_in())}
+        self.res = {solver.name_out(i): np.zeros(solver.numel_out(i))
+                    for i in range(solver.n_out())}
+        for i, v in enumerate(self.args.values()):
+            self.buffer.set_arg(i, memoryview(v))
+        for i, v in enumerate(self.res.values()):
+            self.buffer.set_res(i, memoryview(v))
+
+    def __call__(self, **args: np.ndarray) -> tuple[dict[str, np.ndarray], dict]:
+        """Outputs (copies) and statistics of one call; inputs not given take their
+        defaults (bounds infinite, the rest 0)."""
+        for name, v in self.args.items():
+            v[:] = args.get(name, self.defaults[name])
+        self.evaluate()
+        return {k: v.copy() for k, v in self.res.items()}, self.buffer.stats()
 
 
 class NlpStructure:
@@ -155,7 +189,9 @@ class NlpStructure:
                                          [ca.triu(ca.hessian(lag, x)[0])],
                                          ["x", "p", "lam_f", "lam_g"],
                                          ["triu_hess_gamma_x_x"])
-        self._solvers: dict[bool, ca.Function] = {}
+        self._solvers: dict[bool | str, ca.Function] = {}
+        self._calls: dict[bool | str, _BufferedCall] = {}
+        self._default = warm
         self.solver = self._solver(warm)
         self.g_fun = ca.Function(f"{name}_g", [x, p], [g, f])
         jac = ca.jacobian_sparsity(g, x)  # sparsity only: no symbolic Jacobian
@@ -172,8 +208,8 @@ class NlpStructure:
         LOG.debug("built %s: N=%d M_eq=%d M_ineq=%d in %.3f s", name, self.n, self.m_eq,
                   self.m_ineq, time.perf_counter() - t0)
 
-    def _solver(self, warm: bool) -> ca.Function:
-        """The IPOPT instance for cold or warm-start options, built on first use."""
+    def _solver(self, warm: bool | str) -> ca.Function:
+        """The IPOPT instance for cold, warm-start or polish options, built on first use."""
         if warm not in self._solvers:
             hessian = "exact" if warm else self._cold_hessian
             opts = ipopt_options(self.settings, self._tol, warm, hessian)
@@ -182,6 +218,7 @@ class NlpStructure:
             if self._hess_lag is not None and "ipopt.hessian_approximation" not in opts:
                 opts["hess_lag"] = self._hess_lag
             self._solvers[warm] = ca.nlpsol(self.name, "ipopt", self._nlp, opts)
+            self._calls[warm] = _BufferedCall(self._solvers[warm])
         return self._solvers[warm]
 
     def check_point(self, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
@@ -202,30 +239,33 @@ class NlpStructure:
 
     def solve(self, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
               lbg: np.ndarray, ubg: np.ndarray, lam_g0: np.ndarray | None = None,
-              lam_x0: np.ndarray | None = None, warm: bool | None = None) -> SubproblemResult:
+              lam_x0: np.ndarray | None = None, warm: bool | str | None = None
+              ) -> SubproblemResult:
         """Solve from ``x0``; multipliers warm-start only in fast mode. ``warm`` picks the
-        warm-start options (fast mode) for this solve."""
+        warm-start options (fast mode) for this solve: a bool, or ``"polish"`` (see
+        :func:`ipopt_options`)."""
         args = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
         if self.warm and lam_g0 is not None:
             args["lam_g0"] = lam_g0
             args["lam_x0"] = lam_x0
-        solver = self.solver if warm is None or not self.warm else self._solver(warm)
+        key = self._default if warm is None or not self.warm else warm
+        self._solver(key)
+        call = self._calls[key]
         c0, w0 = time.process_time(), time.perf_counter()  # after a first-use build
-        sol = solver(**args)
+        sol, st = call(**args)
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-        st = solver.stats()
-        x = np.array(sol["x"]).ravel()
-        g, f = (np.array(v).ravel() for v in self.g_fun(x, p))
-        viol = float(np.max(np.concatenate([[0.0], lbg - g, g - ubg, lbx - x, x - ubx])))
         status = str(st.get("return_status", "unknown"))
         ok = bool(st.get("success", False)) or status == "Solved_To_Acceptable_Level"
+        x, g, f = sol["x"], sol["g"], sol["f"]  # IPOPT's g and f at its answer
+        if not ok:  # an interrupted or failed solve: evaluate them afresh
+            g, f = (np.array(v).ravel() for v in self.g_fun(x, p))
+        viol = float(np.max(np.concatenate([[0.0], lbg - g, g - ubg, lbx - x, x - ubx])))
         stats = SubproblemStats(self.name, self.n, self.n_t, self.m_eq, self.m_ineq,
                                 self.nnz_eq, self.nnz_ineq, float(f[0]), cpu, wall,
                                 int(st.get("iter_count", -1)), status, ok, viol)
         if not ok:
             LOG.info("%s did not converge: %s (violation %.2e)", self.name, status, viol)
-        return SubproblemResult(x, np.array(sol["lam_g"]).ravel(),
-                                np.array(sol["lam_x"]).ravel(), stats, g)
+        return SubproblemResult(x, sol["lam_g"], sol["lam_x"], stats, g)
 
 
 def scene_values(obstacles, target=None, held=None) -> dict:  # noqa: ANN001
@@ -256,6 +296,10 @@ class Parameters:
         self._slices[name] = slice(self._n, self._n + n)
         self._n += n
         return sym
+
+    def index(self, name: str) -> slice:
+        """Where block ``name`` sits in the parameter vector."""
+        return self._slices[name]
 
     @property
     def symbol(self) -> ca.SX | ca.MX:
