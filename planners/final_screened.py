@@ -51,7 +51,7 @@ import numpy as np
 from planners.arm_model import ArmModel
 from planners.final_posture import pa_parameters, pa_values
 from planners.ik_seed import IkSeed
-from planners.nlp import NlpStructure, SubproblemResult, combine_tries
+from planners.nlp import BufferedCall, NlpStructure, SubproblemResult, combine_tries
 from planners.obstacles import (
     N_PARAMS,
     Obstacle,
@@ -74,6 +74,11 @@ ADD = 0.04
 #: A full obstacle row may fall this far below 0 at an accepted solution [m] (IPOPT's
 #: constraint tolerance is far tighter; the rows left out differ by ~exp(-sharpness SCREEN)).
 CHECK_TOL = 1e-6
+#: IPOPT's answer from a Newton start that cleared every obstacle row by CLEAR [m] needs
+#: no check if it moved less than STAY [rad] from it (the spheres then move by less than
+#: ~1.5 m x 7 x STAY = 1e-5 m).
+CLEAR = 1e-4
+STAY = 1e-6
 #: Relaxed solves per seed before the full transcription decides.
 MAX_ROUNDS = 3
 #: Obstacle slots per kind, and entries per slot, are rounded up to one of these.
@@ -157,7 +162,9 @@ class ScreenedFinalSolver:
         q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
         geo = arm.geometry(q, hand)
         self._geometry = ca.Function("geometry", [q, hand],
-                                     [geo.centres, geo.palm_pos, geo.palm_rot])
+                                     [geo.centres, geo.palm_pos, geo.palm_rot],
+                                     ["q", "hand"], ["centres", "palm_pos", "palm_rot"])
+        self._geometry_call = BufferedCall(self._geometry)
         self.finger_idx = arm.part_index(("finger",))
         self._build_s = 0.0  # CPU seconds of structure builds inside a timed screening
 
@@ -208,8 +215,10 @@ class ScreenedFinalSolver:
         def values(x: np.ndarray) -> list[np.ndarray]:
             """Per obstacle, ``g`` of its allowed spheres at posture ``x`` (one vectorised
             evaluation per obstacle kind, against every sphere)."""
-            c, pos, rot = (np.array(v) for v in self._geometry(x, hand))
-            pts = np.vstack([c.T, pos.ravel() + held_v.reshape(-1, 4)[:, :3] @ rot.T])
+            geo, _ = self._geometry_call(q=x, hand=hand)
+            rot = geo["palm_rot"].reshape(3, 3, order="F")
+            pts = np.vstack([geo["centres"].reshape(-1, 3),  # columns of the 3 x k centres
+                             geo["palm_pos"] + held_v.reshape(-1, 4)[:, :3] @ rot.T])
             out: list[np.ndarray] = [np.zeros(0)] * len(obs)
             for kind, idx in by_kind.items():
                 v = implicit_values(kind, kind_params[kind], pts, radii, exp)
@@ -230,7 +239,7 @@ class ScreenedFinalSolver:
                 gv = values(newton.x)
                 rows = [softmin_values(v, sharp) for v in gv if v.size]
                 if not rows or min(rows) > 0:  # a KKT point of Pa: start there
-                    x = newton.x
+                    x, clear = newton.x, not rows or min(rows) > CLEAR
                 else:
                     LOG.debug("%s: the obstacle-free optimum collides; IPOPT from the start",
                               name)
@@ -257,8 +266,13 @@ class ScreenedFinalSolver:
                 if not res.success:
                     rounds.append(_with_cpu(res, screen_s))
                     return _summed(rounds)
-                gv = values(res.x)
-                rows = [softmin_values(v, sharp) for v in gv if v.size]
+                if rnd == 0 and newton is not None and clear and np.abs(res.x - x).max() < STAY:
+                    # Every row cleared the Newton answer by CLEAR and IPOPT stayed there:
+                    # they move by less than reach * sum |dx| << CLEAR, so they still hold.
+                    rows, gv = [], []
+                else:
+                    gv = values(res.x)
+                    rows = [softmin_values(v, sharp) for v in gv if v.size]
                 ok = not rows or min(rows) >= -CHECK_TOL
                 rounds.append(_with_cpu(res, screen_s + time.process_time() - t0))
                 if ok:

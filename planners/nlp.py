@@ -117,10 +117,11 @@ def ipopt_options(solver: SolverSettings, tol: float, warm: bool | str = False,
     return {**fast, **dict(solver.extra)}
 
 
-class _BufferedCall:
-    """A solver called through CasADi's buffer interface: inputs and outputs are numpy
+class BufferedCall:
+    """A function called through CasADi's buffer interface: inputs and outputs are numpy
     arrays bound once, so a call skips the per-call conversions of the Python interface
-    (~0.35 ms a call on this machine, a third of a 1-iteration Pa solve)."""
+    (~0.35 ms an IPOPT call on this machine, a third of a 1-iteration Pa solve; ~60 us of
+    a forward-kinematics call of ~70 us). Outputs are flat, column-major."""
 
     def __init__(self, solver: ca.Function) -> None:
         self.buffer, self.evaluate = solver.buffer()
@@ -190,7 +191,7 @@ class NlpStructure:
                                          ["x", "p", "lam_f", "lam_g"],
                                          ["triu_hess_gamma_x_x"])
         self._solvers: dict[bool | str, ca.Function] = {}
-        self._calls: dict[bool | str, _BufferedCall] = {}
+        self._calls: dict[bool | str, BufferedCall] = {}
         self._default = warm
         self.solver = self._solver(warm)
         self.g_fun = ca.Function(f"{name}_g", [x, p], [g, f])
@@ -218,7 +219,7 @@ class NlpStructure:
             if self._hess_lag is not None and "ipopt.hessian_approximation" not in opts:
                 opts["hess_lag"] = self._hess_lag
             self._solvers[warm] = ca.nlpsol(self.name, "ipopt", self._nlp, opts)
-            self._calls[warm] = _BufferedCall(self._solvers[warm])
+            self._calls[warm] = BufferedCall(self._solvers[warm])
         return self._solvers[warm]
 
     def check_point(self, x: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,

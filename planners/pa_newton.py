@@ -41,6 +41,8 @@ MAX_STEP = 0.4
 TOL = 1e-10
 #: ... and the Lagrangian's gradient over the free joints is this small.
 TOL_GRAD = 1e-8
+#: Stages 1 and 2 only aim stage 3: they stop at this many times the tolerances.
+LOOSE = 1e5
 
 
 @dataclass(frozen=True)
@@ -142,8 +144,10 @@ class TargetNewton:
         self._buf.set_res(0, memoryview(self._out))
 
     def _newton(self, x: np.ndarray, fixed: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                keep_nu: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None:
-        """One stage: ``(x, fixed, outputs at the KKT point, iterations)``, or None."""
+                keep_nu: bool = False, loose: float = 1.0
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None:
+        """One stage: ``(x, fixed, outputs at the KKT point, iterations)``, or None;
+        ``loose`` scales the tolerances."""
         n, z, o = self.n, self._z, self._out
         if not keep_nu:
             z[n:n + 6] = 0.0
@@ -151,7 +155,7 @@ class TargetNewton:
         for it in range(MAX_ITER):
             z[:n], z[n + 6:2 * n + 6], z[2 * n + 6] = x, fixed, reg
             self._eval()
-            if o[3 * n + 6] < 1:  # KKT point of this active set
+            if o[3 * n + 6] < loose:  # KKT point of this active set
                 lam_x = -o[n + 6:2 * n + 6] * fixed  # CasADi's sign: grad L + lam_x = 0
                 wrong = fixed & (((x <= lo) & (lam_x > 0)) | ((x >= hi) & (lam_x < 0)))
                 if not wrong.any():
@@ -203,7 +207,7 @@ class TargetNewton:
             total = 0
         else:
             pv[pa + 6:pa + 9] = 0.0  # stage 1: the axes on target
-            got = self._newton(x, fixed, lo, hi)
+            got = self._newton(x, fixed, lo, hi, loose=LOOSE)
             if got is None:
                 return failed
             x, fixed, out, total = got
@@ -215,7 +219,7 @@ class TargetNewton:
                 # fastest there), ||c2||^2 ~ t^T W t.
                 dirn = kappa / np.where(w > 0, w, 1.0)
                 pv[pa + 6:pa + 9] = np.sqrt(delta) * dirn / np.sqrt(dirn @ (w * dirn))
-                got = self._newton(x, fixed, lo, hi)
+                got = self._newton(x, fixed, lo, hi, loose=LOOSE)
                 if got is None:
                     return failed
                 x, fixed, out, its = got
