@@ -3,7 +3,8 @@
 The plan is sampled densely (``density`` x N_T per phase); at each sample the driven joints
 (and a held object's free joint) are set in a private ``MjData``, ``mj_kinematics`` runs,
 and ``mj_geomDistance`` measures every pair (robot geom, scene geom) that MuJoCo would let
-collide (contype/conaffinity, body excludes) and whose bounding spheres come within range.
+collide (contype/conaffinity, body excludes) and whose bounding spheres come within range
+(and, for a large scene geom, whose bounding box too: its sphere is loose).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from planners.plan import Phase, Verification
 RANGE = 0.05  # distances beyond this are reported as this [m]
 REFINE = 0.02  # samples closer than this to something get neighbours in between [m]
 REFINE_STEPS = 8  # extra samples per sample interval around a close sample
+LOOSE = 0.2  # scene geoms with bounding spheres larger than this get a box test too [m]
 
 
 def _colliding(model: mujoco.MjModel, bodies: set[int]) -> np.ndarray:
@@ -96,6 +98,14 @@ class PlanVerifier:
         g1, g2 = g1[keep], g2[keep]
         reach2 = (m.geom_rbound[g1] + m.geom_rbound[g2] + RANGE) ** 2
         plane = m.geom_type[g2] == mujoco.mjtGeom.mjGEOM_PLANE
+        # The scene stands still: its side of the pairs is placed once. A large scene geom's
+        # bounding sphere is loose (the table's is 1 m): its pairs are tested against its
+        # box too, which leaves out two thirds of the mj_geomDistance calls.
+        scene_pos = d.geom_xpos[g2].copy()
+        loose = ~plane & (m.geom_rbound[g2] > LOOSE)
+        box_rot = d.geom_xmat[g2].reshape(-1, 3, 3).copy()
+        box_centre = scene_pos + np.einsum("nij,nj->ni", box_rot, m.geom_aabb[g2, :3])
+        box_half = m.geom_aabb[g2, 3:] + (m.geom_rbound[g1] + RANGE)[:, None]
         is_held = np.isin(g1, held_geoms)
         is_target = np.isin(g2, list(target_geoms))
         best = [np.inf, ("", 0.0, "", "")]
@@ -116,8 +126,16 @@ class PlanVerifier:
             mujoco.mj_kinematics(m, d)
             count += 1
             window = last and t >= (1 - contact_window) * ph.T
-            diff = d.geom_xpos[g1] - d.geom_xpos[g2]
+            mover_pos = d.geom_xpos[g1]
+            diff = mover_pos - scene_pos
             near = np.flatnonzero((np.einsum("ij,ij->i", diff, diff) < reach2) | plane)
+            check_box = near[loose[near]]
+            if len(check_box):  # the mover's sphere, grown by RANGE, reaches into the box
+                rel = mover_pos[check_box] - box_centre[check_box]
+                local = np.einsum("nji,nj->ni", box_rot[check_box], rel)
+                out = (np.abs(local) > box_half[check_box]).any(axis=1)
+                if out.any():
+                    near = np.setdiff1d(near, check_box[out], assume_unique=True)
             dist = np.array([mujoco.mj_geomDistance(m, d, a, b, RANGE, fromto)
                              for a, b in zip(g1[near].tolist(), g2[near].tolist(), strict=True)])
             counted = np.ones(len(near), dtype=bool)
