@@ -74,11 +74,9 @@ ADD = 0.04
 #: A full obstacle row may fall this far below 0 at an accepted solution [m] (IPOPT's
 #: constraint tolerance is far tighter; the rows left out differ by ~exp(-sharpness SCREEN)).
 CHECK_TOL = 1e-6
-#: IPOPT's answer from a Newton start that cleared every obstacle row by CLEAR [m] needs
-#: no check if it moved less than STAY [rad] from it (the spheres then move by less than
-#: ~1.5 m x 7 x STAY = 1e-5 m).
-CLEAR = 1e-4
-STAY = 1e-6
+#: No sphere (arm, hand or held object) is further than this from any joint axis [m]: a
+#: posture change dx moves every sphere by less than LEVER * sum |dx_k|.
+LEVER = 2.0
 #: Relaxed solves per seed before the full transcription decides.
 MAX_ROUNDS = 3
 #: Obstacle slots per kind, and entries per slot, are rounded up to one of these.
@@ -212,6 +210,12 @@ class ScreenedFinalSolver:
         kind_params = {kind: np.array([params[i] for i in idx])
                        for kind, idx in by_kind.items()}
 
+        # A bound on how fast a row changes as a sphere moves [1/1]: box, cylinder and plane
+        # rows are 1-Lipschitz distances, sphere and ellipsoid rows scaled by 1/size.
+        smallest = min(radii, default=0.0)
+        lipschitz = max([1.0] + [1 / (float(np.min(o.half_sizes)) + smallest) for o in obs
+                                 if o.kind in ("sphere", "ellipsoid")])
+
         def values(x: np.ndarray) -> list[np.ndarray]:
             """Per obstacle, ``g`` of its allowed spheres at posture ``x`` (one vectorised
             evaluation per obstacle kind, against every sphere)."""
@@ -239,7 +243,7 @@ class ScreenedFinalSolver:
                 gv = values(newton.x)
                 rows = [softmin_values(v, sharp) for v in gv if v.size]
                 if not rows or min(rows) > 0:  # a KKT point of Pa: start there
-                    x, clear = newton.x, not rows or min(rows) > CLEAR
+                    x, margin = newton.x, min(rows, default=np.inf)
                 else:
                     LOG.debug("%s: the obstacle-free optimum collides; IPOPT from the start",
                               name)
@@ -266,9 +270,10 @@ class ScreenedFinalSolver:
                 if not res.success:
                     rounds.append(_with_cpu(res, screen_s))
                     return _summed(rounds)
-                if rnd == 0 and newton is not None and clear and np.abs(res.x - x).max() < STAY:
-                    # Every row cleared the Newton answer by CLEAR and IPOPT stayed there:
-                    # they move by less than reach * sum |dx| << CLEAR, so they still hold.
+                if rnd == 0 and newton is not None and \
+                        margin > lipschitz * LEVER * np.abs(res.x - x).sum():
+                    # IPOPT stayed so close to the Newton answer that no row can have lost
+                    # its margin there: they all still hold.
                     rows, gv = [], []
                 else:
                     gv = values(res.x)

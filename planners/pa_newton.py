@@ -41,8 +41,10 @@ MAX_STEP = 0.4
 TOL = 1e-10
 #: ... and the Lagrangian's gradient over the free joints is this small.
 TOL_GRAD = 1e-8
-#: Stages 1 and 2 only aim stage 3: they stop at this many times the tolerances.
+#: Stages 1 and 2 only aim stage 3: they stop at this many times the tolerances, or after
+#: a full step shorter than LOOSE_STEP [rad].
 LOOSE = 1e5
+LOOSE_STEP = 1e-4
 
 
 @dataclass(frozen=True)
@@ -57,24 +59,52 @@ class NewtonStart:
     iterations: int
 
 
-def _inertia(hess: ca.SX, a: ca.SX, fixed: ca.SX) -> ca.SX:
-    """Positive iff the Hessian is positive definite on the null space of the active rows
-    ``a`` (over the free joints), i.e. iff the KKT matrix has the inertia of a minimum: the
-    smallest pivot of ``H + rho sum_i a_i a_i^T / |a_i|^2`` (free block, ``rho`` large
-    against ``H``), by elimination without pivoting (Sylvester's criterion)."""
-    n = hess.shape[0]
-    scale = ca.sqrt(ca.sum2(a * a)) + 1e-12
-    unit = a / ca.repmat(scale, 1, n)
+def _ldl_solve(m: ca.SX, b: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """``(m^-1 b, smallest pivot)`` by an LDL^T factorisation of the symmetric ``m`` without
+    pivoting, written out: a few hundred operations for 7 x 7, against thousands for
+    CasADi's symbolic QR. The pivots are all positive iff ``m`` is positive definite."""
+    n = m.shape[0]
+    low = [[None] * n for _ in range(n)]
+    d = []
+    for j in range(n):
+        dj = m[j, j] - sum((low[j][k] ** 2 * d[k] for k in range(j)), ca.SX(0))
+        d.append(dj)
+        for i in range(j + 1, n):
+            low[i][j] = (m[i, j] - sum((low[i][k] * low[j][k] * d[k] for k in range(j)),
+                                       ca.SX(0))) / dj
+    cols = []
+    for c in range(b.shape[1]):
+        y = []
+        for i in range(n):  # L y = b
+            y.append(b[i, c] - sum((low[i][k] * y[k] for k in range(i)), ca.SX(0)))
+        z = [y[i] / d[i] for i in range(n)]
+        x = [None] * n
+        for i in reversed(range(n)):  # L^T x = z
+            x[i] = z[i] - sum((low[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
+        cols.append(ca.vertcat(*x))
+    return ca.horzcat(*cols), ca.mmin(ca.vertcat(*d))
+
+
+def _kkt_step(hess: ca.SX, a: ca.SX, act: ca.SX, fixed: ca.SX, g: ca.SX, h: ca.SX
+              ) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The Newton step ``(dx, nu, pivot)`` of ``H dx + a^T nu = -g, a dx = -act h`` over the
+    free joints, by the augmented Lagrangian form ``M = H + rho a_u^T a_u`` (rows of ``a``
+    scaled to unit length, ``rho`` large against ``H``) and its Schur complement. ``pivot``
+    is positive iff ``M`` is positive definite, i.e. iff ``H`` is positive definite on the
+    null space of the active rows: the inertia of a minimum."""
+    free = 1 - fixed
+    scale = 1 / (ca.sqrt(ca.sum2(a * a)) + 1e-12)
+    au = ca.diag(scale) @ a
+    hu = scale * act * h
     rho = 1e4 * (1 + ca.mmax(ca.fabs(ca.diag(hess))))
-    free = ca.diag(1 - fixed)
-    k = free @ (hess + rho * unit.T @ unit) @ free + ca.diag(fixed)
-    pivots = []
-    for i in range(n):
-        d = k[0, 0]
-        pivots.append(d)
-        if i + 1 < n:
-            k = k[1:, 1:] - k[1:, 0] @ k[0, 1:] / d
-    return ca.mmin(ca.vertcat(*pivots))
+    mm = ca.diag(free) @ hess @ ca.diag(free) + ca.diag(fixed) + rho * au.T @ au
+    r = -free * g - rho * au.T @ hu
+    sol, pivot = _ldl_solve(mm, ca.horzcat(r, au.T))
+    minv_r, minv_at = sol[:, 0], sol[:, 1:]
+    schur = au @ minv_at + ca.diag(1 - act)
+    nu_u, _ = _ldl_solve(schur, au @ minv_r + hu)
+    dx = minv_r - minv_at @ nu_u
+    return dx, scale * nu_u, pivot
 
 
 class TargetNewton:
@@ -112,12 +142,9 @@ class TargetNewton:
         jac, gf = ca.jacobian(h, x), ca.gradient(f, x)
         hess = ca.hessian(f + ca.dot(act * nu, h), x)[0] + reg * ca.SX.eye(n)
         free = 1 - fixed
-        # Fixed joints and an unused row become identity rows: dx_i = 0, nu_i = 0.
+        # Fixed joints and unused rows drop out: dx_i = 0, nu_i = 0.
         am = ca.diag(act) @ jac @ ca.diag(free)
-        kkt = ca.blockcat([[ca.diag(free) @ hess @ ca.diag(free) + ca.diag(fixed), am.T],
-                           [am, ca.diag(1 - act)]])
-        sol = ca.solve(kkt, ca.vertcat(-free * gf, -act * h))
-        dx = sol[:n]
+        dx, nu_new, pivot = _kkt_step(hess, am, act, fixed, gf, h)
         r = gf + jac.T @ (act * nu)  # the Lagrangian's gradient
         err = ca.fmax(ca.mmax(ca.fabs(act * h)) / TOL, ca.mmax(ca.fabs(free * r)) / TOL_GRAD)
         # Ratio test: the fraction of the step at which each free joint reaches its limit.
@@ -130,7 +157,7 @@ class TargetNewton:
         # Pa's orientation multiplier: mu grad ||c2||^2 = J_e^T kappa (least squares).
         kappa = ca.jacobian(e, x).T @ nu[3:6]
         mu = (1 - mode) * ca.dot(kappa, gc) / (ca.sumsqr(gc) + 1e-300) + mode * nu[3]
-        out = ca.vertcat(dx, sol[n:], r, ratio, err, _inertia(hess, am, fixed), cap,
+        out = ca.vertcat(dx, nu_new, r, ratio, err, pivot, cap,
                          ca.sumsqr(c2), mu)
         fun = ca.Function("pa_newton", [ca.vertcat(x, nu, fixed, reg),
                                         ca.vertcat(P.symbol, b1, b2, t, lo, hi, mode)], [out])
@@ -174,6 +201,8 @@ class TargetNewton:
             if ratio[j] <= alpha:  # a joint limit blocked the step: fix the joint there
                 fixed = fixed.copy()
                 fixed[j] = True
+            elif loose > 1 and alpha == 1 and np.abs(o[:n]).max() < LOOSE_STEP:
+                return x, fixed, o.copy(), it + 1  # a loose stage: close enough, no check
         return None
 
     def solve(self, x0: np.ndarray, p: np.ndarray, lo: np.ndarray, hi: np.ndarray,

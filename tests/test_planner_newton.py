@@ -1,0 +1,89 @@
+"""Newton's method on Pa's target rows (planners.pa_newton): its answer is the KKT point
+IPOPT finds for the obstacle-free Pa from the same IK seed (approach axis only, full
+orientation, a joint limit active), with the multipliers IPOPT reports; where it cannot
+find it, it says so."""
+
+import mujoco
+import numpy as np
+import pytest
+from test_planner_models import aros_like_xml
+
+from planners.description import ArmDescription
+from planners.final_posture import pa_values
+from planners.planner import ArmPlanner
+from planners.settings import PlannerSettings
+from planners.targets import PalmTarget
+
+Q0 = np.radians([-137.5, -77.94, 106.59, -95.42, -43.28, -64, 47.97, 0, 70])  # park
+QF = np.radians([-60.0, -40.0, 40.0, -70.0, 0.0, -30.0, 0.0, 0, 20])
+HAND = np.array([0.0, 0.35])
+
+
+def _target(model, planner, q, full: bool) -> PalmTarget:
+    d = mujoco.MjData(model)
+    d.qpos[[model.joint(j).qposadr[0] for j in planner.description.driven_joints]] = \
+        planner.arm.model_q_numeric(q)[0]
+    mujoco.mj_kinematics(model, d)
+    site = d.site(planner.description.palm_site)
+    rot = site.xmat.reshape(3, 3)
+    return PalmTarget(site.xpos.copy(), rot[:, 2].copy(), rot[:, 0].copy() if full else None)
+
+
+@pytest.mark.parametrize(("full", "delta", "upper"), [(False, 1e-2, None), (True, 1e-2, None),
+                                                       (False, 1e-4, None), (False, 1e-2, 1)])
+def test_newton_finds_the_kkt_point_ipopt_finds(full, delta, upper):
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), PlannerSettings(),
+                         verify=False)
+    solver = planner._screened_final
+    target = _target(model, planner, QF, full)
+    lo, hi = planner.arm.var_lower[:7].copy(), planner.arm.var_upper[:7].copy()
+    seed = solver.seed.solve(Q0[:7], HAND, target)[0]
+    if upper is not None:  # a limit through the free optimum: Newton must fix the joint
+        free = planner._final_problem([], None, 0, "Pa").solve(Q0, target, HAND, [],
+                                                                x0=seed, delta=delta)
+        hi[upper] = free.x[upper] - 0.1
+    p = solver.newton.params.pack(**pa_values(planner.settings, 7, Q0, target, delta, HAND))
+    start = solver.newton.solve(seed, p, lo, hi)
+    assert start.converged
+    # IPOPT (fast mode, exact Hessian, tol 1e-8) on the full obstacle-free Pa, cold from the
+    # same seed: the same posture [rad] and multipliers.
+    problem = planner._final_problem([], None, 0, "Pa")
+    pf = problem.params.pack(**pa_values(planner.settings, 7, Q0, target, delta, HAND))
+    lbg, ubg = np.array([0, 0, 0, -np.inf]), np.zeros(4)
+    ipopt = problem.nlp.solve(np.clip(seed, lo, hi), pf, lo, hi, lbg, ubg)
+    assert ipopt.success
+    np.testing.assert_allclose(start.x, ipopt.x, atol=1e-5)
+    np.testing.assert_allclose(start.lam_g, ipopt.lam_g[:4], rtol=1e-3, atol=1e-3)
+    np.testing.assert_allclose(start.lam_x, ipopt.lam_x, rtol=1e-3, atol=1e-3)
+    assert start.lam_g[3] > 0  # the orientation row is active: the objective pulls away
+    if upper is not None:
+        assert start.x[upper] == pytest.approx(hi[upper]) and start.lam_x[upper] > 0
+
+
+def test_newton_finds_ipopt_s_answer_or_says_it_failed():
+    # A limit cut through the free optimum, joint by joint: with the elbow (or shoulder)
+    # fixed, the axes cannot stay on target (stage 1 is infeasible) and Newton fails;
+    # elsewhere it finds IPOPT's answer. It never reports a wrong point as converged.
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), PlannerSettings(),
+                         verify=False)
+    solver = planner._screened_final
+    target = _target(model, planner, QF, False)
+    seed = solver.seed.solve(Q0[:7], HAND, target)[0]
+    problem = planner._final_problem([], None, 0, "Pa")
+    values = pa_values(planner.settings, 7, Q0, target, None, HAND)
+    p, pf = solver.newton.params.pack(**values), problem.params.pack(**values)
+    free = problem.solve(Q0, target, HAND, [], x0=seed)
+    found = 0
+    for j in range(6):
+        for cut in (0.02, 0.1):
+            lo, hi = planner.arm.var_lower[:7].copy(), planner.arm.var_upper[:7].copy()
+            hi[j] = free.x[j] - cut
+            start = solver.newton.solve(seed, p, lo, hi)
+            ipopt = problem.nlp.solve(np.clip(seed, lo, hi), pf, lo, hi,
+                                      np.array([0, 0, 0, -np.inf]), np.zeros(4))
+            if start.converged and ipopt.success:
+                np.testing.assert_allclose(start.x, ipopt.x, atol=1e-5)
+                found += 1
+    assert found >= 8  # 8 of 12 when written (joints 0 and 3 fail)
