@@ -50,6 +50,7 @@ RETRACT_S = 1.0  # backing off from a placed object [s]
 CORRECT_S = 0.5  # re-aligning a held object with its insertion line at the approach [s]
 RELEASED_GAP = 0.01  # a placed object this close to the hand stays out of the next plan [m]
 WITHDRAW_M = 0.10  # how far the open hand backs off a placed object [m]
+SUPPORT_GAP = 0.003  # a surface this close under a grasped object is its support [m]
 LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
 GRASP_MIN_CONTACTS = 3
 MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
@@ -256,8 +257,9 @@ class Executor:
         return err
 
     def _track_phase(self, side: str, phase: Phase, v0: np.ndarray | None = None,
-                     a0: np.ndarray | None = None) -> list[float]:
-        """Track one phase; ``v0``/``a0`` (measured) replace the plan's initial arm rates."""
+                     a0: np.ndarray | None = None, keep_hand: bool = False) -> list[float]:
+        """Track one phase; ``v0``/``a0`` (measured) replace the plan's initial arm rates.
+        ``keep_hand``: the fingers keep their commands (the plan's hand is one mean finger)."""
         if v0 is not None:
             tr = phase.trajectory
             n = len(v0)
@@ -274,7 +276,8 @@ class Executor:
         s = phase.sample(ts)
         hand = s.q[:, cols]
         errs = []
-        holding = side in self.held  # a held object keeps the grip's per-finger command
+        # A held object keeps the grip's per-finger command.
+        holding = keep_hand or side in self.held
         for i in range(n_steps):
             if not holding:
                 self.hand_cmd[side] = hand[i]
@@ -587,17 +590,36 @@ class Executor:
         q0, _, _ = self.measured_state(side)
         hand = (float(opened[0]), float(np.mean(opened[1:])))
         obstacles = self.planner.obstacles(self.data, side, self._exclude(side, obj))
-        back = self.planner.withdraw(side, self.data, q0, hand, obstacles, WITHDRAW_M,
-                                     RETRACT_S)
-        res.subproblems += back.subproblems
-        res.plan_cpu_s += back.cpu_s
+        back = None
+        for distance in (WITHDRAW_M, 0.5 * WITHDRAW_M):
+            back = self.planner.withdraw(side, self.data, q0, hand, obstacles, distance,
+                                         RETRACT_S, placed=obj)
+            res.subproblems += back.subproblems
+            res.plan_cpu_s += back.cpu_s
+            if back.success:
+                break
+        # The fingers stay where the release left each of them: a finger that had no room
+        # to open (next to the base plate, say) must not swing open to the plan's mean.
         if back.success:
-            return self._track_phase(side, back.phases[0])
+            self._withdraw_clearance(res, back.min_clearance_m)
+            return self._track_phase(side, back.phases[0], keep_hand=True)
         approach = plan.phases[0].thetaf.copy()
         now = np.concatenate([self.data.qpos[arm.qpos], approach[7:]])
         approach[8] = now[8] = hand[1]
         retract = self.planner.arm(side).phase("retract", now, approach, None, RETRACT_S)
-        return self._track_phase(side, retract)
+        ok, clearance, msg = self.planner.verify_phases(
+            side, self.planner.without(self.data, {obj}), [retract])
+        self._withdraw_clearance(res, clearance)
+        if not ok:
+            LOG.info("%s: no verified way back from the placed object (%s; %s)", res.name,
+                     back.message, msg)
+        return self._track_phase(side, retract, keep_hand=True)
+
+    @staticmethod
+    def _withdraw_clearance(res: MovementResult, clearance: float | None) -> None:
+        """The movement's planned clearance covers the way back from a placed object too."""
+        if clearance is not None and res.min_clearance_m is not None:
+            res.min_clearance_m = min(res.min_clearance_m, clearance)
 
     def _turn(self, obj: int, r0: np.ndarray, r1: np.ndarray) -> float:
         """How far an object turned in the hand [rad]: for objects symmetric about their z
@@ -670,16 +692,26 @@ class Executor:
         return {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == body}
 
     def _resting_geoms(self, obj: int) -> set[int]:
-        """Geoms the object rests on or leans against when it is picked up."""
-        mujoco.mj_forward(self.model, self.data)
+        """Geoms the object rests on or leans against when it is picked up: those it
+        touches, and those within ``SUPPORT_GAP`` of it (a squeeze can lift an object a
+        fraction of a millimetre off the table, and it still has to be lifted clear)."""
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
         out = set()
-        d = self.data
         for c in d.contact[: d.ncon]:
-            b1, b2 = self.model.geom_bodyid[c.geom1], self.model.geom_bodyid[c.geom2]
+            b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
             if b1 == obj and not self.monitor.is_robot[c.geom2]:
                 out.add(int(c.geom2))
             elif b2 == obj and not self.monitor.is_robot[c.geom1]:
                 out.add(int(c.geom1))
+        own = [g for g in range(m.ngeom) if m.geom_bodyid[g] == obj
+               and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        for g in range(m.ngeom):
+            if (g in out or m.geom_bodyid[g] == obj or self.monitor.is_robot[g]
+                    or not (m.geom_contype[g] or m.geom_conaffinity[g])):
+                continue
+            if geom_gap(m, d, own, [g], SUPPORT_GAP) < SUPPORT_GAP:
+                out.add(g)
         return out
 
     def _wake(self, body: int) -> None:

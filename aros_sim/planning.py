@@ -181,6 +181,11 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
+# How far below the rim's top a standing wheel is pinched [m]: its fingertips 40 mm above the
+# hub, so the fingers on its outer face stay clear of the axle end that comes through it.
+WHEEL_PINCH_DEPTH = 0.030
+
+
 def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list[GraspFrame]:
     """Candidate top grasps of an object (best first), palm approaching downward."""
     axis = rot[:, 2]
@@ -198,7 +203,7 @@ def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list
             return [GraspFrame(pos.copy(), down, s * _unit(n - (n @ UP) * UP), r_out)
                     for n in flats for s in (1.0, -1.0)]
         # standing (held upright): pinch the two faces near the top of the rim
-        centre = pos + (r_out - 0.035) * UP
+        centre = pos + (r_out - WHEEL_PINCH_DEPTH) * UP
         return [GraspFrame(centre, down, s * _unit(axis), half_t) for s in (1.0, -1.0)]
     if kind == "column":
         if vertical:
@@ -384,18 +389,32 @@ class MotionPlanner:
         return self.shift(side, data, q0, hand0, obstacles, height * UP, T, "lift", "Pl")
 
     def withdraw(self, side, data, q0, hand0, obstacles, distance: float,
-                 T: float) -> PlanResult:
+                 T: float, placed: int | None = None) -> PlanResult:
         """A direct movement that backs the palm off along its approach axis by ``distance``
-        [m], orientation kept: the open hand leaves a placed object the way it came."""
+        [m], orientation kept: the open hand leaves a placed object the way it came.
+        Verified like any plan against the scene without ``placed`` (the hand starts at it):
+        a hand beside the base plate can meet its edge on the way up."""
         sid = self.model.site(f"{side}_palm").id
         approach = data.site_xmat[sid].reshape(3, 3)[:, 2]
+        check = self.without(data, {placed} if placed is not None else set())
         return self.shift(side, data, q0, hand0, obstacles, -distance * approach, T,
-                          "withdraw", "Pr")
+                          "withdraw", "Pr", verify_in=check)
+
+    def verify_phases(self, side, data, phases) -> tuple[bool, float, str]:
+        """The dense MuJoCo check of ``phases`` in ``data``: (collision-free, clearance [m],
+        a message when not)."""
+        planner = self.arm(side)
+        v = planner.verifier.verify(data, phases, planner.settings.n_t,
+                                    margin=planner.settings.verify_margin)
+        msg = "" if v.collision_free else (
+            f"verification: clearance {v.min_clearance:.4f} m at {v.where}")
+        return v.collision_free, v.min_clearance, msg
 
     def shift(self, side, data, q0, hand0, obstacles, offset, T: float, name: str,
-              label: str) -> PlanResult:
+              label: str, verify_in: mujoco.MjData | None = None) -> PlanResult:
         """A direct movement (phase ``name``) that moves the palm by ``offset`` [m],
-        orientation kept: a Pa (statistics ``label``) and no bounce."""
+        orientation kept: a Pa (statistics ``label``) and no bounce; checked in
+        ``verify_in`` (a scene state) when given."""
         planner = self.arm(side)
         sid = self.model.site(f"{side}_palm").id
         rot = data.site_xmat[sid].reshape(3, 3)
@@ -408,6 +427,11 @@ class MotionPlanner:
                          f"{name}: {res.stats.status}")
         if res.success:
             out.phases = [planner.phase(name, x0, np.concatenate([res.x, hand0]), None, T)]
+            if verify_in is not None:
+                out.success, out.min_clearance_m, out.message = self.verify_phases(
+                    side, verify_in, out.phases)
+                if not out.success:
+                    out.message = f"{name}: {out.message}"
         return out
 
     def insertion(self, side, data, q0, hand0, obj: int, kind: str, seat_pos, seat_rot,

@@ -1,8 +1,9 @@
 """Randomised sweeps: many scenes planned, executed and judged in physics, in parallel.
 
-Each scene puts one object on the table within the right arm's reach (or in the human
-partner's hand), adds box and cylinder obstacles between the robot and it, and asks for
-reach-to-grasp, transport to a free spot on the table and return home. Scenes come from
+Each scene puts one object on the table within the right arm's reach (or a wheel in the
+human partner's hand), adds box and cylinder obstacles between the robot and it, and asks
+for reach-to-grasp, transport to a free spot on the table (the wheel from the partner: onto
+the near axle, the paper's P3) and return home. Scenes come from
 ``numpy.random.default_rng([seed, index])``, so a sweep is deterministic for its seed,
 whatever the number of workers. Workers are local processes, or Ray tasks with ``ray``.
 
@@ -41,6 +42,11 @@ TARGET_X, TARGET_Y = (-0.72, -0.48), (0.38, 0.65)
 PLACE_X, PLACE_Y = (-0.66, -0.46), (0.40, 0.70)
 HANDOVER_X, HANDOVER_Y, HANDOVER_Z = (-0.66, -0.55), (0.30, 0.45), (1.18, 1.28)
 SHOULDER = np.array([0.0, 0.39, 1.5])
+# The request gesture's palm (a given final posture, aros_sim.planning) and the room its open
+# hand takes around it [m].
+REQUEST_PALM, REQUEST_ROOM = np.array([-0.40, 0.42, 1.10]), 0.15
+HANDOVER_SLOT = "wheel1_slot"  # where a wheel taken from the partner goes
+HANDOVER_CARRY_S = 3.0  # its carry (as in the embedded sequence's P3) [s]
 
 
 def _target(rng: np.random.Generator) -> ObjectSpec:
@@ -79,6 +85,9 @@ def random_scenario(seed: int, index: int) -> Scenario:
         if np.linalg.norm(p[:2] - tpos[:2]) < 0.14 or p[0] > -0.40:
             continue
         h = rng.uniform(0.08, 0.22)
+        if handover and (np.linalg.norm(p[:2] - REQUEST_PALM[:2]) < REQUEST_ROOM
+                         and TABLE_TOP + h > REQUEST_PALM[2] - REQUEST_ROOM):
+            continue  # it would stand in the open hand of the request gesture
         if rng.uniform() < 0.5:
             w = rng.uniform(0.04, 0.08)
             obstacles.append(ObstacleSpec(f"obstacle{k}", "box", (p[0], p[1], TABLE_TOP + h / 2),
@@ -100,8 +109,13 @@ def random_scenario(seed: int, index: int) -> Scenario:
                      name="place"),
         MovementSpec("return_home", "right", name="home"),
     )
-    if handover:  # the wheel goes down flat, its axis up
-        movements = (MovementSpec("request", "right", name="request"), *movements)
+    if handover:
+        # The paper's P2-P3: the wheel taken from the partner's hand goes onto the near
+        # axle. (Laid flat on the table it cannot go: a top pinch of an upright wheel would
+        # have to put the hand through the table.)
+        movements = (MovementSpec("request", "right", name="request"), movements[0],
+                     MovementSpec("transport", "right", "target", slot=HANDOVER_SLOT,
+                                  duration_s=HANDOVER_CARRY_S, name="place"), movements[2])
     return Scenario(f"sweep_{seed}_{index}", Settings(), (target,), tuple(obstacles), movements)
 
 

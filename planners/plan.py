@@ -82,7 +82,8 @@ class Verification:
             during the insertion), reported, not counted [m] (None if there are none).
         samples: Samples checked.
         collision_free: ``min_clearance >= margin`` (the settings' ``verify_margin``, 0 by
-            default) and ``target_clearance >= 0``.
+            default) and ``target_clearance`` at least that margin, or the final
+            posture's own distance to the target if smaller.
     """
 
     min_clearance: float

@@ -173,7 +173,7 @@ class ArmPlanner:
         finds a collision between the samples, solve again with twice the samples (the
         paper's P3b uses N_T = 20), in fast mode from the first solution."""
         plan, x0 = None, None
-        for n_t in (self.settings.n_t, 2 * self.settings.n_t):
+        for n_t in (self.settings.n_t, 2 * self.settings.n_t, 4 * self.settings.n_t):
             rb, phases = build(n_t, x0)
             if self.settings.solver.mode == "fast":
                 x0 = rb.x
@@ -297,8 +297,14 @@ class ArmPlanner:
             finger_open = float(np.clip(min(closure.angles) - self.settings.open_margin,
                                         flo, fhi))
             hand = np.array([0.0, finger_open])
-            palm = PalmTarget(g.centre - closure.standoff * g.approach, g.approach, g.x_axis)
-            res = self._solve_final("Pa", q0, palm, hand, obstacles, target)
+            # The grasp centre (on the palm axis, ``standoff`` out) goes to the object's
+            # centre: the orientation tolerance then tilts the hand about the object, not
+            # about the palm (a 4 deg tilt about the palm puts the fingertips' centre 6 mm
+            # off a small box, and one pinching finger on its edge).
+            palm = PalmTarget(g.centre, g.approach, g.x_axis,
+                              point=np.array([0.0, 0.0, closure.standoff]))
+            res = self._solve_final("Pa", q0, palm, hand, obstacles, target,
+                                    delta=self.settings.grasp_delta)
             results.append(res)
             if res.success:
                 best = (res, hand, closure, palm)

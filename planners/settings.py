@@ -94,6 +94,9 @@ class PlannerSettings:
         approach_distance: Distance of the approach pose behind the insertion pose [m].
         place_delta: Orientation tolerance of the insertion and approach poses (tighter
             than ``delta``: the insertion is a straight slide along the axis).
+        grasp_delta: Orientation tolerance of a reach-to-grasp's final posture (the
+            paper's P2a: 1e-3). A hand tilted by the 5.7 deg that ``delta`` allows meets
+            a small object with its finger pads askew, and the pinch twists it.
         thetab_margin: Bounds on thetab: joint limits widened by this much [rad].
         verify_margin: A plan counts as collision-free only if its true clearance (the
             dense MuJoCo check) is at least this [m]: room for the tracking error of the
@@ -111,6 +114,7 @@ class PlannerSettings:
     open_margin: float = 0.35
     approach_distance: float = 0.12
     place_delta: float = 1e-4
+    grasp_delta: float = 1e-3
     thetab_margin: float = 0.5
     verify_margin: float = 0.0
     body: BodyModelSettings = field(default_factory=BodyModelSettings)

@@ -58,16 +58,22 @@ class PlanVerifier:
     def verify(self, data: mujoco.MjData, phases: Sequence[Phase], n_t: int,
                density: int = 10, target_body: int | None = None,
                held_body: int | None = None, contact_window: float = 0.1,
-               margin: float = 0.0) -> Verification:
+               margin: float = 0.0, target_window: float = 0.03) -> Verification:
         """Check ``phases`` in the scene state of ``data`` (other bodies where they are now).
 
         Args:
             target_body: Grasp target; its contact with the robot in the last
-                ``contact_window`` fraction of the last phase is the intended one.
+                ``target_window`` fraction of the last phase is the intended one. Before
+                that the hand keeps ``margin`` from it like from any obstacle, or the
+                final posture's own distance to it if that is smaller (a wrap ends with
+                the palm a millimetre from the object): a fingertip that skims the top of
+                a box on its way down lands on it once tracking lags by a few millimetres.
             held_body: A held object (free joint) carried rigidly with the palm; its
                 contacts with the robot, and with anything in the last ``contact_window``
                 of the last phase (the insertion), are intended.
-            contact_window: Fraction of the last phase where those contacts are intended.
+            contact_window: Fraction of the last phase where the held object's contacts
+                are intended.
+            target_window: Fraction of the last phase where the target's are.
             margin: The clearance a collision-free plan needs [m] (the target's is 0).
         """
         m, d = self.model, self.data
@@ -110,6 +116,7 @@ class PlanVerifier:
         is_target = np.isin(g2, list(target_geoms))
         best = [np.inf, ("", 0.0, "", "")]
         tbest = [np.inf]
+        tfinal = [np.inf]  # the target's distance at the end of the last phase
         ibest = [np.inf]
         fromto = np.zeros(6)
         count = 0
@@ -126,6 +133,8 @@ class PlanVerifier:
             mujoco.mj_kinematics(m, d)
             count += 1
             window = last and t >= (1 - contact_window) * ph.T
+            twindow = last and t >= (1 - target_window) * ph.T
+            end = last and t >= ph.T
             mover_pos = d.geom_xpos[g1]
             diff = mover_pos - scene_pos
             near = np.flatnonzero((np.einsum("ij,ij->i", diff, diff) < reach2) | plane)
@@ -146,9 +155,13 @@ class PlanVerifier:
                 counted &= ~held_now
             nearest = RANGE
             target_now = counted & is_target[near]
-            if not window and target_now.any():  # the target, touched before its window
-                tbest[0] = min(tbest[0], float(dist[target_now].min()))
-                nearest = min(nearest, float(dist[target_now].min()))
+            if target_now.any():
+                target_dist = float(dist[target_now].min())
+                if end:
+                    tfinal[0] = min(tfinal[0], target_dist)
+                if not twindow:  # the target, touched before its window
+                    tbest[0] = min(tbest[0], target_dist)
+                    nearest = min(nearest, target_dist)
             others = np.flatnonzero(counted & ~is_target[near])
             if len(others):
                 j = others[np.argmin(dist[others])]  # the first of the nearest, as in a loop
@@ -180,7 +193,8 @@ class PlanVerifier:
         best, tbest, ibest = tuple(best), tbest[0], ibest[0]
         clearance = min(best[0], RANGE)
         target = None if target_body is None else float(min(tbest, RANGE))
-        ok = clearance >= margin and (target is None or target >= 0)
+        target_need = max(0.0, min(margin, tfinal[0]))
+        ok = clearance >= margin and (target is None or target >= target_need)
         intended = None if not np.isfinite(ibest) else float(min(ibest, RANGE))
         return Verification(float(clearance), best[1], target, intended, count, bool(ok))
 

@@ -58,7 +58,8 @@ def test_final_postures_reach_their_targets_in_mujoco(scenario, name):
         # Issue 3: hand position error <= 1 mm, orientation within delta.
         assert np.linalg.norm(point - target.position) <= 1e-3
         err = np.sum((rot @ target.approach_palm - target.approach) ** 2)
-        delta = sc.planner.settings.delta if name == "P2" else sc.planner.settings.place_delta
+        settings = sc.planner.settings
+        delta = settings.grasp_delta if name == "P2" else settings.place_delta
         assert err <= delta + 1e-6  # IPOPT's constraint tolerance (tol 1e-8) on top
 
 
@@ -67,7 +68,7 @@ def test_statistics_are_reported(scenario):
     pa, pb = plans["P2"].stats
     assert (pa.N, pa.M_eq, pb.N, pb.M_eq) == (7, 3, 9, 0)
     assert pa.n_eq > 0 and pa.n_ineq > 0 and pb.n_ineq > pb.M_ineq
-    assert pb.N_T in (10, 20)  # 20 when the dense check asked for a denser Pb
+    assert pb.N_T in (10, 20, 40)  # 20, 40 when the dense check asked for a denser Pb
     assert pa.cpu_s > 0 and pa.iterations > 0
     assert plans["P3"].stats[-1].N == 7  # transport: arm only, hand locked
 

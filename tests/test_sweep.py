@@ -78,3 +78,25 @@ def test_write_sweep_writes_both_files(tmp_path) -> None:
     sweep.write_sweep(tmp_path / "out", _doc())
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["sweep.json", "sweep.png"]
     assert (tmp_path / "out" / "sweep.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("seed", "index"), [(1, 37), (1, 40), (1, 11), (0, 9)])
+def test_scenes_that_once_failed_now_succeed(seed: int, index: int) -> None:
+    """Regressions from sweeps, each planned, executed and judged in physics:
+
+    - 1/40: a 5 cm box. The hand's tilt (within the orientation tolerance) about the palm
+      put the fingertips 6 mm off the box, and the reach's last 8 % swept a fingertip
+      1.5 mm over its top (then the verification called touching the target there
+      intended); in physics the fingers landed on the box.
+    - 1/37: a wheel lying flat, lifted a fraction of a millimetre by the squeeze, so it had
+      no support to be lifted off and the transport started by dragging it.
+    - 1/11: a wheel taken from the partner and put on the axle; backing off, the fingers
+      went from where the release left each to the plan's mean, into the base plate.
+    - 0/9: a wheel put down beside the base plate; the unverified withdrawal took a
+      finger into the plate's edge (physics found it, the plan's check had not looked).
+    """
+    out = sweep.run_one(seed, index)
+    assert out["reachable"], out
+    assert out["success"], out["movements"]
+    assert all(m["collisions"] == 0 for m in out["movements"])
