@@ -22,9 +22,11 @@ class SolverSettings:
 
     Attributes:
         mode: ``"fast"``: exact Hessian by automatic differentiation, warm starts, tuned
-            barrier options; Pb is solved over screened constraints with L-BFGS for its
-            cold solves (:mod:`planners.bounce_screened`). ``"paper"``: the paper's setting,
-            IPOPT defaults except ``hessian_approximation = limited-memory``, cold start.
+            barrier options; Pa starts IPOPT at a Newton answer of its target rows
+            (:mod:`planners.pa_newton`, 0-2 IPOPT iterations); Pb is solved over screened
+            constraints with L-BFGS for its cold solves (:mod:`planners.bounce_screened`).
+            ``"paper"``: the paper's setting, IPOPT defaults except
+            ``hessian_approximation = limited-memory``, cold start.
         tol_final: IPOPT ``tol`` for final-posture problems (fast mode).
         tol_bounce: IPOPT ``tol`` for bounce-posture problems (fast mode; HUMP uses 1e-3).
         max_iter: Iteration limit.

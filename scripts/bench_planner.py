@@ -1,11 +1,13 @@
 """Benchmark of the human-like planner on the paper's problems P1-P4 in the ARoS scene.
 
 Prints the paper's Tables 2 and 3 for the ``fast`` (ours: screened transcriptions, exact
-Hessian for Pa, Pb's derivatives from one sample's, warm starts) and ``paper`` (L-BFGS,
-IPOPT defaults, cold start) settings side by side, with the ratio. The problems live in
-:mod:`aros_sim.bench` (also behind ``aros bench``).
+Hessian for Pa started at a Newton answer, Pb's derivatives from one sample's, warm starts)
+and ``paper`` (L-BFGS, IPOPT defaults, cold start) settings side by side, with the ratio.
+The problems live in :mod:`aros_sim.bench` (also behind ``aros bench``). Run it with the
+checkout first on the path (``PYTHONPATH=.``) to time that checkout rather than an
+installed copy.
 
-    python scripts/bench_planner.py [--repeats N]
+    PYTHONPATH=. python scripts/bench_planner.py [--repeats N]
 """
 
 from __future__ import annotations
