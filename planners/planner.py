@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -40,6 +41,10 @@ from planners.trajectory import Eq1Trajectory
 from planners.verification import PlanVerifier
 
 LOG = logging.getLogger(__name__)
+
+#: A joint moving more than this between the approach and insertion postures of a placement
+#: means they are on different branches of the arm's redundancy [rad].
+BRANCH_JUMP = 0.5
 
 
 class ArmPlanner:
@@ -359,11 +364,24 @@ class ArmPlanner:
         results = [r1]
         if not r1.success:
             return self._finish("transport", results, [], None)
+        # The approach pose is a few centimetres back along the insertion line: started from
+        # the insertion posture (warm), Pa2 stays on its branch; from the IK seed it could
+        # land on another (a 150 deg wrist swing that sweeps the hand through the base).
         r2 = self._solve_final("Pa2", r1.x, approach, hand, obstacles, held=spheres,
-                               delta=self.settings.place_delta)
+                               delta=self.settings.place_delta, start=r1)
         results.append(r2)
         if not r2.success:
             return self._finish("transport", results, [], None)
+        if np.max(np.abs(r2.x - r1.x)) > BRANCH_JUMP:
+            # Pa2 found no posture near the insertion's (the warm start failed) and took
+            # another branch: the insertion posture again, from the approach's, so the short
+            # insertion is not a swing of the whole arm.
+            r1b = self._solve_final("Pa1", r2.x, insert, hand, obstacles,
+                                    delta=self.settings.place_delta, start=r2)
+            if r1b.success and np.max(np.abs(r1b.x - r2.x)) < np.max(np.abs(r1.x - r2.x)):
+                results[0] = r1 = replace(r1b, stats=replace(
+                    r1b.stats, cpu_s=r1b.stats.cpu_s + r1.stats.cpu_s,
+                    iterations=r1b.stats.iterations + r1.stats.iterations))
         qa = np.concatenate([r2.x, hand])
         qi = np.concatenate([r1.x, hand])
 
