@@ -17,6 +17,9 @@ is optional.
 
 from __future__ import annotations
 
+import time
+from dataclasses import replace
+
 import casadi as ca
 import mujoco
 import numpy as np
@@ -122,11 +125,22 @@ class FinalPostureProblem:
         lo, hi = self.arm.var_lower[:n], self.arm.var_upper[:n]
         if x0 is not None:
             return self.nlp.solve(np.clip(x0, lo, hi), p, lo, hi, lbg, ubg)
-        first, _ = self.seed.solve(theta0[:n], hand, target)
-        tries = [self.nlp.solve(first, p, lo, hi, lbg, ubg)]
+        stop = self.settings.solver.ik_seed_tol
+        t0 = time.process_time()  # the IK seeds' CPU counts in the solves they start
+        first, _ = self.seed.solve(theta0[:n], hand, target, tol=stop)
+        tries = [_plus_cpu(self.nlp.solve(first, p, lo, hi, lbg, ubg),
+                           time.process_time() - t0)]
         if not tries[0].success:
-            for seed in self.seed.candidates(theta0[:n], hand, target)[1:]:
-                tries.append(self.nlp.solve(seed, p, lo, hi, lbg, ubg))
+            t0 = time.process_time()
+            seeds = self.seed.candidates(theta0[:n], hand, target, stop=stop)[1:]
+            each = (time.process_time() - t0) / max(len(seeds), 1)
+            for seed in seeds:
+                tries.append(_plus_cpu(self.nlp.solve(seed, p, lo, hi, lbg, ubg), each))
                 if tries[-1].success:
                     break
         return combine_tries(tries)
+
+
+def _plus_cpu(res: SubproblemResult, extra_s: float) -> SubproblemResult:
+    """``res`` with ``extra_s`` seconds of CPU (its IK seed) added."""
+    return replace(res, stats=replace(res.stats, cpu_s=res.stats.cpu_s + extra_s))

@@ -303,14 +303,21 @@ class ScreenedFinalSolver:
                 return replace(tries[-1], stats=replace(tries[-1].stats, name=name))
             LOG.debug("%s: warm start failed (%s), trying the IK seeds", name,
                       tries[-1].stats.status)
-        starts = [x0] if x0 is not None else [self.seed.solve(theta0[:n], hand, target)[0]]
+        stop = s.solver.ik_seed_tol
+        t0 = time.process_time()  # the IK seeds' CPU counts in the try they start
+        starts = [x0] if x0 is not None else [
+            self.seed.solve(theta0[:n], hand, target, tol=stop)[0]]
+        seed_s = [time.process_time() - t0]
         k = 0
         while k < len(starts):
-            tries.append(relaxed(starts[k]))
+            tries.append(_with_cpu(relaxed(starts[k]), seed_s[k]))
             if tries[-1].success:
                 break
             if x0 is None and k == 0:
-                starts += self.seed.candidates(theta0[:n], hand, target)[1:]
+                t0 = time.process_time()
+                more = self.seed.candidates(theta0[:n], hand, target, stop=stop)[1:]
+                seed_s += [(time.process_time() - t0) / max(len(more), 1)] * len(more)
+                starts += more
             k += 1
         best = combine_tries(tries)
         return replace(best, stats=replace(best.stats, name=name))

@@ -1,4 +1,5 @@
-"""Damped-least-squares inverse kinematics (on MuJoCo) that seeds the final-posture NLP.
+"""Damped-least-squares inverse kinematics that seeds the final-posture NLP (on the
+planner's kinematics, which come from the MuJoCo model).
 
 From a start posture it walks the palm to the target position and the palm z (and
 optionally x) axis to the target axes, clamping to the joint limits. Several starts
@@ -8,10 +9,12 @@ candidate seeds, ordered by their distance from theta0: the NLP decides among th
 
 from __future__ import annotations
 
+import casadi as ca
 import mujoco
 import numpy as np
 
 from planners.arm_model import ArmModel
+from planners.nlp import BufferedCall
 from planners.targets import PalmTarget
 
 
@@ -30,46 +33,43 @@ def _halton(n: int, dim: int) -> np.ndarray:
 
 
 class IkSeed:
-    """DLS IK for the palm site of ``arm``; a private ``MjData`` is kept for speed."""
+    """DLS IK for the palm site of ``arm`` (``model``: the MuJoCo model it comes from)."""
 
     def __init__(self, model: mujoco.MjModel, arm: ArmModel, bank: int = 12) -> None:
         self.model = model
-        self.data = mujoco.MjData(model)
         self.arm = arm
-        joints = [model.joint(j) for j in arm.arm.driven_joints]
-        self.qadr = np.array([j.qposadr[0] for j in joints])
-        self.dadr = np.array([j.dofadr[0] for j in joints[:arm.n_arm]])
-        self.site = model.site(arm.arm.palm_site).id
         self.lower = np.nan_to_num(arm.var_lower[:arm.n_arm], neginf=-np.pi)
         self.upper = np.nan_to_num(arm.var_upper[:arm.n_arm], posinf=np.pi)
         self.bank = self.lower + _halton(bank, arm.n_arm) * (self.upper - self.lower)
-        self._jp = np.zeros((3, model.nv))
-        self._jr = np.zeros((3, model.nv))
+        self._fn: BufferedCall | None = None
 
-    def _task(self, q: np.ndarray, hand_q: np.ndarray, target: PalmTarget
-              ) -> tuple[np.ndarray, np.ndarray]:
-        d = self.data
-        d.qpos[self.qadr] = np.concatenate([q, hand_q])
-        mujoco.mj_kinematics(self.model, d)
-        mujoco.mj_comPos(self.model, d)
-        mujoco.mj_jacSite(self.model, d, self._jp, self._jr, self.site)
-        rot = d.site_xmat[self.site].reshape(3, 3)
-        jr = self._jr[:, self.dadr]
-
-        def cross(v: np.ndarray) -> np.ndarray:
-            return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-
-        pt, u1, u2 = rot @ target.point, rot @ target.approach_palm, rot @ target.x_axis_palm
-        task = np.concatenate([d.site_xpos[self.site] + pt, u1, u2])
-        jac = np.vstack([self._jp[:, self.dadr] - cross(pt) @ jr, -cross(u1) @ jr,
-                         -cross(u2) @ jr])
-        return task, jac
+    def _task_function(self) -> BufferedCall:
+        """``(q, hand, point, u1, u2) -> (task, jac)``: the palm point ``point`` (palm frame)
+        and axes ``u1``, ``u2`` in the world, stacked (9), and their Jacobian in the arm
+        joints (9 x n, dense, column-major), from the planner's own kinematics of the model, one
+        buffered CasADi call (~10x cheaper than MuJoCo's kinematics, com and site Jacobian
+        on the whole scene from Python)."""
+        if self._fn is None:
+            arm = self.arm
+            q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
+            pt, u1, u2 = (ca.SX.sym(n, 3) for n in ("point", "u1", "u2"))
+            poses = arm.kin.body_poses(arm.model_q(q, hand))
+            pos, rot = arm.kin.frame_pose(poses, arm.palm)
+            task = ca.vertcat(pos + rot @ pt, rot @ u1, rot @ u2)
+            self._fn = BufferedCall(ca.Function("ik_task", [q, hand, pt, u1, u2],
+                                                [task, ca.densify(ca.jacobian(task, q))],
+                                                ["q", "hand", "point", "u1", "u2"],
+                                                ["task", "jac"]))
+        return self._fn
 
     def solve(self, start: np.ndarray, hand: np.ndarray, target: PalmTarget, iters: int = 60,
-              damping: float = 0.05, step: float = 0.3) -> tuple[np.ndarray, float]:
-        """A posture from ``start`` that puts the palm at the target, and its task error."""
+              damping: float = 0.05, step: float = 0.3,
+              tol: float = 1e-6) -> tuple[np.ndarray, float]:
+        """A posture from ``start`` that puts the palm at the target, and its task error
+        (weighted: metres, and 0.3 per unit of axis error); stops below ``tol``."""
         q = np.clip(np.array(start, dtype=float), self.lower, self.upper)
-        hand_q = self.arm.model_q_numeric(np.concatenate([q, hand]))[0, self.arm.n_arm:]
+        fn, n = self._task_function(), self.arm.n_arm
+        hand = np.asarray(hand, dtype=float)
         x_axis = target.x_axis
         rows = slice(0, 9) if x_axis is not None else slice(0, 6)
         want = np.concatenate([target.position, target.approach,
@@ -77,10 +77,12 @@ class IkSeed:
         w = np.array([1.0] * 3 + [0.3] * 6)  # metres vs. unit axes
         err_norm = np.inf
         for _ in range(iters):
-            task, jac = self._task(q, hand_q, target)
+            out, _ = fn(q=q, hand=hand, point=target.point, u1=target.approach_palm,
+                        u2=target.x_axis_palm)
+            task, jac = out["task"], out["jac"].reshape(n, 9).T
             err = ((want - task) * w)[rows]
             err_norm = float(np.linalg.norm(err))
-            if err_norm < 1e-6:
+            if err_norm < tol:
                 break
             jw = (jac * w[:, None])[rows]
             dq = jw.T @ np.linalg.solve(jw @ jw.T + damping**2 * np.eye(jw.shape[0]), err)
@@ -91,13 +93,15 @@ class IkSeed:
         return q, err_norm
 
     def candidates(self, theta0: np.ndarray, hand: np.ndarray, target: PalmTarget,
-                   count: int = 3, tol: float = 1e-3) -> list[np.ndarray]:
+                   count: int = 3, tol: float = 1e-3,
+                   stop: float = 1e-6) -> list[np.ndarray]:
         """Up to ``count`` seeds: the one from theta0, then bank seeds that reach the
-        target (task error < ``tol``), nearest to theta0 first."""
-        first, _ = self.solve(theta0, hand, target)
+        target (task error < ``tol``), nearest to theta0 first; each walk stops below
+        ``stop``."""
+        first, _ = self.solve(theta0, hand, target, tol=stop)
         found = []
         for start in self.bank:
-            q, err = self.solve(start, hand, target)
+            q, err = self.solve(start, hand, target, tol=stop)
             if err < tol:
                 found.append(q)
         found.sort(key=lambda q: float(np.sum((q - theta0) ** 2)))

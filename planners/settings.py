@@ -30,6 +30,10 @@ class SolverSettings:
         tol_final: IPOPT ``tol`` for final-posture problems (fast mode).
         tol_bounce: IPOPT ``tol`` for bounce-posture problems (fast mode; HUMP uses 1e-3).
         max_iter: Iteration limit.
+        seed_tol: Where the damped-least-squares IK seed of a final posture stops (its
+            weighted task error: metres, 0.3 per unit of axis error). Fast mode refines the
+            seed by Newton's method, so 1e-3 will do; the paper setting walks to 1e-6 (or
+            60 steps) as before. Either way the seed's CPU time counts in Pa's.
         verbose: Let IPOPT print (``print_level 5``) instead of staying quiet.
         extra: Further IPOPT options for fast mode, as ``(name, value)`` pairs.
     """
@@ -38,8 +42,16 @@ class SolverSettings:
     tol_final: float = 1e-8
     tol_bounce: float = 1e-3
     max_iter: int = 300
+    seed_tol: float | None = None  # None: 1e-3 in fast mode, 1e-6 in paper mode
     verbose: bool = False
     extra: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def ik_seed_tol(self) -> float:
+        """The IK seed's stopping tolerance in this mode (see ``seed_tol``)."""
+        if self.seed_tol is not None:
+            return self.seed_tol
+        return 1e-3 if self.mode == "fast" else 1e-6
 
     def __post_init__(self) -> None:
         if self.mode not in SOLVER_MODES:

@@ -39,8 +39,8 @@ def print_table(rows: dict[str, dict]) -> None:
               + f" {e.get('ours_ms', float('nan')):9.1f} {e.get('paper_ms', float('nan')):9.1f}"
               + f" {e.get('ratio', float('nan')):6.2f} {it:>8s}"
               + f"  {o['status'] if o else '-'} / {p['status'] if p else '-'}")
-    print("CPU ms: median over repeats of the subproblem's process time (IK-seed retries "
-          "included, the IK seeds themselves not; ours includes its screening's numerics); "
+    print("CPU ms: median over repeats of the subproblem's process time (its IK seeds and "
+          "retries included; ours also its Newton start and screening numerics); "
           "a/b = ours/paper where the transcriptions differ in size or one setting re-solved "
           "Pb with N_T = 20. A Pb row is the solve that produced the plan: where the dense "
           "check sent Pb to N_T = 20 (P2b), the N_T = 10 solve before it is not counted, in "

@@ -60,3 +60,44 @@ def test_site_off_tree_rejected():
     kin = TreeKinematics(aros_like_model(), [f"right_j{k}" for k in range(1, 8)])
     with pytest.raises(InvalidInputError):
         kin.site_frame("left_palm")
+
+
+@pytest.mark.parametrize("name,model", _models())
+def test_ik_seed_task_and_jacobian_match_mujoco(name, model):
+    """The IK seed's palm point, axes and their Jacobian (CasADi) equal MuJoCo's site pose
+    and mj_jacSite for random arm postures (the aros-like arm's Jacobian has structural
+    zeros: the seed must read it densely)."""
+    from planners.arm_model import ArmModel
+    from planners.description import ArmDescription
+    from planners.ik_seed import IkSeed
+    from planners.settings import BodyModelSettings
+
+    desc = ArmDescription.from_prefix(model, "right_")
+    arm = ArmModel(model, desc, BodyModelSettings())
+    fn = IkSeed(model, arm)._task_function()
+    data = mujoco.MjData(model)
+    site = model.site(desc.palm_site).id
+    qadr = [model.joint(j).qposadr[0] for j in desc.driven_joints]
+    dadr = [model.joint(j).dofadr[0] for j in desc.arm_joints]
+    rng = np.random.default_rng(3)
+    point, u1, u2 = np.array([0.01, -0.02, 0.09]), np.array([0.0, 0, 1]), np.array([1.0, 0, 0])
+    jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    for _ in range(10):
+        x = np.concatenate([rng.uniform(-2, 2, 7), [0.0, 0.6]])
+        data.qpos[:] = model.qpos0
+        data.qpos[qadr] = arm.model_q_numeric(x)[0]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_jacSite(model, data, jp, jr, site)
+        rot = data.site_xmat[site].reshape(3, 3)
+        want = np.concatenate([data.site_xpos[site] + rot @ point, rot @ u1, rot @ u2])
+        jr_a = jr[:, dadr]
+
+        def cross(v):
+            return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+        jac = np.vstack([jp[:, dadr] - cross(rot @ point) @ jr_a, -cross(rot @ u1) @ jr_a,
+                         -cross(rot @ u2) @ jr_a])
+        out, _ = fn(q=x[:7], hand=x[7:], point=point, u1=u1, u2=u2)
+        np.testing.assert_allclose(out["task"], want, atol=1e-9)
+        np.testing.assert_allclose(out["jac"].reshape(7, 9).T, jac, atol=1e-9)
