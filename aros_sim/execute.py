@@ -704,8 +704,7 @@ class Executor:
                 out.add(int(c.geom2))
             elif b2 == obj and not self.monitor.is_robot[c.geom1]:
                 out.add(int(c.geom1))
-        own = [g for g in range(m.ngeom) if m.geom_bodyid[g] == obj
-               and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        own = body_geoms(m, obj)
         for g in range(m.ngeom):
             if (g in out or m.geom_bodyid[g] == obj or self.monitor.is_robot[g]
                     or not (m.geom_contype[g] or m.geom_conaffinity[g])):
