@@ -85,6 +85,13 @@ def combine_tries(tries: list[SubproblemResult]) -> SubproblemResult:
     return replace(best, stats=stats)
 
 
+#: L-BFGS pairs kept in fast mode's cold solves (IPOPT's default, which the paper setting
+#: keeps, is 6). Bounce problems have 7-9 variables whose curvature changes along the way
+#: (the obstacle rows switch on and off): a short memory follows it. The embedded P2b took
+#: 33 iterations and 40-60 ms with 6, 15 and 22-27 ms with 2 or 3, to the same optimum.
+LBFGS_HISTORY = 2
+
+
 def ipopt_options(solver: SolverSettings, tol: float, warm: bool | str = False,
                   hessian: str = "exact") -> dict:
     """IPOPT options for ``solver.mode`` (see :class:`~planners.settings.SolverSettings`).
@@ -105,6 +112,8 @@ def ipopt_options(solver: SolverSettings, tol: float, warm: bool | str = False,
             "ipopt.mu_strategy": "adaptive"}
     if hessian != "exact":
         fast["ipopt.hessian_approximation"] = hessian
+        if hessian == "limited-memory":
+            fast["ipopt.limited_memory_max_history"] = LBFGS_HISTORY
     if warm == "polish":
         fast.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
                      "ipopt.warm_start_slack_bound_push": 1e-9,
