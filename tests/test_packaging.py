@@ -3,6 +3,7 @@ wheel and an editable install register the Gymnasium ids without ``import aros_s
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import sysconfig
@@ -31,7 +32,12 @@ MAKE_WITHOUT_IMPORT = textwrap.dedent("""
 
 
 def _run(cmd: list[str], **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False, **kwargs)
+    """Run ``cmd`` without the caller's PYTHONPATH: a source tree on it (a worktree under
+    test, say) would stand in for the installs these tests check (pip then reports the
+    package as already there and installs nothing)."""
+    env = kwargs.pop("env", None) or {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False,
+                          env=env, **kwargs)
 
 
 @pytest.fixture(scope="module")
