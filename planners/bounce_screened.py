@@ -49,7 +49,7 @@ import casadi as ca
 import numpy as np
 
 from planners.arm_model import ArmModel
-from planners.nlp import NlpStructure, Parameters, SubproblemResult
+from planners.nlp import NlpStructure, Parameters, SubproblemResult, summed
 from planners.obstacles import N_PARAMS, Obstacle, distance_lower_bounds, implicit, softmin
 from planners.settings import PlannerSettings
 from planners.slots import SphereFrames, far_obstacle, far_point
@@ -384,15 +384,15 @@ class ScreenedBounceSolver:
                       res.stats.obj)
             if not res.success:
                 if fallback is None:
-                    return _summed(res, tries)
+                    return summed(res, tries)
                 LOG.info("Pb: relaxed solve failed (%s), solving the full transcription",
                          res.stats.status)
                 tries.append(fallback(None))
-                return _summed(tries[-1], tries)
+                return summed(tries[-1], tries)
             d = clearance(res.x)
             missing = ~sel & (d < PAD)
             if not missing.any():
-                return _summed(res, tries)
+                return summed(res, tries)
             LOG.debug("Pb round %d: %d left-out triples within %.3f m", rnd,
                       int(missing.sum()), PAD)
             sel |= d < ADD
@@ -400,15 +400,8 @@ class ScreenedBounceSolver:
         LOG.info("Pb: left-out triples still too close after %d rounds", MAX_ROUNDS)
         if fallback is not None:
             tries.append(fallback(x))
-            return _summed(tries[-1], tries)
+            return summed(tries[-1], tries)
         last = tries[-1]
-        return _summed(replace(last, stats=replace(last.stats, success=False,
+        return summed(replace(last, stats=replace(last.stats, success=False,
                                                    status="Screening_Not_Converged")), tries)
 
-
-def _summed(res: SubproblemResult, tries: list[SubproblemResult]) -> SubproblemResult:
-    """``res`` with the CPU time, wall time and iterations of all ``tries``."""
-    stats = replace(res.stats, cpu_s=sum(t.stats.cpu_s for t in tries),
-                    wall_s=sum(t.stats.wall_s for t in tries),
-                    iterations=sum(t.stats.iterations for t in tries))
-    return replace(res, stats=stats)

@@ -18,7 +18,6 @@ is optional.
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 
 import casadi as ca
 import mujoco
@@ -26,7 +25,14 @@ import numpy as np
 
 from planners.arm_model import ArmModel
 from planners.ik_seed import IkSeed
-from planners.nlp import NlpStructure, Parameters, SubproblemResult, combine_tries, scene_values
+from planners.nlp import (
+    NlpStructure,
+    Parameters,
+    SubproblemResult,
+    combine_tries,
+    scene_values,
+    with_cpu,
+)
 from planners.obstacles import N_PARAMS, Obstacle, implicit, softmin
 from planners.settings import PlannerSettings
 from planners.targets import PalmTarget
@@ -128,19 +134,15 @@ class FinalPostureProblem:
         stop = self.settings.solver.ik_seed_tol
         t0 = time.process_time()  # the IK seeds' CPU counts in the solves they start
         first, _ = self.seed.solve(theta0[:n], hand, target, tol=stop)
-        tries = [_plus_cpu(self.nlp.solve(first, p, lo, hi, lbg, ubg),
+        tries = [with_cpu(self.nlp.solve(first, p, lo, hi, lbg, ubg),
                            time.process_time() - t0)]
         if not tries[0].success:
             t0 = time.process_time()
             seeds = self.seed.candidates(theta0[:n], hand, target, stop=stop)[1:]
             each = (time.process_time() - t0) / max(len(seeds), 1)
             for seed in seeds:
-                tries.append(_plus_cpu(self.nlp.solve(seed, p, lo, hi, lbg, ubg), each))
+                tries.append(with_cpu(self.nlp.solve(seed, p, lo, hi, lbg, ubg), each))
                 if tries[-1].success:
                     break
         return combine_tries(tries)
 
-
-def _plus_cpu(res: SubproblemResult, extra_s: float) -> SubproblemResult:
-    """``res`` with ``extra_s`` seconds of CPU (its IK seed) added."""
-    return replace(res, stats=replace(res.stats, cpu_s=res.stats.cpu_s + extra_s))

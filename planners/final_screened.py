@@ -51,7 +51,14 @@ import numpy as np
 from planners.arm_model import ArmModel
 from planners.final_posture import pa_parameters, pa_values
 from planners.ik_seed import IkSeed
-from planners.nlp import BufferedCall, NlpStructure, SubproblemResult, combine_tries
+from planners.nlp import (
+    BufferedCall,
+    NlpStructure,
+    SubproblemResult,
+    combine_tries,
+    summed,
+    with_cpu,
+)
 from planners.obstacles import (
     N_PARAMS,
     Obstacle,
@@ -268,8 +275,8 @@ class ScreenedFinalSolver:
                     res = prob.nlp.solve(x, p, lo, hi, lbg, ubg)
                 t0 = time.process_time()
                 if not res.success:
-                    rounds.append(_with_cpu(res, screen_s))
-                    return _summed(rounds)
+                    rounds.append(with_cpu(res, screen_s))
+                    return summed(rounds[-1], rounds)
                 if rnd == 0 and newton is not None and \
                         margin > lipschitz * LEVER * np.abs(res.x - x).sum():
                     # IPOPT stayed so close to the Newton answer that no row can have lost
@@ -279,9 +286,9 @@ class ScreenedFinalSolver:
                     gv = values(res.x)
                     rows = [softmin_values(v, sharp) for v in gv if v.size]
                 ok = not rows or min(rows) >= -CHECK_TOL
-                rounds.append(_with_cpu(res, screen_s + time.process_time() - t0))
+                rounds.append(with_cpu(res, screen_s + time.process_time() - t0))
                 if ok:
-                    return _summed(rounds)
+                    return summed(rounds[-1], rounds)
                 LOG.debug("%s round %d: a full obstacle row is %.2e m below 0", name, rnd,
                           min(rows))
                 sel = [m | (v < ADD) for m, v in zip(sel, gv, strict=True)]
@@ -294,7 +301,7 @@ class ScreenedFinalSolver:
                                                      status="Screening_Not_Converged"))
             if fallback is not None:
                 rounds.append(fallback(x))
-            return _summed(rounds)
+            return summed(rounds[-1], rounds)
 
         tries: list[SubproblemResult] = []
         if start is not None:  # a nearby answer; the IK seeds if it fails from there
@@ -310,7 +317,7 @@ class ScreenedFinalSolver:
         seed_s = [time.process_time() - t0]
         k = 0
         while k < len(starts):
-            tries.append(_with_cpu(relaxed(starts[k]), seed_s[k]))
+            tries.append(with_cpu(relaxed(starts[k]), seed_s[k]))
             if tries[-1].success:
                 break
             if x0 is None and k == 0:
@@ -342,16 +349,3 @@ class ScreenedFinalSolver:
         prob = self.cache[key]
         return prob, prob.params.pack(**common, slots=prob.pack_slots(chosen))
 
-
-def _summed(rounds: list[SubproblemResult]) -> SubproblemResult:
-    """The last of ``rounds`` with the CPU time, wall time and iterations of all."""
-    last = rounds[-1]
-    return replace(last, stats=replace(
-        last.stats, cpu_s=sum(r.stats.cpu_s for r in rounds),
-        wall_s=sum(r.stats.wall_s for r in rounds),
-        iterations=sum(r.stats.iterations for r in rounds)))
-
-
-def _with_cpu(res: SubproblemResult, extra_s: float) -> SubproblemResult:
-    """``res`` with ``extra_s`` seconds of CPU (the screening's numerics) added."""
-    return replace(res, stats=replace(res.stats, cpu_s=res.stats.cpu_s + extra_s))

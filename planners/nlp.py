@@ -72,17 +72,26 @@ class SubproblemResult:
         return self.stats.success
 
 
+def summed(res: SubproblemResult, tries: list[SubproblemResult]) -> SubproblemResult:
+    """``res`` with the CPU time, wall time and iterations of all ``tries``."""
+    stats = replace(res.stats, cpu_s=sum(t.stats.cpu_s for t in tries),
+                    wall_s=sum(t.stats.wall_s for t in tries),
+                    iterations=sum(t.stats.iterations for t in tries))
+    return replace(res, stats=stats)
+
+
+def with_cpu(res: SubproblemResult, extra_s: float) -> SubproblemResult:
+    """``res`` with ``extra_s`` more seconds of CPU (work outside the solve: an IK seed, a
+    screening's numerics)."""
+    return replace(res, stats=replace(res.stats, cpu_s=res.stats.cpu_s + extra_s))
+
+
 def combine_tries(tries: list[SubproblemResult]) -> SubproblemResult:
     """The successful (else the least violating) try, with CPU time and iterations summed."""
     ok = [t for t in tries if t.success]
     best = min(ok, key=lambda t: t.stats.obj) if ok else min(
         tries, key=lambda t: t.stats.max_violation)
-    if len(tries) == 1:
-        return best
-    stats = replace(best.stats, cpu_s=sum(t.stats.cpu_s for t in tries),
-                    wall_s=sum(t.stats.wall_s for t in tries),
-                    iterations=sum(t.stats.iterations for t in tries))
-    return replace(best, stats=stats)
+    return best if len(tries) == 1 else summed(best, tries)
 
 
 #: L-BFGS pairs kept in fast mode's cold solves (IPOPT's default, which the paper setting

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -32,7 +31,7 @@ from planners.errors import InvalidInputError
 from planners.final_posture import FinalPostureProblem
 from planners.final_screened import ScreenedFinalSolver, SlotFinalProblem
 from planners.kinematics import name_to_id
-from planners.nlp import SubproblemResult
+from planners.nlp import SubproblemResult, summed
 from planners.obstacles import Obstacle
 from planners.plan import MovementPlan, Phase
 from planners.settings import PlannerSettings
@@ -379,9 +378,7 @@ class ArmPlanner:
             r1b = self._solve_final("Pa1", r2.x, insert, hand, obstacles,
                                     delta=self.settings.place_delta, start=r2)
             if r1b.success and np.max(np.abs(r1b.x - r2.x)) < np.max(np.abs(r1.x - r2.x)):
-                results[0] = r1 = replace(r1b, stats=replace(
-                    r1b.stats, cpu_s=r1b.stats.cpu_s + r1.stats.cpu_s,
-                    iterations=r1b.stats.iterations + r1.stats.iterations))
+                results[0] = r1 = summed(r1b, [r1, r1b])
         qa = np.concatenate([r2.x, hand])
         qi = np.concatenate([r1.x, hand])
 
