@@ -15,6 +15,7 @@ import numpy as np
 
 from planners.arm_model import ArmModel
 from planners.nlp import BufferedCall
+from planners.linalg import ldl_solve
 from planners.targets import PalmTarget
 
 
@@ -42,25 +43,52 @@ class IkSeed:
         self.upper = np.nan_to_num(arm.var_upper[:arm.n_arm], posinf=np.pi)
         self.bank = self.lower + _halton(bank, arm.n_arm) * (self.upper - self.lower)
         self._fn: BufferedCall | None = None
+        self._step_fn: BufferedCall | None = None
+
+    def _task(self) -> tuple[list[ca.SX], ca.SX, ca.SX]:
+        """Symbols ``[q, hand, point, u1, u2]``, the task (9) and its Jacobian (dense)."""
+        arm = self.arm
+        q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
+        pt, u1, u2 = (ca.SX.sym(n, 3) for n in ("point", "u1", "u2"))
+        poses = arm.kin.body_poses(arm.model_q(q, hand))
+        pos, rot = arm.kin.frame_pose(poses, arm.palm)
+        task = ca.vertcat(pos + rot @ pt, rot @ u1, rot @ u2)
+        return [q, hand, pt, u1, u2], task, ca.densify(ca.jacobian(task, q))
 
     def _task_function(self) -> BufferedCall:
         """``(q, hand, point, u1, u2) -> (task, jac)``: the palm point ``point`` (palm frame)
         and axes ``u1``, ``u2`` in the world, stacked (9), and their Jacobian in the arm
-        joints (9 x n, dense, column-major), from the planner's own kinematics of the model, one
-        buffered CasADi call (~10x cheaper than MuJoCo's kinematics, com and site Jacobian
-        on the whole scene from Python)."""
+        joints (9 x n, dense, column-major), from the planner's own kinematics of the model."""
         if self._fn is None:
-            arm = self.arm
-            q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
-            pt, u1, u2 = (ca.SX.sym(n, 3) for n in ("point", "u1", "u2"))
-            poses = arm.kin.body_poses(arm.model_q(q, hand))
-            pos, rot = arm.kin.frame_pose(poses, arm.palm)
-            task = ca.vertcat(pos + rot @ pt, rot @ u1, rot @ u2)
-            self._fn = BufferedCall(ca.Function("ik_task", [q, hand, pt, u1, u2],
-                                                [task, ca.densify(ca.jacobian(task, q))],
+            syms, task, jac = self._task()
+            self._fn = BufferedCall(ca.Function("ik_task", syms, [task, jac],
                                                 ["q", "hand", "point", "u1", "u2"],
                                                 ["task", "jac"]))
         return self._fn
+
+    def _step_function(self) -> BufferedCall:
+        """One damped-least-squares step as one buffered CasADi call (~4x cheaper than the
+        task function plus the step's numpy algebra from Python): ``(q, hand, point, u1,
+        u2, want, w, damping, step) -> (q_next, err)``, ``err`` the weighted task error at
+        ``q``; the step ``(J^T J + damping^2 I)^-1 J^T e`` (weighted rows; rows of weight 0
+        drop out), shortened to ``step`` [rad] and clipped to the joint limits."""
+        if self._step_fn is None:
+            syms, task, jac = self._task()
+            q = syms[0]
+            want, w = ca.SX.sym("want", 9), ca.SX.sym("w", 9)
+            damping, step = ca.SX.sym("damping"), ca.SX.sym("step")
+            err = w * (want - task)
+            jw = ca.diag(w) @ jac
+            n = q.shape[0]
+            dq, _ = ldl_solve(jw.T @ jw + damping**2 * ca.SX.eye(n), jw.T @ err)
+            norm = ca.norm_2(dq)
+            dq = dq * ca.if_else(norm > step, step / ca.fmax(norm, 1e-300), 1.0)
+            q_next = ca.fmin(ca.fmax(q + dq, self.lower), self.upper)
+            self._step_fn = BufferedCall(ca.Function(
+                "ik_step", [*syms, want, w, damping, step], [q_next, ca.norm_2(err)],
+                ["q", "hand", "point", "u1", "u2", "want", "w", "damping", "step"],
+                ["q_next", "err"]))
+        return self._step_fn
 
     def solve(self, start: np.ndarray, hand: np.ndarray, target: PalmTarget, iters: int = 60,
               damping: float = 0.05, step: float = 0.3,
@@ -68,28 +96,25 @@ class IkSeed:
         """A posture from ``start`` that puts the palm at the target, and its task error
         (weighted: metres, and 0.3 per unit of axis error); stops below ``tol``."""
         q = np.clip(np.array(start, dtype=float), self.lower, self.upper)
-        fn, n = self._task_function(), self.arm.n_arm
-        hand = np.asarray(hand, dtype=float)
+        fn = self._step_function()
+        args, res = fn.args, fn.res
+        args["hand"][:] = hand
+        args["point"][:], args["u1"][:] = target.point, target.approach_palm
+        args["u2"][:] = target.x_axis_palm
         x_axis = target.x_axis
-        rows = slice(0, 9) if x_axis is not None else slice(0, 6)
-        want = np.concatenate([target.position, target.approach,
-                               np.zeros(3) if x_axis is None else x_axis])
-        w = np.array([1.0] * 3 + [0.3] * 6)  # metres vs. unit axes
+        args["want"][:] = np.concatenate([target.position, target.approach,
+                                          np.zeros(3) if x_axis is None else x_axis])
+        # metres vs. unit axes; without an x axis its rows drop out
+        args["w"][:] = [1.0] * 3 + [0.3] * 3 + ([0.3] * 3 if x_axis is not None else [0.0] * 3)
+        args["damping"][:], args["step"][:] = damping, step
         err_norm = np.inf
         for _ in range(iters):
-            out, _ = fn(q=q, hand=hand, point=target.point, u1=target.approach_palm,
-                        u2=target.x_axis_palm)
-            task, jac = out["task"], out["jac"].reshape(n, 9).T
-            err = ((want - task) * w)[rows]
-            err_norm = float(np.linalg.norm(err))
+            args["q"][:] = q
+            fn.evaluate()
+            err_norm = float(res["err"][0])
             if err_norm < tol:
                 break
-            jw = (jac * w[:, None])[rows]
-            dq = jw.T @ np.linalg.solve(jw @ jw.T + damping**2 * np.eye(jw.shape[0]), err)
-            norm = np.linalg.norm(dq)
-            if norm > step:
-                dq *= step / norm
-            q = np.clip(q + dq, self.lower, self.upper)
+            q = res["q_next"].copy()
         return q, err_norm
 
     def candidates(self, theta0: np.ndarray, hand: np.ndarray, target: PalmTarget,

@@ -32,6 +32,7 @@ import numpy as np
 
 from planners.arm_model import ArmModel
 from planners.final_posture import pa_parameters
+from planners.linalg import ldl_solve
 
 #: Newton iterations per stage before giving up.
 MAX_ITER = 20
@@ -59,32 +60,6 @@ class NewtonStart:
     iterations: int
 
 
-def _ldl_solve(m: ca.SX, b: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """``(m^-1 b, smallest pivot)`` by an LDL^T factorisation of the symmetric ``m`` without
-    pivoting, written out: a few hundred operations for 7 x 7, against thousands for
-    CasADi's symbolic QR. The pivots are all positive iff ``m`` is positive definite."""
-    n = m.shape[0]
-    low = [[None] * n for _ in range(n)]
-    d = []
-    for j in range(n):
-        dj = m[j, j] - sum((low[j][k] ** 2 * d[k] for k in range(j)), ca.SX(0))
-        d.append(dj)
-        for i in range(j + 1, n):
-            low[i][j] = (m[i, j] - sum((low[i][k] * low[j][k] * d[k] for k in range(j)),
-                                       ca.SX(0))) / dj
-    cols = []
-    for c in range(b.shape[1]):
-        y = []
-        for i in range(n):  # L y = b
-            y.append(b[i, c] - sum((low[i][k] * y[k] for k in range(i)), ca.SX(0)))
-        z = [y[i] / d[i] for i in range(n)]
-        x = [None] * n
-        for i in reversed(range(n)):  # L^T x = z
-            x[i] = z[i] - sum((low[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
-        cols.append(ca.vertcat(*x))
-    return ca.horzcat(*cols), ca.mmin(ca.vertcat(*d))
-
-
 def _kkt_step(hess: ca.SX, a: ca.SX, act: ca.SX, fixed: ca.SX, g: ca.SX, h: ca.SX
               ) -> tuple[ca.SX, ca.SX, ca.SX]:
     """The Newton step ``(dx, nu, pivot)`` of ``H dx + a^T nu = -g, a dx = -act h`` over the
@@ -99,10 +74,10 @@ def _kkt_step(hess: ca.SX, a: ca.SX, act: ca.SX, fixed: ca.SX, g: ca.SX, h: ca.S
     rho = 1e4 * (1 + ca.mmax(ca.fabs(ca.diag(hess))))
     mm = ca.diag(free) @ hess @ ca.diag(free) + ca.diag(fixed) + rho * au.T @ au
     r = -free * g - rho * au.T @ hu
-    sol, pivot = _ldl_solve(mm, ca.horzcat(r, au.T))
+    sol, pivot = ldl_solve(mm, ca.horzcat(r, au.T))
     minv_r, minv_at = sol[:, 0], sol[:, 1:]
     schur = au @ minv_at + ca.diag(1 - act)
-    nu_u, _ = _ldl_solve(schur, au @ minv_r + hu)
+    nu_u, _ = ldl_solve(schur, au @ minv_r + hu)
     dx = minv_r - minv_at @ nu_u
     return dx, scale * nu_u, pivot
 

@@ -101,3 +101,46 @@ def test_ik_seed_task_and_jacobian_match_mujoco(name, model):
         out, _ = fn(q=x[:7], hand=x[7:], point=point, u1=u1, u2=u2)
         np.testing.assert_allclose(out["task"], want, atol=1e-9)
         np.testing.assert_allclose(out["jac"].reshape(7, 9).T, jac, atol=1e-9)
+
+
+@pytest.mark.parametrize("name,model", _models())
+@pytest.mark.parametrize("with_x_axis", [False, True])
+def test_ik_seed_step_is_the_damped_least_squares_step(name, model, with_x_axis):
+    """The seed's one-call step (normal-equation form, rows of weight 0 for a missing x
+    axis) equals the textbook row form ``J^T (J J^T + d^2 I)^-1 e`` on the task function's
+    rows (checked against MuJoCo above), with the step length capped and the joint limits
+    clipped."""
+    from planners.arm_model import ArmModel
+    from planners.description import ArmDescription
+    from planners.ik_seed import IkSeed
+    from planners.settings import BodyModelSettings
+
+    desc = ArmDescription.from_prefix(model, "right_")
+    arm = ArmModel(model, desc, BodyModelSettings())
+    seed = IkSeed(model, arm)
+    task_fn, step_fn = seed._task_function(), seed._step_function()
+    rng = np.random.default_rng(5)
+    point, u1, u2 = np.array([0.0, 0.0, 0.05]), np.array([0.0, 0, 1]), np.array([1.0, 0, 0])
+    rows = slice(0, 9) if with_x_axis else slice(0, 6)
+    w = np.array([1.0] * 3 + [0.3] * 6)
+    capped = 0
+    for _ in range(12):
+        q, hand = rng.uniform(seed.lower, seed.upper), np.array([0.0, 0.6])
+        want = np.concatenate([rng.uniform(-0.5, 0.5, 3), rng.normal(size=3),
+                               rng.normal(size=3) if with_x_axis else np.zeros(3)])
+        damping, step = 0.05, float(rng.choice([0.3, 10.0]))
+        out, _ = task_fn(q=q, hand=hand, point=point, u1=u1, u2=u2)
+        jac = out["jac"].reshape(7, 9).T
+        err = ((want - out["task"]) * w)[rows]
+        jw = (jac * w[:, None])[rows]
+        dq = jw.T @ np.linalg.solve(jw @ jw.T + damping**2 * np.eye(jw.shape[0]), err)
+        if np.linalg.norm(dq) > step:
+            dq *= step / np.linalg.norm(dq)
+            capped += 1
+        expect = np.clip(q + dq, seed.lower, seed.upper)
+        got, _ = step_fn(q=q, hand=hand, point=point, u1=u1, u2=u2, want=want,
+                         w=np.where(np.arange(9) < rows.stop, w, 0.0), damping=damping,
+                         step=step)
+        np.testing.assert_allclose(got["err"][0], np.linalg.norm(err), rtol=1e-12)
+        np.testing.assert_allclose(got["q_next"], expect, atol=1e-10)
+    assert 0 < capped < 12  # both branches of the step cap were exercised
