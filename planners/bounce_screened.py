@@ -21,16 +21,16 @@ the true minimum, so still conservative), and the joint limits along the traject
 exact bounds on thetab (Eq. 1 is affine in each thetab_k, with a positive weight at every
 interior sample): Pb keeps N_T - 1 rows, which keeps IPOPT's per-iteration work small. Cold
 solves use L-BFGS (fewer CPU seconds than the exact Hessian here); the nearly-direct case
-keeps the exact Hessian with warm-start options.
+uses warm-start options and Newton steps on the objective's Hessian (the avoidance rows'
+curvature only with ``SolverSettings.pb_curvature``).
 
 Row i depends on thetab only through the sample's posture (Eq. 1 at t_i), so the row, its
 gradient and its Hessian are SX functions of one sample, differentiated once and mapped
 over the samples; IPOPT gets them as its constraint Jacobian and Hessian. A build then
 costs one sample's differentiation, and an evaluation one SX sweep per sample
 (differentiating the whole NLP in SX cost ~2 s a structure, in MX ~3x the solve time).
-The Hessian, about nine tenths of a build (~0.8 s of ~0.9 s on 2 loaded cores) and used
-by warm solves only (by one structure of the embedded sequence's 14), is built on the
-first warm solve.
+The rows' Hessian, about nine tenths of a build (~0.8 s of ~0.9 s on 2 loaded cores), is
+built only with ``pb_curvature``, on the first warm solve (warm solves alone use a Hessian).
 
 A slot is a fixed-size block of parameters: a sphere entry (which arm, finger or
 held-object sphere, and its inflated radius, see :mod:`planners.slots`) and the obstacle's
@@ -159,17 +159,18 @@ class SlotBounceProblem:
 
             def hessian() -> ca.Function:
                 lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_s)
-                h = sample_hessian().map("row_hess_sum", "serial", n_s, [], [0])(
-                    x, common, taus, slots_p, lam_g.T)
-                return ca.Function("hess_lag", [x, p, lam_f, lam_g],
-                                   [ca.triu(h + lam_f * ca.diag(2 * lam))],
+                h = lam_f * ca.diag(2 * lam)
+                if settings.solver.pb_curvature:
+                    h += sample_hessian().map("row_hess_sum", "serial", n_s, [], [0])(
+                        x, common, taus, slots_p, lam_g.T)
+                return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(h)],
                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
             self._hessian = hessian
         self.n_g = g.shape[0]
         self.params = P
-        # Cold solves (L-BFGS) need no Hessian: the exact one, most of a build's cost, is
-        # built with the warm-start structure, on the first solve that asks for it.
+        # Cold solves (L-BFGS) need no Hessian: the warm-start structure's is built on the
+        # first solve that asks for it.
         self._nlp_args = (name, x, p, ca.sum1(lam * (theta0 - x) ** 2), g, [], n_t,
                           settings.solver, settings.solver.tol_bounce)
         self._jac_g = jac_g
@@ -179,16 +180,16 @@ class SlotBounceProblem:
 
     @property
     def hess_lag(self) -> ca.Function | None:
-        """The exact Hessian of the Lagrangian IPOPT gets in warm solves (None without
-        slots: CasADi's own), built on first use."""
+        """The Hessian of the Lagrangian IPOPT gets in warm solves (the objective's, plus the
+        rows' with ``pb_curvature``; None without slots: CasADi's own), built on first use."""
         if self._hess_lag is None and self._hessian is not None:
             self._hess_lag = self._hessian()
         return self._hess_lag
 
     def solve(self, x0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
               lbg: np.ndarray, ubg: np.ndarray, warm: bool) -> SubproblemResult:
-        """Solve from ``x0``: cold (L-BFGS) or with warm-start options and the exact
-        Hessian (see :func:`~planners.nlp.ipopt_options`)."""
+        """Solve from ``x0``: cold (L-BFGS) or with warm-start options and
+        :attr:`hess_lag` (see :func:`~planners.nlp.ipopt_options`)."""
         if not warm:
             return self.nlp.solve(x0, p, lbx, ubx, lbg, ubg, warm=False)
         if self._warm_nlp is None:

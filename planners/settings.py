@@ -34,6 +34,13 @@ class SolverSettings:
             weighted task error: metres, 0.3 per unit of axis error). Fast mode refines the
             seed by Newton's method, so 1e-3 will do; the paper setting walks to 1e-6 (or
             60 steps) as before. Either way the seed's CPU time counts in Pa's.
+        pb_curvature: Fast mode's warm-started Pb (a nearly direct movement, see
+            :mod:`planners.bounce_screened`) gets the exact Hessian of its Lagrangian,
+            avoidance rows' curvature included. Off (default): the objective's Hessian only.
+            The rows' multipliers are small there, IPOPT's optimality test uses exact
+            gradients either way, and the embedded P1b / P4b take the same 2 iterations to
+            the same optimum in half the CPU time; the rows' Hessian is also most of a
+            structure build's cost (~0.8 s on 2 loaded cores).
         verbose: Let IPOPT print (``print_level 5``) instead of staying quiet.
         extra: Further IPOPT options for fast mode, as ``(name, value)`` pairs.
     """
@@ -43,6 +50,7 @@ class SolverSettings:
     tol_bounce: float = 1e-3
     max_iter: int = 300
     seed_tol: float | None = None  # None: 1e-3 in fast mode, 1e-6 in paper mode
+    pb_curvature: bool = False
     verbose: bool = False
     extra: tuple[tuple[str, object], ...] = ()
 

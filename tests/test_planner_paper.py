@@ -98,3 +98,20 @@ def test_invalid_inputs_raise(scenario):
         Grasp([np.nan, 0, 1], [0, 0, -1.0], 0.03)
     with pytest.raises(InvalidInputError, match="q0"):
         sc.planner.reach_to_grasp(np.zeros(3), bench.wheel_grasps(sc), wheel)
+
+
+def test_warm_bounce_without_row_curvature_finds_the_exact_hessian_answer(scenario):
+    """Fast mode's warm Pb (P1b, P4b: nearly direct movements) takes Newton steps on the
+    objective's Hessian alone; with the rows' curvature (``pb_curvature``) IPOPT must find
+    the same bounce posture, so leaving it out changes the cost, not the answer."""
+    from planners.settings import PlannerSettings, SolverSettings
+
+    _, plans = scenario
+    exact_sc = bench.scenario(PlannerSettings(solver=SolverSettings(pb_curvature=True)))
+    exact = bench.run_all(exact_sc)
+    for name in ("P1", "P4"):
+        a, b = plans[name].stats[-1], exact[name].stats[-1]
+        assert a.success and b.success and a.iterations > 0 and b.iterations > 0, name
+        np.testing.assert_allclose(a.obj, b.obj, rtol=1e-6, atol=1e-12)
+        np.testing.assert_allclose(plans[name].phases[-1].trajectory.thetab,
+                                   exact[name].phases[-1].trajectory.thetab, atol=1e-6)

@@ -159,10 +159,11 @@ def test_screened_pa_equals_full_pa_on_the_paper_problems():
 def test_screened_pb_derivatives_equal_finite_differences(nj):
     # The screened Pb hands IPOPT its own Jacobian and Hessian (one sample's derivatives,
     # mapped over the samples): both must equal central differences of the rows it solves.
-    # Step 1e-6 rad: truncation and rounding errors ~1e-9 on values of order 1.
+    # Step 1e-6 rad: truncation and rounding errors ~1e-9 on values of order 1. With
+    # pb_curvature the Hessian is the Lagrangian's; without, the objective's alone.
     from planners import bounce_screened as bs
     model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
-    planner = _planner(model)
+    planner = _planner(model, pb_curvature=True)
     frames = SphereFrames(planner.arm)
     prob = bs.SlotBounceProblem(planner.arm, frames, nj, (("box", 2), ("cylinder", 2)),
                                 planner.settings, 6)
@@ -200,6 +201,11 @@ def test_screened_pb_derivatives_equal_finite_differences(nj):
                           for e in np.eye(nj)])
     np.testing.assert_allclose(hess, np.triu(fd), atol=1e-6)
     assert np.abs(jac).max() > 1e-2  # the rows do depend on thetab here
+    assert np.abs(np.triu(fd) - np.diag(np.full(nj, 1.0))).max() > 1e-3  # rows curve here
+    plain = bs.SlotBounceProblem(planner.arm, frames, nj, (("box", 2), ("cylinder", 2)),
+                                 _planner(model).settings, 6)
+    np.testing.assert_allclose(np.array(plain.hess_lag(x, p, 0.5, lam_g)),
+                               np.diag(np.full(nj, 1.0)), atol=1e-15)
 
 
 @pytest.mark.parametrize("mode", ["fast", "paper"])
