@@ -14,8 +14,8 @@ import mujoco
 import numpy as np
 
 from planners.arm_model import ArmModel
-from planners.nlp import BufferedCall
 from planners.linalg import ldl_solve
+from planners.nlp import BufferedCall
 from planners.targets import PalmTarget
 
 
