@@ -112,6 +112,10 @@ class PlanVerifier:
         box_rot = d.geom_xmat[g2].reshape(-1, 3, 3).copy()
         box_centre = scene_pos + np.einsum("nij,nj->ni", box_rot, m.geom_aabb[g2, :3])
         box_half = m.geom_aabb[g2, 3:] + (m.geom_rbound[g1] + RANGE)[:, None]
+        # Centre distances are taken for every (mover, scene geom), then picked per pair.
+        movers_u, mover_of = np.unique(g1, return_inverse=True)
+        scene_u, scene_of = np.unique(g2, return_inverse=True)
+        scene_u_pos = d.geom_xpos[scene_u].copy()
         is_held = np.isin(g1, held_geoms)
         is_target = np.isin(g2, list(target_geoms))
         best = [np.inf, ("", 0.0, "", "")]
@@ -135,16 +139,19 @@ class PlanVerifier:
             window = last and t >= (1 - contact_window) * ph.T
             twindow = last and t >= (1 - target_window) * ph.T
             end = last and t >= ph.T
-            mover_pos = d.geom_xpos[g1]
-            diff = mover_pos - scene_pos
-            near = np.flatnonzero((np.einsum("ij,ij->i", diff, diff) < reach2) | plane)
+            mover_pos = d.geom_xpos[movers_u]
+            diff = mover_pos[:, None, :] - scene_u_pos[None, :, :]  # every mover, scene geom
+            dist2 = np.einsum("msj,msj->ms", diff, diff)[mover_of, scene_of]
+            near = np.flatnonzero((dist2 < reach2) | plane)
             check_box = near[loose[near]]
             if len(check_box):  # the mover's sphere, grown by RANGE, reaches into the box
-                rel = mover_pos[check_box] - box_centre[check_box]
+                rel = mover_pos[mover_of[check_box]] - box_centre[check_box]
                 local = np.einsum("nji,nj->ni", box_rot[check_box], rel)
                 out = (np.abs(local) > box_half[check_box]).any(axis=1)
-                if out.any():
-                    near = np.setdiff1d(near, check_box[out], assume_unique=True)
+                if out.any():  # drop them, keeping the order (near is sorted)
+                    keep = np.ones(len(near), dtype=bool)
+                    keep[np.flatnonzero(loose[near])[out]] = False
+                    near = near[keep]
             dist = np.array([mujoco.mj_geomDistance(m, d, a, b, RANGE, fromto)
                              for a, b in zip(g1[near].tolist(), g2[near].tolist(), strict=True)])
             counted = np.ones(len(near), dtype=bool)
