@@ -211,7 +211,6 @@ class NlpStructure:
         self._solvers: dict[bool | str, ca.Function] = {}
         self._calls: dict[bool | str, BufferedCall] = {}
         self._default = warm
-        self.solver = self._solver(warm)
         self.g_fun = ca.Function(f"{name}_g", [x, p], [g, f])
         jac = ca.jacobian_sparsity(g, x)  # sparsity only: no symbolic Jacobian
         rows = np.array(jac.get_triplet()[0], dtype=int)
@@ -226,6 +225,12 @@ class NlpStructure:
         self.warm = solver.mode == "fast"
         LOG.debug("built %s: N=%d M_eq=%d M_ineq=%d in %.3f s", name, self.n, self.m_eq,
                   self.m_ineq, time.perf_counter() - t0)
+
+    @property
+    def solver(self) -> ca.Function:
+        """The IPOPT instance for the default options (built on first use, like the
+        others: a structure whose solves all take other options never builds it)."""
+        return self._solver(self._default)
 
     def _solver(self, warm: bool | str) -> ca.Function:
         """The IPOPT instance for cold, warm-start or polish options, built on first use."""
