@@ -58,6 +58,7 @@ class ArmController:
         self._dof = np.concatenate([a.dof for a in arms])
         self._act = np.concatenate([a.arm_act for a in arms])
         self._tau_max = np.concatenate([a.torque_limit for a in arms])
+        self._tau_min = -self._tau_max
         n = len(self._dof)
         self._kp = np.tile(np.asarray(gains.kp, dtype=float), len(arms))
         self._kd = np.tile(np.asarray(gains.kd, dtype=float), len(arms))
@@ -67,6 +68,8 @@ class ArmController:
         self._tmp = np.zeros(n)
         self._acc = np.zeros(model.nv)
         self._force = np.zeros(model.nv)
+        self._bound: mujoco.MjData | None = None  # the data whose array views are held
+        self._views: tuple[np.ndarray, ...] = ()
 
     @property
     def size(self) -> int:
@@ -87,11 +90,15 @@ class ArmController:
         call: copy it to keep it.
         """
         err, tmp = self._err, self._tmp
-        np.subtract(q_ref, data.qpos[self._qpos], out=err)
-        tau = data.qfrc_bias[self._dof]
+        if data is not self._bound:  # views bound once per data (an attribute costs ~0.3 us)
+            self._bound = data
+            self._views = (data.qpos, data.qvel, data.qfrc_bias, data.ctrl)
+        qpos, qvel, bias, ctrl = self._views
+        np.subtract(q_ref, qpos[self._qpos], out=err)
+        tau = bias[self._dof]
         np.multiply(self._kp, err, out=tmp)
         tau += tmp
-        np.multiply(self._kd, data.qvel[self._dof], out=tmp)
+        np.multiply(self._kd, qvel[self._dof], out=tmp)
         tau -= tmp
         if qd_ref is not None:
             np.multiply(self._kd_ff, qd_ref, out=tmp)
@@ -101,8 +108,8 @@ class ArmController:
             mujoco.mj_mulM(self.model, data, self._force, self._acc)
             tau += self._force[self._dof]
         np.minimum(tau, self._tau_max, out=tau)
-        np.maximum(tau, -self._tau_max, out=tau)
-        data.ctrl[self._act] = tau
+        np.maximum(tau, self._tau_min, out=tau)
+        ctrl[self._act] = tau
         return err
 
     def hold(self, data: mujoco.MjData, q_ref: np.ndarray) -> np.ndarray:

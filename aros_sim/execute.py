@@ -182,6 +182,8 @@ class Executor:
         self.scenario = scenario
         self.spec, self.model = compile_world(scenario)
         self.data = mujoco.MjData(self.model)
+        self._ctrl = self.data.ctrl  # a view, bound once: the step loop writes through it
+        self._woken = False  # a wake-up force is on (for one step)
         aros_model.reset_home(self.model, self.data)
         check_placement(self.model, self.data, scenario)
         self.arms = {s: aros_model.ArmIndex.build(self.model, s) for s in names.SIDES}
@@ -233,10 +235,10 @@ class Executor:
         too when ``q`` is None) at ``hold_ref``; return ``side``'s largest arm joint error
         before the step [rad]."""
         d = self.data
-        ref, vel, acc = self._ref, self._vel, self._acc
+        ref, vel, acc, ctrl = self._ref, self._vel, self._acc, self._ctrl
         for s, k in self._slots.items():
             ref[k] = self.hold_ref[s]
-            d.ctrl[self._hand_ctrl[s]] = self.hand_cmd[s]
+            ctrl[self._hand_ctrl[s]] = self.hand_cmd[s]
         vel[:] = 0.0
         acc[:] = 0.0
         k = self._slots[side]
@@ -250,8 +252,9 @@ class Executor:
         t0 = time.perf_counter()
         mujoco.mj_step(self.model, d)
         self.sim_wall += time.perf_counter() - t0
-        if d.xfrc_applied.any():  # a wake-up force (_wake) acts for one step: left on, it
-            d.xfrc_applied[:] = 0.0  # would keep its body awake (and in collision) for good
+        if self._woken:  # a wake-up force (_wake) acts for one step: left on, it would
+            d.xfrc_applied[:] = 0.0  # keep its body awake (and in collision) for good
+            self._woken = False
         self.monitor.check(d)
         self.recording.add(d, err)
         return err
@@ -716,6 +719,7 @@ class Executor:
     def _wake(self, body: int) -> None:
         """Wake a sleeping body (a negligible force does it): a released weld alone does not."""
         self.data.xfrc_applied[body, 2] = 1e-9
+        self._woken = True
 
     # ------------------------------------------------------------------ whole run
 
