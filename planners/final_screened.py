@@ -18,7 +18,8 @@ Before IPOPT, Newton's method on the target rows (:mod:`planners.pa_newton`) tak
 start posture to the optimum of Pa without its obstacle rows. Where that posture clears
 every obstacle (the usual case: Pa's optimum has no obstacle row active), it is a KKT point
 of Pa, and the relaxed solve starts there with its multipliers and IPOPT's polish options
-(0-2 iterations instead of 7-17 from an IK seed); screening then happens at that posture.
+(0 iterations, IPOPT's optimality test passing at the start, instead of 7-17 from an IK
+seed); screening then happens at that posture.
 Where it does not, or Newton fails, the solve starts at the start posture as before.
 
 A chain of nearby Pa's (e.g. insertion waypoints) may pass the previous answer as

@@ -110,8 +110,12 @@ def ipopt_options(solver: SolverSettings, tol: float, warm: bool | str = False,
     problems, which start at the direct movement, often already optimal) also keeps the
     start point where it is (``warm_start_init_point``, small bound pushes, small initial
     barrier). ``warm="polish"``: the start is a KKT point of the problem less its inactive
-    rows, with its multipliers (:mod:`planners.pa_newton`): IPOPT only confirms or polishes
-    it (pushes and barrier at 1e-9, monotone barrier, no scaling; 0-2 iterations)."""
+    rows, with its multipliers (:mod:`planners.pa_newton`): IPOPT confirms it or polishes
+    it (barrier at 1e-9, monotone barrier, no scaling). The bounds are not relaxed and the
+    start is pushed inside them by only 1e-12, so that a KKT point (joints on their limits,
+    the orientation row on its bound) passes IPOPT's optimality test as it stands, at
+    iteration 0; with the default relaxation (1e-8) and pushes of 1e-9 IPOPT took 1-2
+    iterations to move it by ~1e-8 and gain ~1e-6 in the objective (~0.5 ms a Pa)."""
     quiet = {"ipopt.print_level": 5 if solver.verbose else 0, "print_time": 0, "ipopt.sb": "yes"}
     if solver.mode == "paper":
         return {**quiet, "ipopt.hessian_approximation": "limited-memory",
@@ -124,10 +128,11 @@ def ipopt_options(solver: SolverSettings, tol: float, warm: bool | str = False,
         if hessian == "limited-memory":
             fast["ipopt.limited_memory_max_history"] = LBFGS_HISTORY
     if warm == "polish":
-        fast.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
-                     "ipopt.warm_start_slack_bound_push": 1e-9,
-                     "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-9,
-                     "ipopt.mu_strategy": "monotone", "ipopt.nlp_scaling_method": "none"})
+        fast.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-12,
+                     "ipopt.warm_start_slack_bound_push": 1e-12,
+                     "ipopt.warm_start_mult_bound_push": 1e-12, "ipopt.bound_relax_factor": 0.0,
+                     "ipopt.mu_init": 1e-9, "ipopt.mu_strategy": "monotone",
+                     "ipopt.nlp_scaling_method": "none"})
     elif warm:
         fast.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
                      "ipopt.warm_start_slack_bound_push": 1e-6,

@@ -20,7 +20,8 @@ Each stage is Newton's method on the KKT conditions of
 with the joints at their limits as an active set (a step that crosses a limit fixes the
 joint there; a limit whose multiplier has the wrong sign at a KKT point is released).
 Where the answer clears every obstacle it is a KKT point of Pa: IPOPT, warm-started there
-with its multipliers, confirms it in 0-2 iterations (:mod:`planners.final_screened`).
+with its multipliers, confirms it: its optimality test passes at iteration 0
+(:mod:`planners.final_screened`, :func:`planners.nlp.ipopt_options`).
 """
 
 from __future__ import annotations

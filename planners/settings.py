@@ -23,8 +23,9 @@ class SolverSettings:
     Attributes:
         mode: ``"fast"``: exact Hessian by automatic differentiation, warm starts, tuned
             barrier options; Pa starts IPOPT at a Newton answer of its target rows
-            (:mod:`planners.pa_newton`, 0-2 IPOPT iterations); Pb is solved over screened
-            constraints with L-BFGS for its cold solves (:mod:`planners.bounce_screened`).
+            (:mod:`planners.pa_newton`), which IPOPT confirms at iteration 0. Pb is solved
+            over screened constraints, with L-BFGS for its cold solves
+            (:mod:`planners.bounce_screened`).
             ``"paper"``: the paper's setting, IPOPT defaults except
             ``hessian_approximation = limited-memory``, cold start.
         tol_final: IPOPT ``tol`` for final-posture problems (fast mode).

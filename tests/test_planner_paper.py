@@ -69,7 +69,9 @@ def test_statistics_are_reported(scenario):
     assert (pa.N, pa.M_eq, pb.N, pb.M_eq) == (7, 3, 9, 0)
     assert pa.n_eq > 0 and pa.n_ineq > 0 and pb.n_ineq > pb.M_ineq
     assert pb.N_T in (10, 20, 40)  # 20, 40 when the dense check asked for a denser Pb
-    assert pa.cpu_s > 0 and pa.iterations > 0
+    # Pa's IPOPT starts at the Newton answer (planners/pa_newton.py): 0 iterations when its
+    # optimality test passes there, as it does on P2; the CPU time counts seed and Newton.
+    assert pa.cpu_s > 0 and pa.iterations >= 0 and pa.status == "Solve_Succeeded"
     assert plans["P3"].stats[-1].N == 7  # transport: arm only, hand locked
 
 

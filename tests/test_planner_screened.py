@@ -212,9 +212,9 @@ def test_screened_pb_derivatives_equal_finite_differences(nj):
 def test_a_warm_start_from_a_nearby_answer_finds_the_cold_answer(mode):
     # A chain of nearby Pa's (e.g. waypoints 1 cm apart): started from the previous answer,
     # fast mode must find the same posture as from the IK seed (IPOPT's tol 1e-8: postures
-    # within 1e-5 rad) in fewer Newton steps (both then polish in IPOPT, 0-2 iterations);
-    # the paper setting ignores the start (cold, as in the paper), so its answer is
-    # unchanged.
+    # within 1e-5 rad) in fewer Newton steps (both then go to IPOPT, which confirms at
+    # iteration 0); the paper setting ignores the start (cold, as in the paper), so its
+    # answer is unchanged.
     model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
     planner = _planner(model, mode=mode)
     newton = planner._screened_final.newton
