@@ -24,8 +24,9 @@ Where it does not, or Newton fails, the solve starts at the start posture as bef
 
 A chain of nearby Pa's (e.g. insertion waypoints) may pass the previous answer as
 ``start``: the first solve then starts at its posture (Newton from there, else its target
-rows' multipliers and IPOPT's warm-start options), and the IK seeds follow only if it
-fails.
+rows' multipliers and IPOPT's warm-start options). If that fails, a cold start from the
+same posture follows (it keeps the answer on the previous one's branch), and the IK seeds
+only if that fails too.
 
 A relaxed solve that fails moves on to the next IK seed, as the full Pa does; when no seed
 succeeds the failure is the answer (a relaxation that is locally infeasible from every
@@ -193,8 +194,8 @@ class ScreenedFinalSolver:
         keep failing. Starts from ``x0``, else from IK seeds (further seeds only while the
         solves fail). ``start``: a Pa answer for a nearby target (e.g. the previous one of a
         chain), tried first from its posture and target-row multipliers with IPOPT's
-        warm-start options. The statistics add up the CPU time and iterations of every
-        solve and the screening's own numerics."""
+        warm-start options, then cold from its posture. The statistics add up the CPU time
+        and iterations of every solve and the screening's own numerics."""
         s, arm, n = self.settings, self.arm, self.arm.n_arm
         hand = np.asarray(hand, dtype=float)
         held_v = np.zeros(0) if held is None else np.asarray(held, dtype=float)
@@ -307,10 +308,15 @@ class ScreenedFinalSolver:
         tries: list[SubproblemResult] = []
         if start is not None:  # a nearby answer; the IK seeds if it fails from there
             tries.append(relaxed(start.x[:n], start))
+            if not tries[-1].success:  # cold from the same posture (no multipliers)
+                LOG.debug("%s: warm start failed (%s), a cold start from there", name,
+                          tries[-1].stats.status)
+                tries.append(relaxed(start.x[:n]))
             if tries[-1].success:
-                return replace(tries[-1], stats=replace(tries[-1].stats, name=name))
-            LOG.debug("%s: warm start failed (%s), trying the IK seeds", name,
-                      tries[-1].stats.status)
+                best = combine_tries(tries)
+                return replace(best, stats=replace(best.stats, name=name))
+            LOG.debug("%s: the nearby answer's posture failed (%s), trying the IK seeds",
+                      name, tries[-1].stats.status)
         stop = s.solver.ik_seed_tol
         t0 = time.process_time()  # the IK seeds' CPU counts in the try they start
         starts = [x0] if x0 is not None else [

@@ -236,8 +236,8 @@ class ArmPlanner:
 
         ``start``: the answer of a Pa for a nearby target and ``q0`` (e.g. the previous
         waypoint of a chain); fast mode starts IPOPT there, with its multipliers and
-        warm-start options, and falls back to the IK seeds if that fails. The paper
-        setting ignores it (cold start)."""
+        warm-start options, then cold from there, and falls back to the IK seeds if both
+        fail. The paper setting ignores it (cold start)."""
         q0 = self._check_posture("q0", q0)
         hand = q0[self.arm.n_arm:] if hand is None else np.asarray(hand, dtype=float)
         obstacles = list(obstacles)

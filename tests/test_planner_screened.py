@@ -245,3 +245,47 @@ def test_a_warm_start_from_a_nearby_answer_finds_the_cold_answer(mode):
     else:
         assert warm.stats.iterations <= cold.stats.iterations
         assert 0 < sum(steps) < cold_steps  # 3 vs 7 when written
+
+
+def test_a_failed_warm_start_retries_cold_from_the_same_posture(monkeypatch):
+    # A chain's warm start (the previous answer's multipliers, IPOPT's warm-start options)
+    # that fails is retried cold from the same posture before any IK seed: the answer stays
+    # on the previous answer's branch (a seed from theta0 may land on another one).
+    from dataclasses import replace
+
+    from planners.ik_seed import IkSeed
+    from planners.nlp import NlpStructure
+
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = _planner(model)
+    target = _palm_target(model, planner, QF)
+    first = planner.final_posture(Q0, target, [], hand=HAND)
+    q1 = np.concatenate([first.x, HAND])
+    near = PalmTarget(target.position + [0.0, 0.01, -0.005], target.approach)
+    cold = planner.final_posture(q1, near, [], hand=HAND)
+    newton = planner._screened_final.newton
+    solve_newton, solve_nlp = newton.solve, NlpStructure.solve
+    calls = []
+
+    def no_warm_newton(x0, p, lo, hi, lam0=None):
+        calls.append(("newton", lam0 is not None))
+        out = solve_newton(x0, p, lo, hi, lam0)
+        return replace(out, converged=False) if lam0 is not None else out
+
+    def failing_warm(self, *args, **kw):
+        res = solve_nlp(self, *args, **kw)
+        if kw.get("warm") is True:
+            calls.append(("ipopt warm", False))
+            return replace(res, stats=replace(res.stats, success=False, status="Forced"))
+        return res
+
+    def no_seed(*args, **kw):
+        raise AssertionError("an IK seed was used")
+
+    monkeypatch.setattr(newton, "solve", no_warm_newton)
+    monkeypatch.setattr(NlpStructure, "solve", failing_warm)
+    monkeypatch.setattr(IkSeed, "solve", no_seed)
+    again = planner.final_posture(q1, near, [], hand=HAND, start=first)
+    assert calls[:3] == [("newton", True), ("ipopt warm", False), ("newton", False)]
+    assert again.success
+    np.testing.assert_allclose(again.x, cold.x, atol=1e-5)
