@@ -156,6 +156,24 @@ def planner_table(repeats: int = 3) -> dict[str, dict]:
     return out
 
 
+#: Issue 3's targets for the planner, issue 4's for the sequence.
+TARGETS = {"pa_median_ms": 5.0, "pb_median_ms": 25.0, "min_ratio": 10.0, "aim_ratio": 20.0,
+           "sequence_s": 2.0, "realtime_factor": 20.0}
+
+
+def planner_summary(table: dict[str, dict]) -> dict:
+    """What the targets are stated in, from :func:`planner_table`: the median of our Pa
+    times (P2a, P3a1, P3a2) and of our Pb times (P1b, P2b, P3b, P4b) [ms], and the
+    smallest ratio to the paper setting with its problem."""
+    pa = [e["ours_ms"] for k, e in table.items() if k[2:3] == "a" and "ours_ms" in e]
+    pb = [e["ours_ms"] for k, e in table.items() if k[2:3] == "b" and "ours_ms" in e]
+    ratios = {k: e["ratio"] for k, e in table.items() if "ratio" in e}
+    worst = min(ratios, key=ratios.get) if ratios else None
+    return {"pa_median_ms": statistics.median(pa) if pa else None,
+            "pb_median_ms": statistics.median(pb) if pb else None,
+            "min_ratio": ratios[worst] if worst else None, "min_ratio_problem": worst}
+
+
 def sequence(scenario_obj=None) -> dict:
     """Plan + simulate the embedded sequence without rendering: wall time, realtime factor."""
     from aros_sim.execute import Executor
@@ -251,6 +269,8 @@ def run_bench(repeats: int = 3, with_sequence: bool = True, render: bool = True,
     doc: dict = {"machine": {"cpus": os.cpu_count(), "load_average": os.getloadavg()[0]}}
     step("planner P1-P4, both settings")
     doc["planner"] = planner_table(repeats)
+    doc["planner_summary"] = planner_summary(doc["planner"])
+    doc["targets"] = dict(TARGETS)
     step("physics")
     doc["physics_realtime_factor"] = physics_realtime_factor()
     if with_sequence:

@@ -196,12 +196,19 @@ def _bench(args: argparse.Namespace) -> int:
                     f"{e.get('ratio', float('nan')):6.2f}  {o.get('status', '-')} / "
                     f"{p.get('status', '-')}")
     print("\n".join(rows))
+    summ, goal = doc["planner_summary"], doc["targets"]
+    if summ["min_ratio"] is not None:
+        print(f"Pa median {summ['pa_median_ms']:.1f} ms (target <= {goal['pa_median_ms']:g}), "
+              f"Pb median {summ['pb_median_ms']:.1f} ms (target <= {goal['pb_median_ms']:g}), "
+              f"smallest ratio {summ['min_ratio']:.1f}x, {summ['min_ratio_problem']} "
+              f"(target >= {goal['min_ratio']:g}x, aim {goal['aim_ratio']:g}x)")
     if doc["sequence_s"] is not None:
         seq = doc["sequence"]
         print(f"sequence: {doc['sequence_s']:.1f} s wall (plan {seq['plan_cpu_s']:.2f} s CPU), "
-              f"{seq['movements_ok']}/{seq['movements']} movements ok")
+              f"{seq['movements_ok']}/{seq['movements']} movements ok "
+              f"(target <= {goal['sequence_s']:g} s)")
     print(f"realtime factor: {doc['realtime_factor']:.1f}x (physics with PD control "
-          f"{doc['physics_realtime_factor']:.1f}x)")
+          f"{doc['physics_realtime_factor']:.1f}x; target >= {goal['realtime_factor']:g}x)")
     if doc["render_fps"]:
         print("render fps 640x480: " + ", ".join(f"{k} {v:.1f}"
                                                  for k, v in doc["render_fps"].items()))

@@ -209,3 +209,23 @@ def test_ctrl_c_is_not_lost_in_an_ipopt_solve() -> None:
                             text=True, timeout=120, check=False)
     assert sticky.stdout.split() == ["interrupted"], sticky.stdout + sticky.stderr
     assert sticky.stderr == ""
+
+
+def test_bench_summary_is_stated_as_the_targets_are() -> None:
+    # `aros bench` prints, and writes under planner_summary, the medians of our Pa and Pb
+    # times and the smallest ratio to the paper setting: the quantities issue 3 names.
+    from aros_sim.bench import TARGETS, planner_summary
+
+    def row(ours: float, paper: float) -> dict:
+        return {"ours_ms": ours, "paper_ms": paper, "ratio": paper / ours}
+
+    table = {"P1b": row(4.0, 100.0), "P2a": row(2.0, 40.0), "P2b": row(16.0, 240.0),
+             "P3a1": row(3.0, 300.0), "P3a2": row(1.0, 60.0), "P3b": row(12.0, 150.0),
+             "P4b": row(5.0, 90.0)}
+    got = planner_summary(table)
+    assert got["pa_median_ms"] == 2.0  # of 2, 3, 1
+    assert got["pb_median_ms"] == 8.5  # of 4, 16, 12, 5
+    assert got["min_ratio_problem"] == "P3b" and got["min_ratio"] == 12.5
+    assert planner_summary({}) == {"pa_median_ms": None, "pb_median_ms": None,
+                                   "min_ratio": None, "min_ratio_problem": None}
+    assert TARGETS["pa_median_ms"] == 5.0 and TARGETS["min_ratio"] == 10.0
