@@ -143,14 +143,15 @@ class PlanVerifier:
             diff = mover_pos[:, None, :] - scene_u_pos[None, :, :]  # every mover, scene geom
             dist2 = np.einsum("msj,msj->ms", diff, diff)[mover_of, scene_of]
             near = np.flatnonzero((dist2 < reach2) | plane)
-            check_box = near[loose[near]]
-            if len(check_box):  # the mover's sphere, grown by RANGE, reaches into the box
+            at = np.flatnonzero(loose[near])  # where in near the large scene geoms are
+            if len(at):  # the mover's sphere, grown by RANGE, must reach into the box
+                check_box = near[at]
                 rel = mover_pos[mover_of[check_box]] - box_centre[check_box]
                 local = np.einsum("nji,nj->ni", box_rot[check_box], rel)
                 out = (np.abs(local) > box_half[check_box]).any(axis=1)
-                if out.any():  # drop them, keeping the order (near is sorted)
+                if out.any():  # drop them, keeping the order
                     keep = np.ones(len(near), dtype=bool)
-                    keep[np.flatnonzero(loose[near])[out]] = False
+                    keep[at[out]] = False
                     near = near[keep]
             dist = np.array([mujoco.mj_geomDistance(m, d, a, b, RANGE, fromto)
                              for a, b in zip(g1[near].tolist(), g2[near].tolist(), strict=True)])
