@@ -366,9 +366,32 @@ class MotionPlanner:
         held = HeldObject.from_data(self.model, data, self.model.body(obj).name,
                                     f"{side}_palm", held_spheres(self.model, obj, kind),
                                     finger=hand0[1], spread=hand0[0])
+        if kind == "box":
+            seat_rot = self._nearest_box_yaw(data, obj, seat_rot)
         placement = Placement(seat_pos, seat_rot, -seat_rot[:, 2],
-                              symmetric=kind in ("wheel", "nut", "column", "cylinder"))
+                              symmetric=kind in ("wheel", "nut", "column", "cylinder", "sphere"))
         return held, placement
+
+    def _nearest_box_yaw(self, data, obj: int, seat_rot: np.ndarray) -> np.ndarray:
+        """The seat frame turned about its z axis by the box's symmetry (a half turn; a
+        quarter turn too when its base is square) to the turn nearest the box's own frame
+        now: the same footprint for the placement, the least wrist rotation to get there.
+        A box seated by the given frame as such can need a half turn of the wrist, which
+        swings the held box at 3 rad/s and slides it out of a pinch."""
+        size = self.model.geom_size[[g for g in range(self.model.ngeom)
+                                     if self.model.geom_bodyid[g] == obj][0]]
+        square = abs(size[0] - size[1]) < 1e-6
+        now = data.xmat[obj].reshape(3, 3)
+        best, best_cos = seat_rot, -np.inf
+        for k in range(4 if square else 2):
+            a = (k if square else 2 * k) * np.pi / 2
+            turn = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0],
+                             [0.0, 0.0, 1.0]])
+            rot = seat_rot @ turn
+            cos = float(np.trace(now.T @ rot))  # 1 + 2 cos(angle between the frames)
+            if cos > best_cos:
+                best, best_cos = rot, cos
+        return best
 
     def transport(self, side, data, q0, hand0, obj: int, kind: str, seat_pos, seat_rot,
                   obstacles, T=None) -> PlanResult:
