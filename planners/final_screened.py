@@ -24,9 +24,10 @@ Where it does not, or Newton fails, the solve starts at the start posture as bef
 
 A chain of nearby Pa's (e.g. insertion waypoints) may pass the previous answer as
 ``start``: the first solve then starts at its posture (Newton from there, else its target
-rows' multipliers and IPOPT's warm-start options). If that fails, a cold start from the
-same posture follows (it keeps the answer on the previous one's branch), and the IK seeds
-only if that fails too.
+rows' multipliers and IPOPT's warm-start options). If that fails, or lands more than
+``CHAIN_JUMP`` from the previous answer, a cold start from the same posture follows (it
+keeps the answer on the previous one's branch; the nearer answer is kept), and the IK seeds
+only if both fail.
 
 A relaxed solve that fails moves on to the next IK seed, as the full Pa does; when no seed
 succeeds the failure is the answer (a relaxation that is locally infeasible from every
@@ -86,6 +87,11 @@ CHECK_TOL = 1e-6
 #: No sphere (arm, hand or held object) is further than this from any joint axis [m]: a
 #: posture change dx moves every sphere by less than LEVER * sum |dx_k|.
 LEVER = 2.0
+#: A chain's warm start that moves a joint further than this from the nearby answer [rad]
+#: is solved cold from there too, and the nearer answer kept: IPOPT's warm-start options
+#: (small barrier, small pushes) can wander from a start a few centimetres off the target
+#: to another branch (3.5 rad of wrist, seen in a sweep), and the cold start stays.
+CHAIN_JUMP = 0.5
 #: Relaxed solves per seed before the full transcription decides.
 MAX_ROUNDS = 3
 #: Obstacle slots per kind, and entries per slot, are rounded up to one of these.
@@ -308,9 +314,10 @@ class ScreenedFinalSolver:
         tries: list[SubproblemResult] = []
         if start is not None:  # a nearby answer; the IK seeds if it fails from there
             tries.append(relaxed(start.x[:n], start))
-            if not tries[-1].success:  # cold from the same posture (no multipliers)
-                LOG.debug("%s: warm start failed (%s), a cold start from there", name,
-                          tries[-1].stats.status)
+            far = tries[-1].success and np.abs(tries[-1].x - start.x[:n]).max() > CHAIN_JUMP
+            if not tries[-1].success or far:  # cold from the same posture (no multipliers)
+                LOG.debug("%s: warm start %s, a cold start from there", name,
+                          "went far" if far else f"failed ({tries[-1].stats.status})")
                 tries.append(relaxed(start.x[:n]))
             if tries[-1].success:
                 best = combine_tries(tries)

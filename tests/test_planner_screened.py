@@ -289,3 +289,44 @@ def test_a_failed_warm_start_retries_cold_from_the_same_posture(monkeypatch):
     assert calls[:3] == [("newton", True), ("ipopt warm", False), ("newton", False)]
     assert again.success
     np.testing.assert_allclose(again.x, cold.x, atol=1e-5)
+
+
+def test_a_warm_start_that_goes_far_is_solved_cold_too_and_the_nearer_answer_kept(
+        monkeypatch):
+    # A chain's warm start that lands more than CHAIN_JUMP from the nearby answer (IPOPT's
+    # warm-start options can wander to another branch) is solved cold from the same posture
+    # as well; the answer nearer theta0 (lower objective) is kept.
+    from dataclasses import replace
+
+    from planners.nlp import NlpStructure
+
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = _planner(model)
+    target = _palm_target(model, planner, QF)
+    first = planner.final_posture(Q0, target, [], hand=HAND)
+    q1 = np.concatenate([first.x, HAND])
+    near = PalmTarget(target.position + [0.0, 0.01, -0.005], target.approach)
+    cold = planner.final_posture(q1, near, [], hand=HAND)
+    newton = planner._screened_final.newton
+    solve_newton, solve_nlp = newton.solve, NlpStructure.solve
+    warm_calls = []
+
+    def no_warm_newton(x0, p, lo, hi, lam0=None):
+        out = solve_newton(x0, p, lo, hi, lam0)
+        return replace(out, converged=False) if lam0 is not None else out
+
+    def far_warm(self, *args, **kw):
+        res = solve_nlp(self, *args, **kw)
+        if kw.get("warm") is True:  # a "successful" answer on another branch
+            warm_calls.append(1)
+            x = res.x.copy()
+            x[5] += 1.0
+            return replace(res, x=x, stats=replace(res.stats, obj=res.stats.obj + 1.0))
+        return res
+
+    monkeypatch.setattr(newton, "solve", no_warm_newton)
+    monkeypatch.setattr(NlpStructure, "solve", far_warm)
+    again = planner.final_posture(q1, near, [], hand=HAND, start=first)
+    assert warm_calls == [1] and again.success
+    np.testing.assert_allclose(again.x, cold.x, atol=1e-5)  # the cold, near answer
+    assert fs.CHAIN_JUMP < 1.0
