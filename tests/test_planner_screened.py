@@ -247,13 +247,13 @@ def test_a_warm_start_from_a_nearby_answer_finds_the_cold_answer(mode):
         assert 0 < sum(steps) < cold_steps  # 3 vs 7 when written
 
 
-def test_a_failed_warm_start_retries_cold_from_the_same_posture(monkeypatch):
-    # A chain's warm start (the previous answer's multipliers, IPOPT's warm-start options)
-    # that fails is retried cold from the same posture before any IK seed: the answer stays
-    # on the previous answer's branch (a seed from theta0 may land on another one).
+def _chain_with_warm_ipopt(monkeypatch, warm_ipopt):
+    """A chain of two nearby Pa's (fast mode) whose warm start skips Newton and goes to
+    IPOPT's warm-start options, whose answer ``warm_ipopt(result)`` replaces: ``(chain,
+    cold, calls)``, ``chain()`` solving the second Pa from the first answer, ``cold`` that
+    Pa solved afresh, ``calls`` the Newton and warm IPOPT calls seen."""
     from dataclasses import replace
 
-    from planners.ik_seed import IkSeed
     from planners.nlp import NlpStructure
 
     model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
@@ -272,20 +272,35 @@ def test_a_failed_warm_start_retries_cold_from_the_same_posture(monkeypatch):
         out = solve_newton(x0, p, lo, hi, lam0)
         return replace(out, converged=False) if lam0 is not None else out
 
-    def failing_warm(self, *args, **kw):
+    def patched(self, *args, **kw):
         res = solve_nlp(self, *args, **kw)
         if kw.get("warm") is True:
             calls.append(("ipopt warm", False))
-            return replace(res, stats=replace(res.stats, success=False, status="Forced"))
+            return warm_ipopt(res)
         return res
+
+    monkeypatch.setattr(newton, "solve", no_warm_newton)
+    monkeypatch.setattr(NlpStructure, "solve", patched)
+    return (lambda: planner.final_posture(q1, near, [], hand=HAND, start=first)), cold, calls
+
+
+def test_a_failed_warm_start_retries_cold_from_the_same_posture(monkeypatch):
+    # A chain's warm start (the previous answer's multipliers, IPOPT's warm-start options)
+    # that fails is retried cold from the same posture before any IK seed: the answer stays
+    # on the previous answer's branch (a seed from theta0 may land on another one).
+    from dataclasses import replace
+
+    from planners.ik_seed import IkSeed
+
+    def failed(res):
+        return replace(res, stats=replace(res.stats, success=False, status="Forced"))
 
     def no_seed(*args, **kw):
         raise AssertionError("an IK seed was used")
 
-    monkeypatch.setattr(newton, "solve", no_warm_newton)
-    monkeypatch.setattr(NlpStructure, "solve", failing_warm)
+    chain, cold, calls = _chain_with_warm_ipopt(monkeypatch, failed)
     monkeypatch.setattr(IkSeed, "solve", no_seed)
-    again = planner.final_posture(q1, near, [], hand=HAND, start=first)
+    again = chain()
     assert calls[:3] == [("newton", True), ("ipopt warm", False), ("newton", False)]
     assert again.success
     np.testing.assert_allclose(again.x, cold.x, atol=1e-5)
@@ -298,35 +313,14 @@ def test_a_warm_start_that_goes_far_is_solved_cold_too_and_the_nearer_answer_kep
     # as well; the answer nearer theta0 (lower objective) is kept.
     from dataclasses import replace
 
-    from planners.nlp import NlpStructure
+    def far(res):  # a "successful" answer on another branch
+        x = res.x.copy()
+        x[5] += 1.0
+        return replace(res, x=x, stats=replace(res.stats, obj=res.stats.obj + 1.0))
 
-    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
-    planner = _planner(model)
-    target = _palm_target(model, planner, QF)
-    first = planner.final_posture(Q0, target, [], hand=HAND)
-    q1 = np.concatenate([first.x, HAND])
-    near = PalmTarget(target.position + [0.0, 0.01, -0.005], target.approach)
-    cold = planner.final_posture(q1, near, [], hand=HAND)
-    newton = planner._screened_final.newton
-    solve_newton, solve_nlp = newton.solve, NlpStructure.solve
-    warm_calls = []
-
-    def no_warm_newton(x0, p, lo, hi, lam0=None):
-        out = solve_newton(x0, p, lo, hi, lam0)
-        return replace(out, converged=False) if lam0 is not None else out
-
-    def far_warm(self, *args, **kw):
-        res = solve_nlp(self, *args, **kw)
-        if kw.get("warm") is True:  # a "successful" answer on another branch
-            warm_calls.append(1)
-            x = res.x.copy()
-            x[5] += 1.0
-            return replace(res, x=x, stats=replace(res.stats, obj=res.stats.obj + 1.0))
-        return res
-
-    monkeypatch.setattr(newton, "solve", no_warm_newton)
-    monkeypatch.setattr(NlpStructure, "solve", far_warm)
-    again = planner.final_posture(q1, near, [], hand=HAND, start=first)
-    assert warm_calls == [1] and again.success
+    chain, cold, calls = _chain_with_warm_ipopt(monkeypatch, far)
+    again = chain()
+    assert calls[:3] == [("newton", True), ("ipopt warm", False), ("newton", False)]
+    assert again.success
     np.testing.assert_allclose(again.x, cold.x, atol=1e-5)  # the cold, near answer
     assert fs.CHAIN_JUMP < 1.0
