@@ -378,13 +378,11 @@ class MotionPlanner:
         now: the same footprint for the placement, the least wrist rotation to get there.
         A box seated by the given frame as such can need a half turn of the wrist, which
         swings the held box at 3 rad/s and slides it out of a pinch."""
-        size = self.model.geom_size[[g for g in range(self.model.ngeom)
-                                     if self.model.geom_bodyid[g] == obj][0]]
+        size = self.model.geom_size[body_geoms(self.model, obj)[0]]
         square = abs(size[0] - size[1]) < 1e-6
         now = data.xmat[obj].reshape(3, 3)
         best, best_cos = seat_rot, -np.inf
-        for k in range(4 if square else 2):
-            a = (k if square else 2 * k) * np.pi / 2
+        for a in np.arange(4 if square else 2) * (np.pi / 2 if square else np.pi):
             turn = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0],
                              [0.0, 0.0, 1.0]])
             rot = seat_rot @ turn

@@ -21,7 +21,8 @@ class SolverSettings:
     """IPOPT options.
 
     Attributes:
-        mode: ``"fast"``: exact Hessian by automatic differentiation, warm starts, tuned
+        mode: ``"fast"``: exact Hessians by automatic differentiation (the warm Pb's
+            leaves out the rows' curvature, see ``pb_curvature``), warm starts, tuned
             barrier options; Pa starts IPOPT at a Newton answer of its target rows
             (:mod:`planners.pa_newton`), which IPOPT confirms at iteration 0. Pb is solved
             over screened constraints, with L-BFGS for its cold solves
