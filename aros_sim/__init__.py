@@ -9,8 +9,8 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-# The Gymnasium ids ARoS/ReachGrasp-v0 and ARoS/ToyVehicle-v0 (Gymnasium 1.x no longer reads
-# the `gymnasium.envs` entry point, so importing aros_sim registers them).
+# Gymnasium 1.x conventions: importing the package registers the ids ARoS/ReachGrasp-v0 and
+# ARoS/ToyVehicle-v0 (string entry points: MuJoCo loads on gymnasium.make).
 from aros_sim.envs import register_envs as _register_envs  # noqa: E402
 
 _register_envs()

@@ -5,21 +5,19 @@
 - ``ARoS/ToyVehicle-v0`` (:mod:`aros_sim.envs.toy_vehicle`): the task-level toy-vehicle
   construction, one planned and executed movement per step.
 
-:func:`register_envs` may be called any number of times; it registers the ids once
-``gymnasium`` is imported, not before. The package installs ``aros_sim-gymnasium.pth`` and the
-``_aros_sim_gymnasium`` hook into site-packages, which call it when a program imports
-``gymnasium`` (Gymnasium 1.x no longer reads the ``gymnasium.envs`` entry point, which
-pyproject.toml still declares for older versions), so ``gymnasium.make("ARoS/ReachGrasp-v0")``
-works without importing aros_sim. Where site-packages hooks do not run (``python -S``, a
-source tree on ``PYTHONPATH``), ``import aros_sim`` or the module-qualified id
-``"aros_sim.envs:ARoS/ReachGrasp-v0"`` registers them.
-Environment modules are imported only when an environment is made.
+Gymnasium 1.x conventions: ``import aros_sim`` registers the ids (this module's
+:func:`register_envs`), and the module-qualified id ``"aros_sim:ARoS/ReachGrasp-v0"`` makes
+Gymnasium import aros_sim itself, so it works in a fresh interpreter. The ids use string
+entry points: the environment modules, and MuJoCo, are imported only by ``gymnasium.make``.
 
 Usage::
 
     import gymnasium
+    import aros_sim
 
+    gymnasium.register_envs(aros_sim)  # optional: keeps linters from calling the import unused
     env = gymnasium.make("ARoS/ReachGrasp-v0", render_mode="rgb_array")
+    # or, without the import: gymnasium.make("aros_sim:ARoS/ReachGrasp-v0")
     obs, info = env.reset(seed=0)
     demo = env.unwrapped.expert_demo()  # the planner's demonstration for this episode
     for action in demo.actions:
@@ -30,8 +28,6 @@ Datasets of demonstrations: ``scripts/make_demos.py``; steps per second:
 """
 
 from __future__ import annotations
-
-import sys
 
 REACH_GRASP_ID = "ARoS/ReachGrasp-v0"
 TOY_VEHICLE_ID = "ARoS/ToyVehicle-v0"
@@ -44,26 +40,10 @@ _ENVS: dict[str, tuple[str, int]] = {
 
 
 def register_envs() -> None:
-    """Make the ids known to Gymnasium: now if it is imported, else as soon as it is.
+    """Make the ids known to Gymnasium; ids already registered are left alone.
 
-    Importing Gymnasium takes about a second, which ``import aros_sim`` (and so every ``aros``
-    command and every sweep worker) should not pay; the import hook of ``_aros_sim_gymnasium``
-    defers the registration until then. Ids already registered are left alone.
+    Imports Gymnasium's registry (a few tenths of a second), not the environments.
     """
-    if "gymnasium" in sys.modules:
-        _register_now()
-        return
-    try:
-        import _aros_sim_gymnasium
-    except ImportError:  # a copy of aros_sim without the hook module beside it
-        _register_now()
-    else:
-        _aros_sim_gymnasium.install()
-
-
-def _register_now() -> None:
-    # From the registration module itself: an old Gymnasium calls the entry point while
-    # `gymnasium` is still importing, before it binds `gymnasium.register`.
     from gymnasium.envs.registration import register, registry
 
     for env_id, (entry_point, max_steps) in _ENVS.items():
