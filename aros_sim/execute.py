@@ -23,8 +23,15 @@ from aros_sim import model as aros_model
 from aros_sim import names
 from aros_sim.control import ArmController, PDGains
 from aros_sim.objects import euler_deg_to_quat
-from aros_sim.planning import OPEN_FINGER, MotionPlanner, PlanResult, body_geoms
-from aros_sim.scenario import MovementSpec, Scenario
+from aros_sim.planning import (
+    HANDOVER_PLACE,
+    OPEN_FINGER,
+    MotionPlanner,
+    PlanResult,
+    body_geoms,
+    handover_path,
+)
+from aros_sim.scenario import MovementSpec, ObjectSpec, Scenario
 from aros_sim.verdicts import (
     ContactMonitor,
     axis_angle_between,
@@ -108,7 +115,8 @@ class Recording:
         if self._buf is None:
             rows = self._capacity
             shapes = {"time": (), "qpos": (data.qpos.size,), "qvel": (data.qvel.size,),
-                      "ctrl": (data.ctrl.size,), "err": (), "palm": (2, 3)}
+                      "ctrl": (data.ctrl.size,), "err": (), "palm": (2, 3),
+                      "mocap_pos": data.mocap_pos.shape, "mocap_quat": data.mocap_quat.shape}
             self._buf = {k: np.zeros((rows, *s)) for k, s in shapes.items()}
             return
         self._buf = {k: np.concatenate([v, np.zeros_like(v)]) for k, v in self._buf.items()}
@@ -124,6 +132,8 @@ class Recording:
         b["err"][i] = err
         b["palm"][i, 0] = data.site_xpos[self.palm_sites[0]]
         b["palm"][i, 1] = data.site_xpos[self.palm_sites[1]]
+        b["mocap_pos"][i] = data.mocap_pos
+        b["mocap_quat"][i] = data.mocap_quat
         self.n = i + 1
 
     def _rows(self, key: str) -> np.ndarray:
@@ -137,6 +147,8 @@ class Recording:
     ctrl = property(lambda self: self._rows("ctrl"))
     err = property(lambda self: self._rows("err"))
     palm = property(lambda self: self._rows("palm"))
+    mocap_pos = property(lambda self: self._rows("mocap_pos"))
+    mocap_quat = property(lambda self: self._rows("mocap_quat"))
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
@@ -146,6 +158,8 @@ class Recording:
             "ctrl": self.ctrl.copy(),
             "tracking_error": self.err.copy(),
             "palm": self.palm.copy(),
+            "mocap_pos": self.mocap_pos.copy(),  # the partner's hand [m]
+            "mocap_quat": self.mocap_quat.copy(),
         }
 
 
@@ -260,9 +274,11 @@ class Executor:
         return err
 
     def _track_phase(self, side: str, phase: Phase, v0: np.ndarray | None = None,
-                     a0: np.ndarray | None = None, keep_hand: bool = False) -> list[float]:
+                     a0: np.ndarray | None = None, keep_hand: bool = False,
+                     handover: tuple[np.ndarray, np.ndarray] | None = None) -> list[float]:
         """Track one phase; ``v0``/``a0`` (measured) replace the plan's initial arm rates.
-        ``keep_hand``: the fingers keep their commands (the plan's hand is one mean finger)."""
+        ``keep_hand``: the fingers keep their commands (the plan's hand is one mean finger).
+        ``handover``: the pose the partner brings its object to during the phase."""
         if v0 is not None:
             tr = phase.trajectory
             n = len(v0)
@@ -281,9 +297,16 @@ class Executor:
         errs = []
         # A held object keeps the grip's per-finger command.
         holding = keep_hand or side in self.held
+        partner = None
+        if handover is not None:
+            mocap = self.model.body_mocapid[self.model.body(names.HUMAN_HAND).id]
+            partner = self._partner_path(handover, n_steps)
         for i in range(n_steps):
             if not holding:
                 self.hand_cmd[side] = hand[i]
+            if partner is not None:
+                self.data.mocap_pos[mocap] = partner[0][i]
+                self.data.mocap_quat[mocap] = partner[1][i]
             errs.append(self._step(side, s.q[i, :7], s.qd[i, :7], s.qdd[i, :7]))
         self.hold_ref[side] = s.q[-1, :7].copy()
         return errs
@@ -427,7 +450,14 @@ class Executor:
             obstacles = self.planner.obstacles(self.data, side, exclude)
         if mv.type in ("request", "return_home"):
             data = self.planner.without(self.data, exclude)
-        if mv.type == "request":
+        handover = self._handover_object(mv)
+        if handover is not None:
+            spec, grasp = handover
+            place = mv.pos if mv.pos is not None else HANDOVER_PLACE[side]
+            plan = self.planner.handover_request(side, data, q0, hand0, self.human_holds,
+                                                 spec.kind, grasp.grip, place, obstacles,
+                                                 spec.size, T=mv.duration_s)
+        elif mv.type == "request":
             plan = self.planner.request(side, data, q0, hand0, obstacles, T=mv.duration_s)
         elif mv.type == "return_home":
             plan = self.planner.return_home(side, data, q0, hand0, self.home[side], obstacles,
@@ -449,6 +479,44 @@ class Executor:
             res.message = plan.message or "planning failed"
             return self._finish(res, [])
         return self._execute(mv, res, plan, side, obj, pre_errs, support)
+
+    def _handover_object(self, mv: MovementSpec) -> tuple[ObjectSpec, MovementSpec] | None:
+        """For a request whose arm next grasps the object the partner holds: that object and
+        the grasp (the request is then a hand-over's, see
+        :meth:`MotionPlanner.handover_request`); else None."""
+        if mv.type != "request" or self.human_holds is None:
+            return None
+        movements = self.scenario.movements
+        later = movements[movements.index(mv) + 1:]
+        nxt = next((m for m in later if m.arm == mv.arm), None)
+        held = self.model.body(self.human_holds).name
+        if nxt is None or nxt.type != "reach_to_grasp" or nxt.object != held:
+            return None
+        return self.scenario.object(held), nxt
+
+    def _partner_path(self, pose: tuple[np.ndarray, np.ndarray], n_steps: int
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """The partner's hand (mocap) positions and quaternions, one per step, that carry the
+        held object from where it is now to ``pose`` on the plan's :func:`handover_path`."""
+        m, d = self.model, self.data
+        mocap = m.body_mocapid[m.body(names.HUMAN_HAND).id]
+        obj = self.human_holds
+        r_obj = d.xmat[obj].reshape(3, 3)
+        s = (np.arange(n_steps) + 1) / n_steps
+        positions, quats = handover_path(d.xpos[obj], r_obj, *pose, s)
+        # The hand keeps its pose relative to the object (the weld holds the object so).
+        r_hand = np.zeros(9)
+        mujoco.mju_quat2Mat(r_hand, d.mocap_quat[mocap])
+        rel_rot = r_obj.T @ r_hand.reshape(3, 3)
+        rel_pos = r_obj.T @ (d.mocap_pos[mocap] - d.xpos[obj])
+        hand_pos, hand_quat = np.zeros((n_steps, 3)), np.zeros((n_steps, 4))
+        rot = np.zeros(9)
+        for i in range(n_steps):
+            mujoco.mju_quat2Mat(rot, quats[i])
+            r = rot.reshape(3, 3)
+            hand_pos[i] = positions[i] + r @ rel_pos
+            mujoco.mju_mat2Quat(hand_quat[i], (r @ rel_rot).ravel())
+        return hand_pos, hand_quat
 
     def _execute(
         self, mv: MovementSpec, res: MovementResult, plan: PlanResult, side: str,
@@ -474,7 +542,8 @@ class Executor:
         k = 0
         while k < len(phases):
             errs_move += self._track_phase(side, phases[k], v0 if k == 0 else None,
-                                           a0 if k == 0 else None)
+                                           a0 if k == 0 else None,
+                                           handover=plan.handover if k == 0 else None)
             phase_ends.append(self.data.time)
             if start_rel is not None and k < len(phases) - 1:
                 # carrying (the last phase seats the object: its contacts are intended)

@@ -75,7 +75,8 @@ def write_run(
         rec = result.recording.arrays()
         (tmp / "result.json").write_text(json.dumps(result_document(executor, result), indent=2))
         save_npz(tmp / "trajectory.npz", {k: rec[k] for k in (
-            "time", "qpos", "qvel", "ctrl", "tracking_error", "palm")})
+            "time", "qpos", "qvel", "ctrl", "tracking_error", "palm", "mocap_pos",
+            "mocap_quat")})
         (tmp / "scene.xml").write_text(executor.spec.to_xml())
         if render and len(rec["time"]):
             _render(tmp, executor, result, rec, camera, size, progress)
@@ -96,7 +97,8 @@ def _render(tmp: Path, executor, result, rec: dict, camera: str, size, progress:
     model = executor.model
     segments = [(m.t_start, m.t_end, m.name) for m in result.movements]
     if result.panels:
-        render_panels(model, rec["time"], rec["qpos"], result.panels, tmp, camera=camera, size=size)
+        render_panels(model, rec["time"], rec["qpos"], result.panels, tmp, camera=camera, size=size,
+                      mocap_pos=rec.get("mocap_pos"), mocap_quat=rec.get("mocap_quat"))
     render_video(
         model,
         rec["time"],
@@ -107,6 +109,8 @@ def _render(tmp: Path, executor, result, rec: dict, camera: str, size, progress:
         camera=camera,
         size=size,
         progress=progress,
+        mocap_pos=rec.get("mocap_pos"),
+        mocap_quat=rec.get("mocap_quat"),
     )
     joint_names = {side: names.arm_joints(side) for side in names.SIDES}
     used = sorted({m.arm for m in result.movements}) or ["right"]

@@ -24,6 +24,7 @@ from aros_sim.objects import (
     WHEEL_RADIUS,
     WHEEL_THICKNESS,
 )
+from aros_sim.verdicts import geom_gap
 from planners.description import ArmDescription
 from planners.obstacles import Obstacle, from_geom
 from planners.plan import MovementPlan, Phase
@@ -38,6 +39,12 @@ OPEN_FINGER = math.radians(20.0)  # finger angle of an open hand [rad]
 VERIFY_MARGIN = 0.003
 UP = np.array([0.0, 0.0, 1.0])
 HOME_FINGER = math.radians(70.0)  # the park posture's fingers [rad]
+# A hand-over's open hand waits this far back along its approach from the grasp it will take:
+# the partner brings the object into it, and the reach-to-grasp is a short move onto it [m].
+HANDOVER_OFFSET = 0.10
+# Where the object is handed over by default (its centre), per arm: in front of the shoulder,
+# above the base plate, well inside the hand's reach [m]. A request's ``pos`` overrides it.
+HANDOVER_PLACE = {"right": (-0.45, 0.25, 1.25), "left": (-0.45, -0.25, 1.25)}
 # Request gesture (panel A), the given final posture: the open hand held out toward the
 # partner, palm centre at (-0.40, +-0.42, 1.10) m, approach (-1, 0, 0.4). Found with the
 # planner's Pa by scripts/request_posture.py [deg].
@@ -60,6 +67,24 @@ class PlanResult:
     finger_angles: tuple[float, float, float] | None = None  # per-finger contact angles [rad]
     message: str = ""
     plan: MovementPlan | None = None
+    # A hand-over request: the pose (position [m], rotation) the partner brings the object to.
+    handover: tuple[np.ndarray, np.ndarray] | None = None
+
+
+def handover_path(p0: np.ndarray, r0: np.ndarray, p1: np.ndarray, r1: np.ndarray,
+                  s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Poses of an object the partner brings from (``p0``, ``r0``) to (``p1``, ``r1``) on a
+    minimum-jerk path, at normalised times ``s`` in [0, 1]: positions (n, 3) [m] and unit
+    quaternions (n, 4), interpolated linearly (and normalised) in the minimum-jerk phase."""
+    q0, q1 = np.zeros(4), np.zeros(4)
+    mujoco.mju_mat2Quat(q0, np.asarray(r0, float).ravel())
+    mujoco.mju_mat2Quat(q1, np.asarray(r1, float).ravel())
+    if q0 @ q1 < 0:
+        q1 = -q1
+    s = np.clip(np.asarray(s, float), 0.0, 1.0)[:, None]
+    a = s**3 * (10 - 15 * s + 6 * s * s)
+    quats = q0 + a * (q1 - q0)
+    return p0 + a * (p1 - p0), quats / np.linalg.norm(quats, axis=1, keepdims=True)
 
 
 # ---------------------------------------------------------------------------- obstacles
@@ -339,11 +364,9 @@ class MotionPlanner:
         plan = planner.return_home(np.concatenate([q0, hand0]), home, obstacles, data, T=T)
         return _result(self._direct(plan))
 
-    def reach_to_grasp(self, side, data, q0, hand0, obj: int, kind: str, grip: str,
-                       obstacles, size=None, T=None) -> PlanResult:
-        planner = self.arm(side)
-        pos = data.xpos[obj].copy()
-        rot = data.xmat[obj].reshape(3, 3).copy()
+    def _grasps(self, side: str, kind: str, pos: np.ndarray, rot: np.ndarray, grip: str,
+                size=None) -> list[Grasp]:
+        """The planner's grasp candidates for an object at (``pos``, ``rot``), best first."""
         grasps = []
         offset = self.finger_offset(side)
         for fr in grasp_frames(kind, pos, rot, size):
@@ -355,10 +378,144 @@ class MotionPlanner:
                 # this distance from the axis.
                 radius = math.hypot(offset, radius)
             grasps.append(Grasp(fr.centre, fr.approach, radius, grip, x_axis))
+        return grasps
+
+    def reach_to_grasp(self, side, data, q0, hand0, obj: int, kind: str, grip: str,
+                       obstacles, size=None, T=None) -> PlanResult:
+        planner = self.arm(side)
+        pos = data.xpos[obj].copy()
+        rot = data.xmat[obj].reshape(3, 3).copy()
+        grasps = self._grasps(side, kind, pos, rot, grip, size)
         target = object_obstacle(self.model, data, obj, kind)
         plan = planner.reach_to_grasp(np.concatenate([q0, hand0]), grasps, target, obstacles,
                                       data, target_body=self.model.body(obj).name, T=T)
         return _result(self._direct(plan))
+
+    def handover_request(self, side, data, q0, hand0, obj: int, kind: str, grip: str,
+                         place: np.ndarray, obstacles, size=None, T=None) -> PlanResult:
+        """The request gesture of a hand-over (panel A): the open hand held out at the
+        hand-over place, grasp-ready for the grip the next reach-to-grasp will use, and the
+        pose the partner brings the object to, which follows from that posture.
+
+        The final posture is a Pa (the grasp's tolerance) for the grasp of ``obj`` centred
+        at ``place`` [m] (its orientation as the partner holds it now), with the palm held
+        ``HANDOVER_OFFSET`` back along the approach; the first candidate grasp with a
+        posture whose open hand clears the object at its hand-over pose is taken. The
+        object's hand-over pose (``PlanResult.handover``) is that grasp's object pose
+        relative to the palm, moved the offset along the approach, carried by the
+        posture's actual palm frame: the partner puts the object into the open hand, and
+        the reach-to-grasp is a short movement onto it.
+        """
+        planner = self.arm(side)
+        x0 = np.concatenate([q0, hand0])
+        place = np.asarray(place, float)
+        rot = data.xmat[obj].reshape(3, 3).copy()
+        target = object_obstacle(self.model, data, obj, kind)
+        others = [o for o in obstacles if o.name != target.name]
+        out = PlanResult(success=False, message="hand-over: no grasp-ready posture")
+        flo, fhi = planner.arm.var_lower[-1], planner.arm.var_upper[-1]
+        for g in self._grasps(side, kind, place, rot, grip, size):
+            closure = planner.closure.solve(g.radius, g.grip)
+            if not closure.converged:
+                continue
+            finger = float(np.clip(min(closure.angles) - planner.settings.open_margin,
+                                   flo, fhi))
+            hand = np.array([float(hand0[0]), finger])
+            palm = PalmTarget(g.centre - HANDOVER_OFFSET * g.approach, g.approach, g.x_axis,
+                              point=np.array([0.0, 0.0, closure.standoff]))
+            res = planner.final_posture(x0, palm, others, hand=hand, name="Pa",
+                                        delta=planner.settings.grasp_delta)
+            out.subproblems += _stats_of([res.stats])
+            out.cpu_s += res.stats.cpu_s
+            if not res.success:
+                continue
+            qf = np.concatenate([res.x, hand])
+            pose = self._handover_pose(side, data, place, rot, palm,
+                                       planner.phase("grasp-ready", qf, qf, None, 1.0))
+            # The object comes in while the arm moves: the arm's path keeps clear of it at
+            # the hand-over pose as well as where it is now.
+            at_place = self.moved(data, {obj: pose})
+            arriving = replace(object_obstacle(self.model, at_place, obj, kind),
+                               name=f"{target.name}@handover")
+            plan = self._direct(planner.request(x0, qf, [*obstacles, arriving], data, T=T))
+            result = _result(plan)
+            result.subproblems = out.subproblems + result.subproblems
+            result.cpu_s += out.cpu_s
+            if not result.success:
+                out = result
+                continue
+            clearance, when = self.arriving_clearance(data, result.phases[-1], obj, pose)
+            planned = result.min_clearance_m
+            result.min_clearance_m = clearance if planned is None else min(planned, clearance)
+            if clearance < self.settings.verify_margin:
+                out.message = (f"hand-over: the arriving {target.name} comes "
+                               f"{clearance:.4f} m from the arm at t = {when:.2f} s")
+                continue
+            result.handover = pose
+            return result
+        return out
+
+    def arriving_clearance(self, data, phase: Phase, obj: int,
+                           pose: tuple[np.ndarray, np.ndarray], density: int = 40
+                           ) -> tuple[float, float]:
+        """The dense MuJoCo check of the robot moving through ``phase`` while the partner
+        brings ``obj`` from where it is in ``data`` to ``pose`` on :func:`handover_path`:
+        the smallest signed distance between the robot's and the object's geoms [m], and
+        when [s] (the object's intended contact, the grasp, comes in the next movement)."""
+        m = self.model
+        scratch = mujoco.MjData(m)
+        scratch.qpos[:] = data.qpos
+        adr = m.jnt_qposadr[m.body_jntadr[obj]]
+        r0 = data.xmat[obj].reshape(3, 3)
+        robot = [g for b in aros_model.robot_body_ids(m) for g in body_geoms(m, int(b))]
+        own = body_geoms(m, obj)
+        ts = np.linspace(0.0, phase.T, density + 1)
+        positions, quats = handover_path(data.xpos[obj], r0, *pose, ts / phase.T)
+        q = phase.sample(ts).q
+        qadr = [m.joint(j).qposadr[0] for j in phase.joints]
+        best, when = np.inf, 0.0
+        for k, t in enumerate(ts):
+            scratch.qpos[qadr] = q[k]
+            scratch.qpos[adr:adr + 3], scratch.qpos[adr + 3:adr + 7] = positions[k], quats[k]
+            mujoco.mj_kinematics(m, scratch)
+            gap = geom_gap(m, scratch, robot, own)
+            if gap < best:
+                best, when = gap, float(t)
+        return float(best), when
+
+    def _handover_pose(self, side: str, data, place, rot, palm: PalmTarget,
+                       phase: Phase) -> tuple[np.ndarray, np.ndarray]:
+        """The object's world pose (position [m], rotation) in the open hand at the end of
+        ``phase``: its pose relative to the ideal palm frame of ``palm`` (a grasp centred at
+        ``place``, held ``HANDOVER_OFFSET`` back), carried by the posture's actual palm."""
+        z = palm.approach
+        x = palm.x_axis if palm.x_axis is not None else _unit(np.cross(UP, z))
+        ideal = np.column_stack([x, np.cross(z, x), z])
+        origin = palm.position - ideal @ palm.point
+        rel_pos, rel_rot = ideal.T @ (place - origin), ideal.T @ rot
+        scratch = mujoco.MjData(self.model)
+        scratch.qpos[:] = data.qpos
+        q = phase.sample(np.array([phase.T])).q[0]
+        for j, value in zip(phase.joints, q, strict=True):
+            scratch.qpos[self.model.joint(j).qposadr[0]] = value
+        mujoco.mj_kinematics(self.model, scratch)
+        sid = self.model.site(f"{side}_palm").id
+        p, r = scratch.site_xpos[sid].copy(), scratch.site_xmat[sid].reshape(3, 3).copy()
+        return p + r @ rel_pos, r @ rel_rot
+
+    def moved(self, data: mujoco.MjData, poses: dict[int, tuple[np.ndarray, np.ndarray]]
+              ) -> mujoco.MjData:
+        """A copy of the state with free bodies moved to ``poses`` (position, rotation)."""
+        copy = mujoco.MjData(self.model)
+        copy.qpos[:] = data.qpos
+        copy.mocap_pos[:] = data.mocap_pos
+        copy.mocap_quat[:] = data.mocap_quat
+        for b, (pos, rot) in poses.items():
+            adr = self.model.jnt_qposadr[self.model.body_jntadr[b]]
+            copy.qpos[adr:adr + 3] = pos
+            mujoco.mju_mat2Quat(copy.qpos[adr + 3:adr + 7], np.asarray(rot, float).ravel())
+        mujoco.mj_kinematics(self.model, copy)
+        return copy
 
     def _held_and_placement(self, data, side, obj: int, kind: str, hand0, seat_pos,
                             seat_rot) -> tuple[HeldObject, Placement]:

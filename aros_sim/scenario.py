@@ -34,6 +34,7 @@ A scenario is a TOML file::
     object = "wheel2"                    # reach_to_grasp, transport
     grip = "precision"                   # precision | full
     slot = "wheel2_slot"                 # transport: a slot site, or pos (+ euler_deg)
+    # pos = [-0.45, 0.25, 1.25]          # request: where the partner hands the object over
     panels = ["G grasp nut"]             # optional snapshot letters and captions
 
 Unknown keys, wrong types, NaN or infinite numbers and references to things that do not
@@ -278,8 +279,12 @@ def _movement(table: Any, i: int) -> MovementSpec:
         else:
             pos = _vector(pos, 3, f"{where}.pos")
             euler = _vector(euler if euler is not None else [0, 0, 0], 3, f"{where}.euler_deg")
-    elif slot is not None or pos is not None:
-        raise ScenarioError(f"{where}: slot and pos are only for transport movements")
+    elif mtype == "request" and slot is None and pos is not None and euler is None:
+        pos = _vector(pos, 3, f"{where}.pos")  # the hand-over place of the object's centre
+    elif slot is not None or pos is not None or euler is not None:
+        raise ScenarioError(f"{where}: slot and euler_deg are only for transport movements, "
+                            f"pos for transport (the placement) and request (the hand-over "
+                            f"place)")
     panels = table.get("panels", [])
     if not isinstance(panels, list) or not all(isinstance(p, str) and p.strip() for p in panels):
         raise ScenarioError(f"{where}.panels must be a list of strings like \"A request\"")

@@ -42,9 +42,10 @@ TARGET_X, TARGET_Y = (-0.72, -0.48), (0.38, 0.65)
 PLACE_X, PLACE_Y = (-0.66, -0.46), (0.40, 0.70)
 HANDOVER_X, HANDOVER_Y, HANDOVER_Z = (-0.66, -0.55), (0.30, 0.45), (1.18, 1.28)
 SHOULDER = np.array([0.0, 0.39, 1.5])
-# The request gesture's palm (a given final posture, aros_sim.planning) and the room its open
-# hand takes around it [m].
-REQUEST_PALM, REQUEST_ROOM = np.array([-0.40, 0.42, 1.10]), 0.15
+# The room the request gesture's open hand takes around the hand-over place [m].
+REQUEST_ROOM = 0.15
+# The partner starts this far beyond the hand-over place, on its side of the table [m].
+PARTNER_START = np.array([-0.35, 0.0, -0.05])
 HANDOVER_SLOT = "wheel1_slot"  # where a wheel taken from the partner goes
 HANDOVER_CARRY_S = 3.0  # its carry (as in the embedded sequence's P3) [s]
 
@@ -69,14 +70,16 @@ def random_scenario(seed: int, index: int) -> Scenario:
     """Scene ``index`` of the sweep with ``seed``."""
     rng = np.random.default_rng([seed, index])
     handover = rng.uniform() < 0.25
-    if handover:
-        pos = (rng.uniform(*HANDOVER_X), rng.uniform(*HANDOVER_Y), rng.uniform(*HANDOVER_Z))
-        target = ObjectSpec("target", "wheel", pos, (90.0, 0.0, float(rng.uniform(-150, -110))),
-                            held_by_human=True)
+    handover_at = None
+    if handover:  # handed over at a random place: the partner brings it there from its side
+        handover_at = np.array([rng.uniform(*HANDOVER_X), rng.uniform(*HANDOVER_Y),
+                                rng.uniform(*HANDOVER_Z)])
+        target = ObjectSpec("target", "wheel", tuple(map(float, handover_at + PARTNER_START)),
+                            (90.0, 0.0, float(rng.uniform(-150, -110))), held_by_human=True)
     else:
         target = _target(rng)
     obstacles = []
-    tpos = np.array(target.pos)
+    tpos = np.array(target.pos) if handover_at is None else handover_at
     for k in range(int(rng.integers(0, 3))):
         # Between the shoulder and the target, on the table, off the straight line a bit.
         s = rng.uniform(0.35, 0.65)
@@ -85,8 +88,8 @@ def random_scenario(seed: int, index: int) -> Scenario:
         if np.linalg.norm(p[:2] - tpos[:2]) < 0.14 or p[0] > -0.40:
             continue
         h = rng.uniform(0.08, 0.22)
-        if handover and (np.linalg.norm(p[:2] - REQUEST_PALM[:2]) < REQUEST_ROOM
-                         and TABLE_TOP + h > REQUEST_PALM[2] - REQUEST_ROOM):
+        if handover and (np.linalg.norm(p[:2] - tpos[:2]) < REQUEST_ROOM
+                         and TABLE_TOP + h > tpos[2] - REQUEST_ROOM):
             continue  # it would stand in the open hand of the request gesture
         if rng.uniform() < 0.5:
             w = rng.uniform(0.04, 0.08)
@@ -113,7 +116,9 @@ def random_scenario(seed: int, index: int) -> Scenario:
         # The paper's P2-P3: the wheel taken from the partner's hand goes onto the near
         # axle. (Laid flat on the table it cannot go: a top pinch of an upright wheel would
         # have to put the hand through the table.)
-        movements = (MovementSpec("request", "right", name="request"), movements[0],
+        movements = (MovementSpec("request", "right", pos=tuple(map(float, handover_at)),
+                                  name="request"),
+                     movements[0],
                      MovementSpec("transport", "right", "target", slot=HANDOVER_SLOT,
                                   duration_s=HANDOVER_CARRY_S, name="place"), movements[2])
     return Scenario(f"sweep_{seed}_{index}", Settings(), (target,), tuple(obstacles), movements)

@@ -176,3 +176,23 @@ def test_the_embedded_sequence_completes(tmp_path: Path) -> None:
             assert m["placement_error_m"] <= 0.01 and m["placement_error_deg"] <= 10.0
         assert m["max_tracking_error_deg"] <= 1.0, m["name"]
     assert sorted(p["letter"] for p in res["panels"]) == list("ABCDEFGHIJKL")
+    _check_handover(moves[:2], np.load(out / "trajectory.npz"))
+
+
+def _check_handover(moves: list[dict], rec) -> None:
+    """The paper's hand-over: the request ends with the open hand grasp-ready where the
+    partner has brought the wheel (the partner's hand moved during the request), and P2 is a
+    small movement onto it (issue 14: Pa objective <= 1.0, palm path <= 0.3 m)."""
+    request, grasp = moves
+    assert request["type"] == "request" and grasp["type"] == "reach_to_grasp"
+    pa = next(s for s in grasp["subproblems"] if s["name"] == "Pa")
+    assert pa["success"] and pa["obj"] <= 1.0, pa
+    t = rec["time"]
+    during = (t >= grasp["t_start"]) & (t <= grasp["t_motion_end"])
+    palm = rec["palm"][during, 0]
+    path = float(np.linalg.norm(np.diff(palm, axis=0), axis=1).sum())
+    assert 0.02 < path <= 0.3, path
+    before = t < request["t_start"] + 0.01
+    after = (t > request["t_end"] - 0.01) & (t <= request["t_end"])
+    moved = np.linalg.norm(rec["mocap_pos"][after][0] - rec["mocap_pos"][before][0], axis=-1)
+    assert moved.max() > 0.2, moved  # the partner brought the wheel across the table
