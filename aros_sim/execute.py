@@ -91,6 +91,10 @@ class MovementResult:
     settled_tracking_error_deg: float = 0.0
     plan_cpu_s: float = 0.0
     message: str = ""
+    # Every phase that ran, in order: name, t_start, t_end [s], replanned (planned again
+    # at run time for the state then, and verified like the rest), verified.
+    phases: list[dict] = field(default_factory=list)
+    skipped: bool = False  # not run: an earlier movement failed (see Executor.run)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -275,10 +279,13 @@ class Executor:
 
     def _track_phase(self, side: str, phase: Phase, v0: np.ndarray | None = None,
                      a0: np.ndarray | None = None, keep_hand: bool = False,
-                     handover: tuple[np.ndarray, np.ndarray] | None = None) -> list[float]:
+                     handover: tuple[np.ndarray, np.ndarray, float] | None = None,
+                     replanned: bool = False) -> list[float]:
         """Track one phase; ``v0``/``a0`` (measured) replace the plan's initial arm rates.
         ``keep_hand``: the fingers keep their commands (the plan's hand is one mean finger).
-        ``handover``: the pose the partner brings its object to during the phase."""
+        ``handover``: the pose the partner brings its object to during the phase, and the
+        fraction of the phase it waits first.
+        ``replanned``: the phase was planned again at run time (logged so)."""
         if v0 is not None:
             tr = phase.trajectory
             n = len(v0)
@@ -288,6 +295,7 @@ class Executor:
             phase = Phase(phase.name, phase.variables, phase.joints,
                           Eq1Trajectory(tr.theta0, tr.thetaf, tr.thetab, v, a, tr.T, tr.tb),
                           phase.hand_a, phase.hand_b)
+        t_start = self.data.time
         cols = self._hand_columns(phase)
         dt = self.model.opt.timestep
         n_steps = max(1, int(round(phase.T / dt)))
@@ -309,7 +317,15 @@ class Executor:
                 self.data.mocap_quat[mocap] = partner[1][i]
             errs.append(self._step(side, s.q[i, :7], s.qd[i, :7], s.qdd[i, :7]))
         self.hold_ref[side] = s.q[-1, :7].copy()
+        self._log_phase(phase.name, t_start, replanned=replanned)
         return errs
+
+    def _log_phase(self, name: str, t_start: float, replanned: bool = False,
+                   verified: bool = True) -> None:
+        """Record a phase that has just run (``result.json``'s ``phases``)."""
+        self.phase_log.append({"name": name, "t_start": float(t_start),
+                               "t_end": float(self.data.time), "replanned": replanned,
+                               "verified": verified})
 
     def _hand_columns(self, phase: Phase) -> list[int]:
         """Columns of a phase's samples that feed the servos: spread, f1, f2, f3 proximal."""
@@ -317,8 +333,11 @@ class Executor:
         wanted = [f"{side}_f1_spread", f"{side}_f1_prox", f"{side}_f2_prox", f"{side}_f3_prox"]
         return [phase.joints.index(j) for j in wanted]
 
-    def _hold(self, side: str, seconds: float, hand_to: np.ndarray | None = None) -> list[float]:
-        """Hold the arm still for ``seconds``; optionally move the hand servos to ``hand_to``."""
+    def _hold(self, side: str, name: str, seconds: float,
+              hand_to: np.ndarray | None = None) -> list[float]:
+        """Phase ``name``: hold the arm still for ``seconds``; optionally move the hand
+        servos to ``hand_to``."""
+        t_start = self.data.time
         dt = self.model.opt.timestep
         n = max(1, int(round(seconds / dt)))
         start = self.hand_cmd[side].copy()
@@ -328,6 +347,7 @@ class Executor:
                 s = _minjerk((i + 1) / n)
                 self.hand_cmd[side] = start + (hand_to - start) * s
             errs.append(self._step(side))
+        self._log_phase(name, t_start)
         return errs
 
     # ------------------------------------------------------------------ state
@@ -415,6 +435,13 @@ class Executor:
     # ------------------------------------------------------------------ movements
 
     def run_movement(self, mv: MovementSpec) -> MovementResult:
+        """Plan ``mv`` from the state now, verify it, run it, judge it."""
+        self.phase_log = []
+        res = self._run_movement(mv)
+        res.phases = self.phase_log
+        return res
+
+    def _run_movement(self, mv: MovementSpec) -> MovementResult:
         side = mv.arm
         self.monitor.begin(mv.name)
         res = MovementResult(mv.name, mv.type, side, mv.object, self.data.time, self.data.time)
@@ -494,16 +521,18 @@ class Executor:
             return None
         return self.scenario.object(held), nxt
 
-    def _partner_path(self, pose: tuple[np.ndarray, np.ndarray], n_steps: int
+    def _partner_path(self, handover: tuple[np.ndarray, np.ndarray, float], n_steps: int
                       ) -> tuple[np.ndarray, np.ndarray]:
         """The partner's hand (mocap) positions and quaternions, one per step, that carry the
-        held object from where it is now to ``pose`` on the plan's :func:`handover_path`."""
+        held object from where it is now to the plan's hand-over pose on its
+        :func:`handover_path`."""
         m, d = self.model, self.data
         mocap = m.body_mocapid[m.body(names.HUMAN_HAND).id]
         obj = self.human_holds
         r_obj = d.xmat[obj].reshape(3, 3)
         s = (np.arange(n_steps) + 1) / n_steps
-        positions, quats = handover_path(d.xpos[obj], r_obj, *pose, s)
+        pose, rot, delay = handover
+        positions, quats = handover_path(d.xpos[obj], r_obj, pose, rot, s, delay)
         # The hand keeps its pose relative to the object (the weld holds the object so).
         r_hand = np.zeros(9)
         mujoco.mju_quat2Mat(r_hand, d.mocap_quat[mocap])
@@ -539,11 +568,13 @@ class Executor:
         drift_m = drift_rad = 0.0
         _, v0, a0 = self.measured_state(side)
         phases = list(plan.phases)
+        replanned = 0  # phases from this index on were planned again at run time
         k = 0
         while k < len(phases):
             errs_move += self._track_phase(side, phases[k], v0 if k == 0 else None,
                                            a0 if k == 0 else None,
-                                           handover=plan.handover if k == 0 else None)
+                                           handover=plan.handover if k == 0 else None,
+                                           replanned=0 < replanned <= k)
             phase_ends.append(self.data.time)
             if start_rel is not None and k < len(phases) - 1:
                 # carrying (the last phase seats the object: its contacts are intended)
@@ -551,21 +582,23 @@ class Executor:
                 drift_m = max(drift_m, float(np.linalg.norm(p - start_rel[0])))
                 drift_rad = max(drift_rad, self._turn(obj, start_rel[1], r))
             if k == 0 and mv.type == "transport" and len(phases) > 1:
-                phases[1:] = self._replan_insertion(mv, res, side, obj, phases[1:])
+                again = self._replan_insertion(mv, res, side, obj, phases[1:])
+                if again is not None:
+                    phases[1:], replanned = again, 1
             k += 1
         res.t_motion_end = self.data.time
         if mv.type == "reach_to_grasp":
             closed = self.hand_cmd[side].copy()
             closed[1:] = self._grip_command(plan, mv)
-            errs_settle += self._hold(side, CLOSE_S, closed)
-            errs_settle += self._hold(side, GRIP_SETTLE_S)  # the squeeze settles
+            errs_settle += self._hold(side, "close", CLOSE_S, closed)
+            errs_settle += self._hold(side, "squeeze", GRIP_SETTLE_S)  # the squeeze settles
             res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
             rel0 = relative_pose(self.data, arm.palm_site, obj)
             if self.human_holds == obj and self.human_weld >= 0:
                 self.data.eq_active[self.human_weld] = 0  # the human lets go
                 self.human_holds = None
                 self._wake(obj)
-            errs_settle += self._hold(side, HANDOVER_S)
+            errs_settle += self._hold(side, "hold grip", HANDOVER_S)
             rel1 = relative_pose(self.data, arm.palm_site, obj)
             drift_m = float(np.linalg.norm(rel1[0] - rel0[0]))
             drift_rad = self._turn(obj, rel0[1], rel1[1])
@@ -598,10 +631,10 @@ class Executor:
             opened[1:] = self._release_angles(side, obj)
             self.monitor.release(obj)
             self.monitor.allow(obj, hand_idx)
-            errs_settle += self._hold(side, RELEASE_S, opened)
+            errs_settle += self._hold(side, "release", RELEASE_S, opened)
             self.held.pop(side, None)
             errs_settle += self._withdraw(res, side, obj, plan, opened)
-            errs_settle += self._hold(side, PLACE_SETTLE_S)
+            errs_settle += self._hold(side, "settle", PLACE_SETTLE_S)
             if self._hand_gap(side, obj) < RELEASED_GAP:
                 # still around it: the next movement may touch it, and plans without it
                 self.released[side] = obj
@@ -612,7 +645,7 @@ class Executor:
             res.placement_error_m = float(np.linalg.norm(pos - seat_pos))
             res.placement_error_deg = math.degrees(axis_angle_between(rot[:, 2], seat_rot[:, 2]))
         if mv.type != "transport":
-            errs_settle += self._hold(side, self.scenario.settings.settle_s)
+            errs_settle += self._hold(side, "settle", self.scenario.settings.settle_s)
         res.max_tracking_error_deg = math.degrees(max(errs_move, default=0.0))
         res.rms_tracking_error_deg = math.degrees(
             float(np.sqrt(np.mean(np.square(errs_move)))) if errs_move else 0.0
@@ -622,9 +655,11 @@ class Executor:
         return self._finish(res, errs_move)
 
     def _replan_insertion(self, mv: MovementSpec, res: MovementResult, side: str, obj: int,
-                          planned: list[Phase]) -> list[Phase]:
-        """At the approach pose, the insertion re-planned for where the object sits in the
-        hand now (see :meth:`MotionPlanner.insertion`); the planned one if that fails."""
+                          planned: list[Phase]) -> list[Phase] | None:
+        """At the approach pose, the insertion planned again for where the object sits in
+        the hand now (see :meth:`MotionPlanner.insertion`) and verified like the plan
+        (the held object carried, its seating contacts intended); None (keep the planned,
+        verified insertion) if that fails."""
         q0, _, _ = self.measured_state(side)
         exclude = self._exclude(side, obj)
         seat_pos, seat_rot = self._seat_pose(mv, obj)
@@ -636,7 +671,13 @@ class Executor:
         res.plan_cpu_s += again.cpu_s
         if not again.success:
             LOG.info("%s: keeping the planned insertion (%s)", mv.name, again.message)
-            return planned
+            return None
+        ok, clearance, msg = self.planner.verify_phases(
+            side, self.planner.without(self.data, exclude - {obj}), again.phases, held=obj)
+        if not ok:
+            LOG.info("%s: keeping the planned insertion (re-planned one: %s)", mv.name, msg)
+            return None
+        self._withdraw_clearance(res, clearance)
         return again.phases
 
     def _exclude(self, side: str, *bodies: int | None) -> set[int]:
@@ -681,10 +722,11 @@ class Executor:
         retract = self.planner.arm(side).phase("retract", now, approach, None, RETRACT_S)
         ok, clearance, msg = self.planner.verify_phases(
             side, self.planner.without(self.data, {obj}), [retract])
+        if not ok:  # the hand stays where it is, open, at the placed object: safe
+            res.message = (f"no verified way back from the placed object ({back.message}; "
+                           f"{msg})")
+            return []
         self._withdraw_clearance(res, clearance)
-        if not ok:
-            LOG.info("%s: no verified way back from the placed object (%s; %s)", res.name,
-                     back.message, msg)
         return self._track_phase(side, retract, keep_hand=True)
 
     @staticmethod

@@ -8,6 +8,7 @@ the request posture. The movement plans themselves (Pa, Pb, Eq. 1) come from :mo
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field, replace
 
@@ -26,6 +27,7 @@ from aros_sim.objects import (
 )
 from aros_sim.verdicts import geom_gap
 from planners.description import ArmDescription
+from planners.line_motion import line_phase
 from planners.obstacles import Obstacle, from_geom
 from planners.plan import MovementPlan, Phase
 from planners.planner import ArmPlanner
@@ -38,12 +40,16 @@ OPEN_FINGER = math.radians(20.0)  # finger angle of an open hand [rad]
 # hand, and a hand passing something at speed needs that room [m].
 VERIFY_MARGIN = 0.003
 UP = np.array([0.0, 0.0, 1.0])
+LOG = logging.getLogger(__name__)
 HOME_FINGER = math.radians(70.0)  # the park posture's fingers [rad]
 # A hand-over's open hand waits this far back along its approach from the grasp it will take:
 # the partner brings the object into it, and the reach-to-grasp is a short move onto it [m].
 HANDOVER_OFFSET = 0.10
 # Where the object is handed over by default (its centre), per arm: in front of the shoulder,
 # above the base plate, well inside the hand's reach [m]. A request's ``pos`` overrides it.
+# The partner starts towards the hand-over place after these fractions of the request gesture,
+# the first whose path keeps clear of the arm: it waits for an arm that crosses its path.
+HANDOVER_DELAYS = (0.0, 0.3, 0.5)
 HANDOVER_PLACE = {"right": (-0.45, 0.25, 1.25), "left": (-0.45, -0.25, 1.25)}
 # Request gesture (panel A), the given final posture: the open hand held out toward the
 # partner, palm centre at (-0.40, +-0.42, 1.10) m, approach (-1, 0, 0.4). Found with the
@@ -67,21 +73,23 @@ class PlanResult:
     finger_angles: tuple[float, float, float] | None = None  # per-finger contact angles [rad]
     message: str = ""
     plan: MovementPlan | None = None
-    # A hand-over request: the pose (position [m], rotation) the partner brings the object to.
-    handover: tuple[np.ndarray, np.ndarray] | None = None
+    # A hand-over request: the pose (position [m], rotation) the partner brings the object to,
+    # and the fraction of the request the partner waits before it starts.
+    handover: tuple[np.ndarray, np.ndarray, float] | None = None
 
 
 def handover_path(p0: np.ndarray, r0: np.ndarray, p1: np.ndarray, r1: np.ndarray,
-                  s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                  s: np.ndarray, delay: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Poses of an object the partner brings from (``p0``, ``r0``) to (``p1``, ``r1``) on a
-    minimum-jerk path, at normalised times ``s`` in [0, 1]: positions (n, 3) [m] and unit
-    quaternions (n, 4), interpolated linearly (and normalised) in the minimum-jerk phase."""
+    minimum-jerk path, at normalised times ``s`` in [0, 1] of the request gesture, starting
+    after ``delay`` (a fraction of it): positions (n, 3) [m] and unit quaternions (n, 4),
+    interpolated linearly (and normalised) in the minimum-jerk phase."""
     q0, q1 = np.zeros(4), np.zeros(4)
     mujoco.mju_mat2Quat(q0, np.asarray(r0, float).ravel())
     mujoco.mju_mat2Quat(q1, np.asarray(r1, float).ravel())
     if q0 @ q1 < 0:
         q1 = -q1
-    s = np.clip(np.asarray(s, float), 0.0, 1.0)[:, None]
+    s = np.clip((np.asarray(s, float) - delay) / (1.0 - delay), 0.0, 1.0)[:, None]
     a = s**3 * (10 - 15 * s + 6 * s * s)
     quats = q0 + a * (q1 - q0)
     return p0 + a * (p1 - p0), quats / np.linalg.norm(quats, axis=1, keepdims=True)
@@ -254,7 +262,6 @@ def palm_axes(frame: GraspFrame) -> tuple[np.ndarray, np.ndarray | None]:
 # ---------------------------------------------------------------------------- planning
 
 APPROACH_DISTANCE = {"wheel": 0.15, "nut": 0.15}  # approach pose behind the seat [m]
-INSERT_WAYPOINTS = 3  # direct sub-movements of an insertion
 
 
 def held_spheres(model: mujoco.MjModel, body: int, kind: str) -> np.ndarray:
@@ -345,7 +352,8 @@ class MotionPlanner:
         if self.bounce or not plan.success:
             return plan
         phases = tuple(
-            replace(p, trajectory=replace(p.trajectory, thetab=None)) for p in plan.phases)
+            p if p.thetab is None else replace(p, trajectory=replace(p.trajectory, thetab=None))
+            for p in plan.phases)
         return replace(plan, phases=phases)
 
     def request_posture(self, side: str) -> np.ndarray:
@@ -444,22 +452,27 @@ class MotionPlanner:
             if not result.success:
                 out = result
                 continue
-            clearance, when = self.arriving_clearance(data, result.phases[-1], obj, pose)
-            planned = result.min_clearance_m
-            result.min_clearance_m = clearance if planned is None else min(planned, clearance)
-            if clearance < self.settings.verify_margin:
+            for delay in HANDOVER_DELAYS:  # the partner waits for the arm, if it must
+                clearance, when = self.arriving_clearance(data, result.phases[-1], obj, pose,
+                                                          delay)
+                if clearance >= self.settings.verify_margin:
+                    break
+            else:
                 out.message = (f"hand-over: the arriving {target.name} comes "
                                f"{clearance:.4f} m from the arm at t = {when:.2f} s")
                 continue
-            result.handover = pose
+            planned = result.min_clearance_m
+            result.min_clearance_m = clearance if planned is None else min(planned, clearance)
+            result.handover = (*pose, delay)
             return result
         return out
 
     def arriving_clearance(self, data, phase: Phase, obj: int,
-                           pose: tuple[np.ndarray, np.ndarray], density: int = 40
-                           ) -> tuple[float, float]:
+                           pose: tuple[np.ndarray, np.ndarray], delay: float = 0.0,
+                           density: int = 40) -> tuple[float, float]:
         """The dense MuJoCo check of the robot moving through ``phase`` while the partner
-        brings ``obj`` from where it is in ``data`` to ``pose`` on :func:`handover_path`:
+        brings ``obj`` from where it is in ``data`` to ``pose`` on :func:`handover_path`
+        (starting after ``delay``, a fraction of the phase):
         the smallest signed distance between the robot's and the object's geoms [m], and
         when [s] (the object's intended contact, the grasp, comes in the next movement)."""
         m = self.model
@@ -470,7 +483,7 @@ class MotionPlanner:
         robot = [g for b in aros_model.robot_body_ids(m) for g in body_geoms(m, int(b))]
         own = body_geoms(m, obj)
         ts = np.linspace(0.0, phase.T, density + 1)
-        positions, quats = handover_path(data.xpos[obj], r0, *pose, ts / phase.T)
+        positions, quats = handover_path(data.xpos[obj], r0, *pose, ts / phase.T, delay)
         q = phase.sample(ts).q
         qadr = [m.joint(j).qposadr[0] for j in phase.joints]
         best, when = np.inf, 0.0
@@ -559,7 +572,8 @@ class MotionPlanner:
                                  T=T, T_insert=T, approach_distance=approach)
         result = _result(self._direct(plan))
         if plan.success and len(plan.palm_targets) == 2:
-            self._straight_insertion(planner, result, plan.palm_targets, obstacles)
+            self._straight_insertion(side, planner, result, plan.palm_targets, obstacles, data,
+                                    obj)
         return result
 
     def lift(self, side, data, q0, hand0, obstacles, height: float, T: float) -> PlanResult:
@@ -578,11 +592,14 @@ class MotionPlanner:
         return self.shift(side, data, q0, hand0, obstacles, -distance * approach, T,
                           "withdraw", "Pr", verify_in=check)
 
-    def verify_phases(self, side, data, phases) -> tuple[bool, float, str]:
+    def verify_phases(self, side, data, phases, held: int | None = None
+                      ) -> tuple[bool, float, str]:
         """The dense MuJoCo check of ``phases`` in ``data``: (collision-free, clearance [m],
-        a message when not)."""
+        a message when not). ``held``: an object the hand carries; the last phase seats it
+        (its contacts there are intended)."""
         planner = self.arm(side)
-        v = planner.verifier.verify(data, phases, planner.settings.n_t,
+        v = planner.verifier.verify(data, phases, planner.settings.n_t, held_body=held,
+                                    contact_window=1.0 if held is not None else 0.1,
                                     margin=planner.settings.verify_margin)
         msg = "" if v.collision_free else (
             f"verification: clearance {v.min_clearance:.4f} m at {v.where}")
@@ -653,41 +670,35 @@ class MotionPlanner:
         out.success = True
         return out
 
-    def _straight_insertion(self, planner: ArmPlanner, result: PlanResult, targets,
-                            obstacles) -> None:
-        """Split the insertion (a direct movement in joint space, whose hand path bows away
-        from the insertion line) into direct movements through postures on the line."""
+    def _straight_insertion(self, side: str, planner: ArmPlanner, result: PlanResult,
+                            targets, obstacles, data, obj: int) -> None:
+        """Make the insertion (a direct movement in joint space, whose hand path bows away
+        from the insertion line) one movement of the palm along the line, and verify the
+        plan again with it; the planned insertion stays if either fails."""
         insert_t, approach_t = targets
         ph = result.phases[-1]
-        result.phases = [*result.phases[:-1], *self._line_phases(
-            planner, result, ph.theta0, ph.thetaf, insert_t, approach_t, obstacles, ph.T)]
+        line = self._line_phases(planner, result, ph.theta0, ph.thetaf, insert_t, approach_t,
+                                 obstacles, ph.T)
+        if line[0].trajectory is ph.trajectory or line[0].trajectory.thetab is not None:
+            return
+        phases = [*result.phases[:-1], *line]
+        ok, clearance, msg = self.verify_phases(side, data, phases, held=obj)
+        if not ok:
+            LOG.info("keeping the joint-space insertion (the line: %s)", msg)
+            return
+        result.phases = phases
+        result.min_clearance_m = clearance
 
     def _line_phases(self, planner: ArmPlanner, result: PlanResult, qa, qi, insert_t,
-                     approach_t, obstacles, T: float,
-                     waypoints: int = INSERT_WAYPOINTS) -> list[Phase]:
-        """Direct movements qa -> ... -> qi through postures on the insertion line.
-
-        Each waypoint posture is a Pa (``planner.final_posture``, the placing tolerance) for
-        the palm target moved along the line; the hole then stays on the axle's line within
-        a few millimetres. Their statistics go into ``result``; if a waypoint has no
-        posture, the insertion stays one direct movement.
-        """
-        n = len(planner.description.arm_joints)
-        chain = [qa]
-        res = None
-        for k in range(1, waypoints):
-            s = k / waypoints
-            pos = approach_t.position + s * (insert_t.position - approach_t.position)
-            target = PalmTarget(pos, insert_t.approach, insert_t.x_axis, insert_t.point,
-                                insert_t.approach_palm, insert_t.x_axis_palm)
-            res = planner.final_posture(chain[-1], target, obstacles, hand=qa[n:],
-                                        name=f"Pw{k}", delta=planner.settings.place_delta,
-                                        start=res)  # warm: the previous waypoint's answer
-            result.subproblems += _stats_of([res.stats])
-            result.cpu_s += res.stats.cpu_s
-            if not res.success:
-                return [planner.phase("insert", qa, qi, None, T)]
-            chain.append(np.concatenate([res.x, qa[n:]]))
-        chain.append(qi)
-        return [planner.phase(f"insert{k + 1}", chain[k], chain[k + 1], None, T / waypoints)
-                for k in range(waypoints)]
+                     approach_t, obstacles, T: float) -> list[Phase]:
+        """The insertion qa -> qi as one movement of the palm along the insertion line
+        (:func:`planners.line_motion.line_phase`: postures solved along it with the placing
+        tolerance, a minimum-jerk time law); the statistics of its postures go into
+        ``result``. If a posture on the line has none, the direct movement qa -> qi."""
+        phase, stats = line_phase(planner, "insert", qa, approach_t, insert_t, obstacles, T,
+                                  delta=planner.settings.place_delta)
+        result.subproblems += _stats_of(stats)
+        result.cpu_s += float(sum(st.cpu_s for st in stats))
+        if phase is None:
+            return [planner.phase("insert", qa, qi, None, T)]
+        return [phase]

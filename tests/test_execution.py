@@ -176,7 +176,25 @@ def test_the_embedded_sequence_completes(tmp_path: Path) -> None:
             assert m["placement_error_m"] <= 0.01 and m["placement_error_deg"] <= 10.0
         assert m["max_tracking_error_deg"] <= 1.0, m["name"]
     assert sorted(p["letter"] for p in res["panels"]) == list("ABCDEFGHIJKL")
-    _check_handover(moves[:2], np.load(out / "trajectory.npz"))
+    rec = np.load(out / "trajectory.npz")
+    _check_handover(moves[:2], rec)
+    for m in moves:
+        if m["type"] == "transport":
+            _check_insertion(m, rec)
+
+
+def _check_insertion(move: dict, rec) -> None:
+    """Issue 18: the insertion is one phase, in which the palm stays within 2 mm of its
+    straight line (the phases' times are the ones that ran)."""
+    inserts = [p for p in move["phases"] if "insert" in p["name"]]
+    assert len(inserts) == 1, move["phases"]
+    t = rec["time"]
+    during = (t >= inserts[0]["t_start"]) & (t <= inserts[0]["t_end"])
+    palm = rec["palm"][during, 0 if move["arm"] == "right" else 1]
+    a, b = palm[0], palm[-1]
+    u = (b - a) / np.linalg.norm(b - a)
+    d = palm - a
+    assert np.linalg.norm(d - np.outer(d @ u, u), axis=1).max() < 0.002, move["name"]
 
 
 def _check_handover(moves: list[dict], rec) -> None:
