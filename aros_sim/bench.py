@@ -6,7 +6,8 @@ the human (Pa + Pb); P3: transport the wheel onto the wheel 1 axle (Pa1 + Pa2 + 
 P4: return home from the request gesture (Pb). Each problem is solved in the ``fast``
 (ours: screened transcriptions, exact Hessian for Pa, warm starts) and ``paper`` (L-BFGS,
 IPOPT defaults, cold start, full transcription) settings; times are CPU seconds of the
-solves (process time), medians and p90 over repeats.
+solves (process time), medians and p90 over repeats. The paper's published Tables 2 and 3
+are set beside ours by :mod:`aros_sim.paper_tables`.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import mujoco
 import numpy as np
 
 from aros_sim import model as aros_model
+from aros_sim.paper_tables import comparison
 from planners import obstacles as ob
 from planners.description import ArmDescription
 from planners.plan import MovementPlan
@@ -270,6 +272,7 @@ def run_bench(repeats: int = 3, with_sequence: bool = True, render: bool = True,
     step("planner P1-P4, both settings")
     doc["planner"] = planner_table(repeats)
     doc["planner_summary"] = planner_summary(doc["planner"])
+    doc["paper_comparison"] = comparison(doc["planner"])
     doc["targets"] = dict(TARGETS)
     step("physics")
     doc["physics_realtime_factor"] = physics_realtime_factor()

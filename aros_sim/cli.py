@@ -179,6 +179,7 @@ def _bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from aros_sim.bench import run_bench
+    from aros_sim.paper_tables import format_comparison
 
     def progress(step: str) -> None:
         print(f"... {step}", file=sys.stderr, flush=True)
@@ -196,6 +197,9 @@ def _bench(args: argparse.Namespace) -> int:
                     f"{e.get('ratio', float('nan')):6.2f}  {o.get('status', '-')} / "
                     f"{p.get('status', '-')}")
     print("\n".join(rows))
+    print()
+    print(format_comparison(doc["paper_comparison"]))
+    print()
     summ, goal = doc["planner_summary"], doc["targets"]
     if summ["min_ratio"] is not None:
         print(f"Pa median {summ['pa_median_ms']:.1f} ms (target <= {goal['pa_median_ms']:g}), "

@@ -1,5 +1,6 @@
 """Writing a run's output folder: ``result.json``, ``trajectory.npz``, ``scene.xml`` and,
-unless rendering is off, ``panels.png`` (+ one PNG per panel), ``video.mp4`` and plots.
+unless rendering is off, ``panels.png`` (+ one PNG per panel), ``video.mp4`` and plots
+(``human_likeness.png`` among them).
 
 Everything is written into a hidden sibling folder first and moved into place at the end, so
 an error or Ctrl-C never leaves a half-written output folder.
@@ -17,7 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
+from aros_sim import model as aros_model
 from aros_sim import names
+from aros_sim.metrics import attach_human_likeness
 
 LOG = logging.getLogger(__name__)
 
@@ -46,7 +49,11 @@ def json_safe(value):
 
 
 def result_document(executor, result) -> dict:
+    """``result.json``: the run's result, each movement (and phase) with its
+    ``human_likeness`` measured on the recording (:mod:`aros_sim.metrics`), and the settings."""
     doc = result.to_dict()
+    arm_dofs = {s: aros_model.ArmIndex.build(executor.model, s).dof for s in names.SIDES}
+    attach_human_likeness(doc["movements"], result.recording.arrays(), arm_dofs, names.SIDES)
     doc["settings"] = {
         k: getattr(executor.scenario.settings, k)
         for k in executor.scenario.settings.__dataclass_fields__
@@ -73,12 +80,14 @@ def write_run(
     tmp.mkdir()
     try:
         rec = result.recording.arrays()
-        (tmp / "result.json").write_text(json.dumps(result_document(executor, result), indent=2))
+        doc = result_document(executor, result)
+        (tmp / "result.json").write_text(json.dumps(doc, indent=2))
         save_npz(tmp / "trajectory.npz", {k: rec[k] for k in (
             "time", "qpos", "qvel", "ctrl", "tracking_error", "palm")})
         (tmp / "scene.xml").write_text(executor.spec.to_xml())
         if render and len(rec["time"]):
             _render(tmp, executor, result, rec, camera, size, progress)
+            _plot_human_likeness(tmp / "human_likeness.png", doc["movements"], rec)
         if out_dir.exists():
             shutil.rmtree(out_dir)
         tmp.rename(out_dir)
@@ -135,3 +144,24 @@ def _render(tmp: Path, executor, result, rec: dict, camera: str, size, progress:
         obstacles=obstacles_from_model(model, start, drawn),
         tracking_error=err,
     )
+
+
+def _plot_human_likeness(path: Path, movements: list[dict], rec: dict) -> None:
+    """``human_likeness.png`` from the movements' windows and ``human_likeness`` entries."""
+    from aros_sim.metrics import movement_windows, normalised_speed
+    from aros_sim.plots import plot_human_likeness
+
+    profiles: dict[str, dict] = {}
+    measures = {}
+    for k, m in enumerate(movements, start=1):
+        if "human_likeness" not in m:
+            continue
+        label = f"{k}. {m['name']}"
+        _, t0, t1 = movement_windows(m)[0]
+        column = names.SIDES.index(m["arm"])
+        s, v = normalised_speed(rec["time"], rec["palm"][:, column], t0, t1)
+        if len(s):
+            profiles.setdefault(m["type"].replace("_", " "), {})[label] = (s, v)
+        measures[label] = m["human_likeness"]
+    if profiles:
+        plot_human_likeness(profiles, measures, path)

@@ -490,6 +490,79 @@ def plot_tracking_error(
     return _save(fig, path)
 
 
+#: The columns of ``human_likeness.png``'s table: header, ``HumanLikeness`` field, format.
+_MEASURES = (
+    ("units", "movement_units", "{:d}"),
+    ("norm. jerk", "normalized_jerk", "{:.1f}"),
+    ("path [m]", "path_length_m", "{:.3f}"),
+    ("straight [m]", "straight_distance_m", "{:.3f}"),
+    ("peak/mean v", "peak_to_mean_speed", "{:.2f}"),
+    ("peak v [m/s]", "peak_speed_m_s", "{:.2f}"),
+    ("max joint [rad/s]", "max_joint_speed_rad_s", "{:.2f}"),
+)
+
+
+def plot_human_likeness(
+    profiles: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
+    measures: Mapping[str, Mapping[str, float | int | None]],
+    path: str | os.PathLike,
+) -> Path:
+    """Each movement's palm speed, normalised (t / T, v / v_max), over the minimum-jerk
+    profile of Flash and Hogan, one panel per group (e.g. movement type), and a table of the
+    measures (see :mod:`aros_sim.metrics`).
+
+    Args:
+        profiles: Panel title -> (label -> (normalised time, normalised speed), ``(m,)`` each).
+        measures: Label -> a ``HumanLikeness`` dict; the table's rows, in this order.
+    """
+    from matplotlib.figure import Figure
+
+    from aros_sim.metrics import MINIMUM_JERK_NJ, MINIMUM_JERK_PEAK_TO_MEAN, minimum_jerk_speed
+
+    panels = {title: curves for title, curves in profiles.items() if curves}
+    if not panels:
+        raise RenderError("no movements to plot")
+    cols = min(2, len(panels))
+    rows = -(-len(panels) // cols)
+    table_rows = len(measures) + 2  # the header and the minimum-jerk row
+    fig = Figure(figsize=(10.0, 3.2 * rows + 0.2 * table_rows), layout="constrained")
+    grid = fig.add_gridspec(rows + 1, cols, height_ratios=[3.2] * rows + [0.2 * table_rows])
+    s_ref = np.linspace(0.0, 1.0, 201)
+    for k, (title, curves) in enumerate(panels.items()):
+        ax = fig.add_subplot(grid[k // cols, k % cols])
+        for (label, (s, v)), colour in zip(curves.items(), _colour_cycle(len(curves)),
+                                           strict=True):
+            ax.plot(s, v, lw=1.1, color=colour, label=label)
+        ax.plot(s_ref, minimum_jerk_speed(s_ref), "k--", lw=1.6, label="minimum jerk")
+        ax.set(xlim=(0.0, 1.0), ylim=(0.0, 1.05), title=title, xlabel="t / T",
+               ylabel="palm speed v / v_max")
+        ax.grid(True, lw=0.4, alpha=0.5)
+        ax.legend(fontsize=6, loc="upper right")
+    cells = [[label, *(_cell(m.get(key), fmt) for _, key, fmt in _MEASURES)]
+             for label, m in measures.items()]
+    cells.append(["minimum jerk", "1", f"{MINIMUM_JERK_NJ:.1f}", "", "",
+                  f"{MINIMUM_JERK_PEAK_TO_MEAN:.3f}", "", ""])
+    ax_table = fig.add_subplot(grid[rows, :])
+    ax_table.axis("off")
+    table = ax_table.table(cellText=cells, colLabels=["movement", *(h for h, _, _ in _MEASURES)],
+                           loc="center", cellLoc="right")
+    table.auto_set_font_size(False)
+    table.set_fontsize(6.5)
+    table.auto_set_column_width(list(range(len(_MEASURES) + 1)))
+    return _save(fig, path)
+
+
+def _cell(value: float | int | None, fmt: str) -> str:
+    return "-" if value is None else fmt.format(value)
+
+
+def _colour_cycle(n: int) -> list:
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10" if n <= 10 else "tab20"]
+    return [cmap(k % cmap.N) for k in range(n)]
+
+
 def write_plots(
     model: mujoco.MjModel,
     time: np.ndarray,

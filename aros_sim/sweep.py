@@ -7,10 +7,10 @@ the near axle, the paper's P3) and return home. Scenes come from
 ``numpy.random.default_rng([seed, index])``, so a sweep is deterministic for its seed,
 whatever the number of workers. Workers are local processes, or Ray tasks with ``ray``.
 
-Human-likeness per movement: the normalised jerk of the palm path,
-``sqrt(0.5 * T^5 / L^2 * integral |d^3 p / dt^3|^2 dt)`` (dimensionless; a minimum-jerk
-straight line has sqrt(360) ~ 19, ~17 after the light smoothing applied here), and the
-number of peaks of the palm's speed profile (one for a human-like reach).
+Human-likeness per movement: the measures of :mod:`aros_sim.metrics` (movement units, the
+normalised jerk of the palm path, path length, straight distance, peak / mean palm speed,
+the largest joint speed), as ``result.json`` has them; the summary gives their median and
+90th percentile per movement type.
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ import contextlib
 import functools
 import json
 import logging
-import math
 import os
 import shutil
 import signal
@@ -30,7 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
+from aros_sim import names
 from aros_sim.errors import ArosError, ScenarioError
+from aros_sim.metrics import attach_human_likeness
+from aros_sim.model import ArmIndex
 from aros_sim.outputs import json_safe
 from aros_sim.scenario import MovementSpec, ObjectSpec, ObstacleSpec, Scenario, Settings
 
@@ -119,33 +121,6 @@ def random_scenario(seed: int, index: int) -> Scenario:
     return Scenario(f"sweep_{seed}_{index}", Settings(), (target,), tuple(obstacles), movements)
 
 
-def palm_metrics(time_s: np.ndarray, palm: np.ndarray) -> tuple[float, int]:
-    """Normalised jerk and number of speed peaks of a palm path (n x 3)."""
-    if len(time_s) < 10:
-        return float("nan"), 0
-    dt = float(np.median(np.diff(time_s)))
-    # Decimate to 100 Hz and smooth lightly before differentiating thrice.
-    step = max(1, int(round(0.01 / dt)))
-    p = palm[::step]
-    h = dt * step
-    kernel = np.ones(3) / 3
-    p = np.column_stack([np.convolve(p[:, k], kernel, mode="same") for k in range(3)])[1:-1]
-    if len(p) < 8:
-        return float("nan"), 0
-    v = np.gradient(p, h, axis=0)
-    speed = np.linalg.norm(v, axis=1)
-    length = float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
-    duration = h * (len(p) - 1)
-    jerk = np.gradient(np.gradient(v, h, axis=0), h, axis=0)
-    if length < 1e-3:
-        return float("nan"), 0
-    nj = math.sqrt(0.5 * duration**5 / length**2 * float(np.sum(np.sum(jerk**2, axis=1)) * h))
-    top = speed.max()
-    peaks = sum(1 for i in range(1, len(speed) - 1)
-                if speed[i] >= speed[i - 1] and speed[i] > speed[i + 1] and speed[i] > 0.1 * top)
-    return nj, peaks
-
-
 def run_one(seed: int, index: int) -> dict:
     """Plan, execute and judge one scene; never raises for a bad scene (it is reported)."""
     from aros_sim.execute import Executor
@@ -159,11 +134,10 @@ def run_one(seed: int, index: int) -> dict:
     except ScenarioError as exc:  # e.g. a random object overlapping an obstacle
         out.update(success=False, reachable=False, error=str(exc), wall_s=0.0)
         return out
-    rec = result.recording.arrays()
-    for m in result.movements:
-        end = m.t_motion_end if m.t_motion_end is not None else m.t_end
-        sel = (rec["time"] >= m.t_start) & (rec["time"] <= end)
-        nj, peaks = palm_metrics(rec["time"][sel], rec["palm"][sel, 0])
+    measured = [m.to_dict() for m in result.movements]
+    attach_human_likeness(measured, result.recording.arrays(),
+                          {s: ArmIndex.build(ex.model, s).dof for s in names.SIDES}, names.SIDES)
+    for m, hl in zip(result.movements, (d["human_likeness"] for d in measured), strict=True):
         finals = [s for s in m.subproblems if s["name"].startswith("Pa")]
         out["movements"].append({
             "name": m.name, "type": m.type, "success": m.success,
@@ -172,7 +146,8 @@ def run_one(seed: int, index: int) -> dict:
                                   and m.min_clearance_m >= 0),
             "collisions": len(m.collisions), "grasp_success": m.grasp_success,
             "placement_error_m": m.placement_error_m, "plan_cpu_s": m.plan_cpu_s,
-            "normalized_jerk": nj, "velocity_peaks": peaks, "message": m.message,
+            "normalized_jerk": hl["normalized_jerk"], "velocity_peaks": hl["movement_units"],
+            "human_likeness": hl, "message": m.message,
         })
     out["success"] = result.success
     out["reachable"] = all(mv["reachable"] for mv in out["movements"])
@@ -184,6 +159,23 @@ def _pct(values: list[bool]) -> float | None:
     return None if not values else 100.0 * sum(values) / len(values)
 
 
+#: The measures of aros_sim.metrics that the summary gives distributions of.
+HUMAN_LIKENESS_MEASURES = ("movement_units", "normalized_jerk", "path_length_m",
+                           "straight_distance_m", "peak_to_mean_speed", "peak_speed_m_s",
+                           "max_joint_speed_rad_s")
+
+
+def human_likeness_distribution(entries: list[dict | None]) -> dict:
+    """Median and 90th percentile of each measure over the movements' ``human_likeness``
+    entries (those missing or None are left out, and counted in ``n``)."""
+    out: dict = {"n": sum(1 for e in entries if e)}
+    for key in HUMAN_LIKENESS_MEASURES:
+        values = [e[key] for e in entries if e and e.get(key) is not None]
+        out[key] = {"median": float(np.median(values)) if values else None,
+                    "p90": float(np.percentile(values, 90)) if values else None}
+    return out
+
+
 def summarise(runs: list[dict]) -> dict:
     moves = [m for r in runs for m in r["movements"]]
     types = sorted({m["type"] for m in moves})
@@ -191,7 +183,8 @@ def summarise(runs: list[dict]) -> dict:
     reachable = [r for r in runs if r.get("reachable")]
     disagreements = sum(1 for m in moves if m["verified_free"] and m["collisions"] > 0)
     nj = [m["normalized_jerk"] for m in moves
-          if m["success"] and m["normalized_jerk"] == m["normalized_jerk"]]
+          if m["success"] and m["normalized_jerk"] is not None
+          and m["normalized_jerk"] == m["normalized_jerk"]]  # None, or NaN in older files
     peaks = [m["velocity_peaks"] for m in moves if m["success"]]
     return {
         "runs": len(runs),
@@ -213,6 +206,9 @@ def summarise(runs: list[dict]) -> dict:
         },
         "normalized_jerk_median": float(np.median(nj)) if nj else None,
         "velocity_peaks_mean": float(np.mean(peaks)) if peaks else None,
+        "human_likeness_by_type": {t: human_likeness_distribution(
+            [m.get("human_likeness") for m in moves if m["type"] == t and m["success"]])
+            for t in types},
         "verified_free_but_collided": disagreements,
         "errors": sum(1 for r in runs if r.get("error")),
     }

@@ -2,7 +2,8 @@
 
 Prints the paper's Tables 2 and 3 for the ``fast`` (ours: screened transcriptions, exact
 Hessian for Pa started at a Newton answer, Pb's derivatives from one sample's, warm starts)
-and ``paper`` (L-BFGS, IPOPT defaults, cold start) settings side by side, with the ratio.
+and ``paper`` (L-BFGS, IPOPT defaults, cold start) settings side by side, with the ratio,
+then both next to the paper's published Tables 2 and 3 (:mod:`aros_sim.paper_tables`).
 The problems live in :mod:`aros_sim.bench` (also behind ``aros bench``). Run it with the
 checkout first on the path (``PYTHONPATH=.``) to time that checkout rather than an
 installed copy.
@@ -15,6 +16,7 @@ from __future__ import annotations
 import argparse
 
 from aros_sim.bench import planner_table
+from aros_sim.paper_tables import comparison, format_comparison
 
 
 def _fmt(v: float) -> str:
@@ -51,7 +53,10 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3, help="solves per setting (median)")
     args = ap.parse_args()
-    print_table(planner_table(args.repeats))
+    table = planner_table(args.repeats)
+    print_table(table)
+    print()
+    print(format_comparison(comparison(table)))
     return 0
 
 

@@ -74,6 +74,7 @@ def test_wheel_holds_the_packages_and_their_data_only(wheel: Path) -> None:
                      "aros_sim/assets/objects/wheel.xml", "aros_sim/assets/objects/nut.xml",
                      "aros_sim/assets/objects/column.xml",
                      "aros_sim/scenarios/toy_vehicle.toml", "aros_sim/py.typed",
+                     "aros_sim/data/paper_tables.toml",
                      "planners/py.typed", "aros_sim/envs/__init__.py"):
         assert required in names, required
     top = {n.split("/")[0] for n in names}

@@ -1,14 +1,14 @@
-"""Randomised sweeps: deterministic, valid scenes; human-likeness measures."""
+"""Randomised sweeps: deterministic, valid scenes; the summary (the human-likeness measures
+are tested in test_metrics.py)."""
 
 from __future__ import annotations
 
 import mujoco
-import numpy as np
 import pytest
 
 from aros_sim import model as aros_model
 from aros_sim import sweep
-from aros_sim.sweep import palm_metrics, random_scenario, summarise
+from aros_sim.sweep import random_scenario, summarise
 from aros_sim.world import check_placement, compile_world
 
 
@@ -24,18 +24,6 @@ def test_scenes_are_deterministic_and_valid() -> None:
         aros_model.reset_home(model, data)
         check_placement(model, data, s)  # nothing starts inside anything
     assert {"wheel", "box"} <= kinds
-
-
-def test_minimum_jerk_reach_is_smooth_and_single_peaked() -> None:
-    t = np.linspace(0.0, 1.5, 751)
-    tau = t / 1.5
-    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-    path = np.outer(s, [-0.3, 0.1, -0.2]) + [-0.2, 0.4, 1.0]
-    nj, peaks = palm_metrics(t, path)
-    assert 15.0 < nj < 21.0 and peaks == 1  # sqrt(360) = 19 for the exact profile
-    wobbly = path + 0.01 * np.sin(2 * np.pi * 4 * t)[:, None]
-    nj2, peaks2 = palm_metrics(t, wobbly)
-    assert nj2 > 2 * nj and peaks2 > 1
 
 
 def test_summary_counts_disagreements() -> None:
