@@ -43,6 +43,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from aros_sim.errors import ArosError
+
 SMOOTHING_S = 0.015  #: sigma of the Gaussian low-pass on the palm path [s]
 PEAK_PROMINENCE = 0.2  #: a speed peak counts from this fraction of the window's top speed
 MIN_PATH_M = 1e-3  #: a shorter palm path has no normalised jerk (it is about 0 / 0) [m]
@@ -68,6 +70,10 @@ class HumanLikeness:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+#: The measures proper (the fields of HumanLikeness other than its window).
+MEASURES = tuple(f for f in HumanLikeness.__dataclass_fields__ if f not in ("t_start", "t_end"))
 
 
 @dataclass(frozen=True)
@@ -141,8 +147,9 @@ def path_metrics(time: np.ndarray, position: np.ndarray, joint_speed: np.ndarray
     optionally, the arm's joint speeds ``joint_speed`` (n, k) [rad/s]."""
     time = np.asarray(time, dtype=float)
     position = np.asarray(position, dtype=float)
-    if len(time) == 0:
-        raise ValueError("path_metrics needs at least one sample")
+    if len(time) == 0 or position.shape != (len(time), 3):
+        raise ArosError(f"a palm path needs n >= 1 times and (n, 3) positions; got "
+                        f"{len(time)} times and positions of shape {position.shape}")
     length = float(np.sum(np.linalg.norm(np.diff(position, axis=0), axis=1)))
     distance = float(np.linalg.norm(position[-1] - position[0]))
     qd = None if joint_speed is None or not len(joint_speed) else float(
@@ -170,12 +177,16 @@ def window_metrics(time: np.ndarray, palm: np.ndarray, joint_speed: np.ndarray |
                    t_start: float, t_end: float) -> HumanLikeness:
     """:func:`path_metrics` of the samples in ``[t_start, t_end]`` of a recording."""
     time = np.asarray(time)
-    eps = 1e-9
-    sel = np.flatnonzero((time >= t_start - eps) & (time <= t_end + eps))
+    sel = _window(time, t_start, t_end)
     if not sel.size:  # a window between two samples: the nearest one
         sel = np.array([int(np.argmin(np.abs(time - t_start)))])
     qd = None if joint_speed is None else np.asarray(joint_speed)[sel]
     return path_metrics(time[sel], np.asarray(palm)[sel], qd)
+
+
+def _window(time: np.ndarray, t_start: float, t_end: float) -> np.ndarray:
+    """Indices of the samples in ``[t_start, t_end]`` (recorded times carry round-off)."""
+    return np.flatnonzero((time >= t_start - 1e-9) & (time <= t_end + 1e-9))
 
 
 def movement_windows(movement: Mapping) -> list[tuple[str, float, float]]:
@@ -220,8 +231,8 @@ def normalised_speed(time: np.ndarray, palm: np.ndarray, t_start: float,
                      t_end: float) -> tuple[np.ndarray, np.ndarray]:
     """A window's smoothed palm speed against normalised time: (t - t0) / T and v / v_max."""
     time = np.asarray(time)
-    sel = (time >= t_start - 1e-9) & (time <= t_end + 1e-9)
-    if np.count_nonzero(sel) < MIN_SAMPLES:
+    sel = _window(time, t_start, t_end)
+    if sel.size < MIN_SAMPLES:
         return np.zeros(0), np.zeros(0)
     path = smooth_path(time[sel], np.asarray(palm)[sel])
     speed = path.speed

@@ -31,7 +31,7 @@ import numpy as np
 
 from aros_sim import names
 from aros_sim.errors import ArosError, ScenarioError
-from aros_sim.metrics import attach_human_likeness
+from aros_sim.metrics import MEASURES, attach_human_likeness
 from aros_sim.model import ArmIndex
 from aros_sim.outputs import json_safe
 from aros_sim.scenario import MovementSpec, ObjectSpec, ObstacleSpec, Scenario, Settings
@@ -159,17 +159,11 @@ def _pct(values: list[bool]) -> float | None:
     return None if not values else 100.0 * sum(values) / len(values)
 
 
-#: The measures of aros_sim.metrics that the summary gives distributions of.
-HUMAN_LIKENESS_MEASURES = ("movement_units", "normalized_jerk", "path_length_m",
-                           "straight_distance_m", "peak_to_mean_speed", "peak_speed_m_s",
-                           "max_joint_speed_rad_s")
-
-
 def human_likeness_distribution(entries: list[dict | None]) -> dict:
     """Median and 90th percentile of each measure over the movements' ``human_likeness``
     entries (those missing or None are left out, and counted in ``n``)."""
     out: dict = {"n": sum(1 for e in entries if e)}
-    for key in HUMAN_LIKENESS_MEASURES:
+    for key in MEASURES:
         values = [e[key] for e in entries if e and e.get(key) is not None]
         out[key] = {"median": float(np.median(values)) if values else None,
                     "p90": float(np.percentile(values, 90)) if values else None}

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from aros_sim import metrics
+from aros_sim.errors import ArosError
 from aros_sim.metrics import MINIMUM_JERK_NJ, path_metrics
 
 RATE_S = 0.002  # the recording's step (500 Hz physics)
@@ -102,6 +103,8 @@ def test_a_still_window_has_no_jerk_and_no_unit() -> None:
     assert m.movement_units == 0 and m.normalized_jerk is None and m.path_length_m == 0.0
     short = path_metrics(t[:3], np.tile(START, (3, 1)))
     assert short.peak_speed_m_s is None and short.peak_to_mean_speed is None
+    with pytest.raises(ArosError, match=r"\(n, 3\) positions"):
+        path_metrics(t, np.zeros((len(t), 2)))
 
 
 def test_attach_measures_movements_and_phases_on_their_arm() -> None:
