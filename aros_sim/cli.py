@@ -81,7 +81,8 @@ def _format_summary(result) -> str:
         place = "-" if m.placement_error_m is None else f"{1000 * m.placement_error_m:.1f}"
         rows.append(
             f"{m.name[:18]:<18} {m.type:<15} {m.t_start:>6.2f}-{m.t_end:<6.2f} "
-            f"{'yes' if m.success else 'NO':>3} {clear:>9} {len(m.collisions):>4} {grasp:>5} "
+            f"{'yes' if m.success else 'skip' if m.skipped else 'NO':>3} {clear:>9} "
+            f"{len(m.collisions):>4} {grasp:>5} "
             f"{place:>8} {m.max_tracking_error_deg:>7.3f} {m.settled_tracking_error_deg:>7.3f}"
         )
         if m.message:
@@ -128,7 +129,7 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else Path("out") / scenario.name
     executor = Executor(scenario)
-    result = executor.run()
+    result = executor.run(keep_going=args.keep_going)
     print(_format_tables(result))
     print()
     print(_format_summary(result))
@@ -236,6 +237,9 @@ def _positive_int(text: str) -> int:
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", help="output folder (default ./out/<scenario-name>/)")
     p.add_argument("--no-render", action="store_true", help="skip panels, video and plots")
+    p.add_argument("--keep-going", action="store_true",
+                   help="after a failed movement, run the rest anyway, each planned from the "
+                        "state then (default: stop, report the rest as skipped)")
     p.add_argument(
         "--camera",
         default="front",

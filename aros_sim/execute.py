@@ -479,10 +479,10 @@ class Executor:
             data = self.planner.without(self.data, exclude)
         handover = self._handover_object(mv)
         if handover is not None:
-            spec, grasp = handover
+            spec, grip = handover
             place = mv.pos if mv.pos is not None else HANDOVER_PLACE[side]
             plan = self.planner.handover_request(side, data, q0, hand0, self.human_holds,
-                                                 spec.kind, grasp.grip, place, obstacles,
+                                                 spec.kind, grip, place, obstacles,
                                                  spec.size, T=mv.duration_s)
         elif mv.type == "request":
             plan = self.planner.request(side, data, q0, hand0, obstacles, T=mv.duration_s)
@@ -507,19 +507,18 @@ class Executor:
             return self._finish(res, [])
         return self._execute(mv, res, plan, side, obj, pre_errs, support)
 
-    def _handover_object(self, mv: MovementSpec) -> tuple[ObjectSpec, MovementSpec] | None:
-        """For a request whose arm next grasps the object the partner holds: that object and
-        the grasp (the request is then a hand-over's, see
-        :meth:`MotionPlanner.handover_request`); else None."""
+    def _handover_object(self, mv: MovementSpec) -> tuple[ObjectSpec, str] | None:
+        """For a request while the partner holds an object: that object and the grip the
+        arm's next grasp of it will use (the scenario's, else precision); the request is
+        then a hand-over's (see :meth:`MotionPlanner.handover_request`). Else None."""
         if mv.type != "request" or self.human_holds is None:
             return None
-        movements = self.scenario.movements
-        later = movements[movements.index(mv) + 1:]
-        nxt = next((m for m in later if m.arm == mv.arm), None)
         held = self.model.body(self.human_holds).name
-        if nxt is None or nxt.type != "reach_to_grasp" or nxt.object != held:
-            return None
-        return self.scenario.object(held), nxt
+        movements = self.scenario.movements
+        later = movements[movements.index(mv) + 1:] if mv in movements else ()
+        grasp = next((m for m in later if m.arm == mv.arm and m.type == "reach_to_grasp"
+                      and m.object == held), None)
+        return self.scenario.object(held), "precision" if grasp is None else grasp.grip
 
     def _partner_path(self, handover: tuple[np.ndarray, np.ndarray, float], n_steps: int
                       ) -> tuple[np.ndarray, np.ndarray]:
@@ -834,11 +833,23 @@ class Executor:
 
     # ------------------------------------------------------------------ whole run
 
-    def run(self, progress=None) -> RunResult:
+    def run(self, progress=None, keep_going: bool = False) -> RunResult:
+        """Run the scenario's movements in order. The first movement that fails stops the
+        sequence (the robot stays where that left it: holding what it holds, never moving
+        on into an unplanned state) and the rest are reported ``skipped``; with
+        ``keep_going`` the rest run anyway, each planned from the state then."""
         results = []
+        failed = None
         for mv in self.scenario.movements:
-            LOG.info("movement %s (%s, %s arm)", mv.name, mv.type, mv.arm)
-            r = self.run_movement(mv)
+            if failed is not None and not keep_going:
+                r = MovementResult(mv.name, mv.type, mv.arm, mv.object, self.data.time,
+                                   self.data.time, skipped=True,
+                                   message=f"skipped: '{failed}' failed")
+            else:
+                LOG.info("movement %s (%s, %s arm)", mv.name, mv.type, mv.arm)
+                r = self.run_movement(mv)
+                if not r.success and failed is None:
+                    failed = mv.name
             results.append(r)
             if progress is not None:
                 progress(r)

@@ -146,7 +146,8 @@ def run_one(seed: int, index: int) -> dict:
         finals = [s for s in m.subproblems if s["name"].startswith("Pa")]
         out["movements"].append({
             "name": m.name, "type": m.type, "success": m.success,
-            "plan_success": m.plan_success, "reachable": all(s["success"] for s in finals),
+            "plan_success": m.plan_success, "skipped": m.skipped,
+            "final_postures_solved": all(s["success"] for s in finals),
             "verified_free": bool(m.plan_success and m.min_clearance_m is not None
                                   and m.min_clearance_m >= 0),
             "collisions": len(m.collisions), "grasp_success": m.grasp_success,
@@ -155,7 +156,11 @@ def run_one(seed: int, index: int) -> dict:
             "human_likeness": hl, "message": m.message,
         })
     out["success"] = result.success
-    out["reachable"] = all(mv["reachable"] for mv in out["movements"])
+    # Reachable: no movement's plan failed. The run stops at its first failed movement; if
+    # that one was planned (and then failed in physics: a slip, a collision, a placement
+    # off its seat) the scene was reachable and counts as a failure.
+    first = next((mv for mv in out["movements"] if not mv["success"]), None)
+    out["reachable"] = first is None or bool(first["plan_success"])
     out["wall_s"] = time.perf_counter() - t0
     return out
 

@@ -214,3 +214,29 @@ def _check_handover(moves: list[dict], rec) -> None:
     after = (t > request["t_end"] - 0.01) & (t <= request["t_end"])
     moved = np.linalg.norm(rec["mocap_pos"][after][0] - rec["mocap_pos"][before][0], axis=-1)
     assert moved.max() > 0.2, moved  # the partner brought the wheel across the table
+
+
+def test_a_failed_transport_leaves_the_arm_holding_and_skips_the_rest(tmp_path: Path) -> None:
+    """Planted: a placement out of the arm's reach (issue 18). The transport cannot be
+    planned, so nothing moves after the grasp: the return home is skipped (not run with the
+    nut still in the hand), exit code 1, no collision, and the nut is still held."""
+    text = NUT_RUN.format(squeeze=7.0).replace("pos = [-0.56, 0.45, 0.924]",
+                                               "pos = [-1.00, -0.90, 0.924]")
+    r, out = _run(tmp_path, text, "unreachable")
+    assert r.returncode == 1, r.stdout[-2000:] + r.stderr[-2000:]
+    res = json.loads((out / "result.json").read_text())
+    grasp, carry, home = res["movements"]
+    assert grasp["success"] and not carry["plan_success"] and not carry["success"]
+    assert home["skipped"] and "skipped" in home["message"] and not home["phases"]
+    assert not res["collisions"]
+    model = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
+    data = mujoco.MjData(model)
+    data.qpos[:] = np.load(out / "trajectory.npz")["qpos"][-1]
+    mujoco.mj_forward(model, data)
+    nut = model.body("nut1").id
+    hand = {b for b in range(model.nbody) if model.body(b).name.startswith("right_f")}
+    touching = {int(model.geom_bodyid[c.geom2 if model.geom_bodyid[c.geom1] == nut else c.geom1])
+                for c in data.contact[: data.ncon]
+                if nut in (model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2])}
+    assert len(touching & hand) >= 3, touching  # still in the hand, by friction
+    assert data.xpos[nut][2] > 0.93  # lifted off the table, not dropped
