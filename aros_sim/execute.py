@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -31,7 +31,7 @@ from aros_sim.planning import (
     body_geoms,
     handover_path,
 )
-from aros_sim.scenario import MovementSpec, ObjectSpec, Scenario
+from aros_sim.scenario import AUTO, GRIPS, MovementSpec, ObjectSpec, Scenario
 from aros_sim.verdicts import (
     ContactMonitor,
     axis_angle_between,
@@ -95,6 +95,10 @@ class MovementResult:
     # at run time for the state then, and verified like the rest), verified.
     phases: list[dict] = field(default_factory=list)
     skipped: bool = False  # not run: an earlier movement failed (see Executor.run)
+    slot: str | None = None  # a transport's slot (None: a free placement)
+    grip: str | None = None  # a grasp's grip type
+    # A grasp's choice: the chosen candidate, how many were tried, each with its objectives.
+    grasp_choice: dict | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -242,6 +246,8 @@ class Executor:
             if o.held_by_human:
                 self.human_holds = self.model.body(o.name).id
         self.panels: list[tuple[float, str, str]] = []
+        self.last_arm = names.SIDES[0]  # the arm of the last movement run
+        self.phase_log: list[dict] = []
         self.sim_wall = 0.0
         self._scratch = mujoco.MjData(self.model)
         self._fingers = {s: self._finger_table(s) for s in names.SIDES}
@@ -442,9 +448,12 @@ class Executor:
         return res
 
     def _run_movement(self, mv: MovementSpec) -> MovementResult:
+        mv, choice = self._resolve_arm(mv)
         side = mv.arm
         self.monitor.begin(mv.name)
-        res = MovementResult(mv.name, mv.type, side, mv.object, self.data.time, self.data.time)
+        res = MovementResult(mv.name, mv.type, side, mv.object, self.data.time, self.data.time,
+                             slot=mv.slot if mv.type == "transport" else None)
+        self.last_arm = side
         obj = self.model.body(mv.object).id if mv.object else None
         q0, v0, a0 = self.measured_state(side)
         hand0 = self.hand_state(side)
@@ -491,8 +500,15 @@ class Executor:
                                             T=mv.duration_s)
         elif mv.type == "reach_to_grasp":
             spec = self.scenario.object(mv.object)
-            plan = self.planner.reach_to_grasp(side, data, q0, hand0, obj, spec.kind, mv.grip,
-                                               obstacles, spec.size, T=mv.duration_s)
+            grasp, choice = choice or self._choose_grasp(mv, side)
+            res.grasp_choice = choice
+            if grasp is None:
+                res.message = "no grasp candidate serves both the grasp and the placement"
+                return self._finish(res, [])
+            res.grip = grasp.grip
+            plan = self.planner.reach_to_grasp(side, data, q0, hand0, obj, spec.kind,
+                                               grasp.grip, obstacles, spec.size,
+                                               T=mv.duration_s, grasps=[grasp])
         else:
             seat_pos, seat_rot = self._seat_pose(mv, obj)
             plan = self.planner.transport(side, data, q0, hand0, obj,
@@ -507,6 +523,45 @@ class Executor:
             return self._finish(res, [])
         return self._execute(mv, res, plan, side, obj, pre_errs, support)
 
+    def _resolve_arm(self, mv: MovementSpec) -> tuple[MovementSpec, tuple | None]:
+        """``mv`` with a concrete arm: for ``arm = "auto"`` a grasp takes the arm whose best
+        grasp and placement are cheapest (returned with its choice), a transport the arm
+        that holds the object, a return home the arm that moved last."""
+        if mv.arm != AUTO:
+            return mv, None
+        if mv.type == "transport":
+            obj = self.model.body(mv.object).id
+            side = next((s for s, b in self.held.items() if b == obj), names.SIDES[0])
+            return replace(mv, arm=side), None
+        if mv.type == "return_home":
+            return replace(mv, arm=self.last_arm), None
+        options = {side: self._choose_grasp(mv, side) for side in names.SIDES}
+        costs = {side: min((c["cost"] for c in choice["candidates"] if c["feasible"]),
+                           default=np.inf) for side, (_, choice) in options.items()}
+        side = min(costs, key=costs.get)
+        grasp, choice = options[side]
+        choice["arm_costs"] = {s: c if np.isfinite(c) else None for s, c in costs.items()}
+        return replace(mv, arm=side), (grasp, choice)
+
+    def _choose_grasp(self, mv: MovementSpec, side: str) -> tuple:
+        """The grasp of ``mv`` chosen with the placement that follows in view (see
+        :meth:`MotionPlanner.choose_grasp`): the scenario's next transport of the object,
+        if any; only the scenario's grip, if it names one."""
+        obj = self.model.body(mv.object).id
+        spec = self.scenario.object(mv.object)
+        movements = self.scenario.movements
+        later = movements[movements.index(mv) + 1:] if mv in movements else ()
+        nxt = next((m for m in later if m.object == mv.object), None)
+        seat = None
+        if nxt is not None and nxt.type == "transport" and nxt.arm in (side, AUTO):
+            seat = self._seat_pose(nxt, obj)
+        q0, _, _ = self.measured_state(side)
+        held = self.held.get(side)
+        obstacles = self.planner.obstacles(self.data, side, self._exclude(side, obj, held))
+        grips = GRIPS if mv.grip is None else (mv.grip,)
+        return self.planner.choose_grasp(side, self.data, q0, self.hand_state(side), obj,
+                                         spec.kind, grips, obstacles, spec.size, seat)
+
     def _handover_object(self, mv: MovementSpec) -> tuple[ObjectSpec, str] | None:
         """For a request while the partner holds an object: that object and the grip the
         arm's next grasp of it will use (the scenario's, else precision); the request is
@@ -518,7 +573,8 @@ class Executor:
         later = movements[movements.index(mv) + 1:] if mv in movements else ()
         grasp = next((m for m in later if m.arm == mv.arm and m.type == "reach_to_grasp"
                       and m.object == held), None)
-        return self.scenario.object(held), "precision" if grasp is None else grasp.grip
+        grip = None if grasp is None else grasp.grip
+        return self.scenario.object(held), grip or "precision"
 
     def _partner_path(self, handover: tuple[np.ndarray, np.ndarray, float], n_steps: int
                       ) -> tuple[np.ndarray, np.ndarray]:

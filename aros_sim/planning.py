@@ -202,12 +202,15 @@ class GraspFrame:
         closing: Palm y axis, the direction fingers 1/2 and 3 close along (unit), or None
             when any direction perpendicular to ``approach`` will do.
         radius: Half the object's width along ``closing`` [m].
+        name: The grasp's family and variant, for the report (``top pinch``, ``tilted top
+            pinch 35 deg``, ``rim pinch``, ``side grip +0.10 m``, ...).
     """
 
     centre: np.ndarray
     approach: np.ndarray
     closing: np.ndarray | None
     radius: float
+    name: str = "top pinch"
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -217,10 +220,31 @@ def _unit(v: np.ndarray) -> np.ndarray:
 # How far below the rim's top a standing wheel is pinched [m]: its fingertips 40 mm above the
 # hub, so the fingers on its outer face stay clear of the axle end that comes through it.
 WHEEL_PINCH_DEPTH = 0.030
+# Turns of a standing piece's rim pinch about the piece's axis [rad].
+GRASP_TILTS = (math.radians(35.0),)
+# Grips of a column away from its middle, along its axis [m].
+COLUMN_GRIP_OFFSETS = (-0.10, 0.10)
+
+
+def _tilted(axis: np.ndarray, angle: float) -> np.ndarray:
+    """The rotation by ``angle`` [rad] about the unit ``axis`` (Rodrigues)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
 
 
 def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list[GraspFrame]:
-    """Candidate top grasps of an object (best first), palm approaching downward."""
+    """Candidate grasps of an object, the plain top grasps first (palm approaching
+    downward), then the other families over the object's symmetry:
+
+    - a wheel or nut lying flat: the top pinch across a diameter (a nut across two flats;
+      a tilted hand meets the table first);
+    - standing (held upright): the rim pinch, fingertips on both faces near the top of the
+      rim and the palm above the rim, outside the object's footprint along its axis; also
+      with the approach turned by ``GRASP_TILTS`` about the object's axis;
+    - a column lying: across it, at the middle and ``COLUMN_GRIP_OFFSETS`` along it;
+      standing: from above, and from the side at those offsets along it;
+    - a box across either horizontal axis; a cylinder or sphere from above.
+    """
     axis = rot[:, 2]
     down = -UP
     vertical = abs(axis @ UP) > 0.9
@@ -236,13 +260,29 @@ def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list
             return [GraspFrame(pos.copy(), down, s * _unit(n - (n @ UP) * UP), r_out)
                     for n in flats for s in (1.0, -1.0)]
         # standing (held upright): pinch the two faces near the top of the rim
-        centre = pos + (r_out - WHEEL_PINCH_DEPTH) * UP
-        return [GraspFrame(centre, down, s * _unit(axis), half_t) for s in (1.0, -1.0)]
+        frames = []
+        for tilt in (0.0, *GRASP_TILTS, *(-t for t in GRASP_TILTS)):
+            turn = _tilted(axis, tilt)
+            up = turn @ _unit(UP - (UP @ axis) * axis)
+            centre = pos + (r_out - WHEEL_PINCH_DEPTH) * up
+            name = "rim pinch" if tilt == 0.0 else f"rim pinch {math.degrees(tilt):+.0f} deg"
+            frames += [GraspFrame(centre, -up, s * _unit(axis), half_t, name) for s in (1.0, -1.0)]
+        return frames
     if kind == "column":
         if vertical:
-            return [GraspFrame(pos + 0.1 * axis, down, None, COLUMN_RADIUS)]
+            frames = [GraspFrame(pos + 0.1 * axis, down, None, COLUMN_RADIUS)]
+            for off in (0.0, *COLUMN_GRIP_OFFSETS):
+                for a in np.radians([0.0, 90.0, 180.0, 270.0]):
+                    side = np.array([math.cos(a), math.sin(a), 0.0])
+                    frames.append(GraspFrame(pos + off * axis, -side, UP.copy(), COLUMN_RADIUS,
+                                             f"side grip {off:+.2f} m"))
+            return frames
         across = _unit(np.cross(axis, UP))
-        return [GraspFrame(pos.copy(), down, s * across, COLUMN_RADIUS) for s in (1.0, -1.0)]
+        frames = [GraspFrame(pos.copy(), down, s * across, COLUMN_RADIUS) for s in (1.0, -1.0)]
+        frames += [GraspFrame(pos + off * axis, down, s * across, COLUMN_RADIUS,
+                              f"top pinch {off:+.2f} m along")
+                   for off in COLUMN_GRIP_OFFSETS for s in (1.0, -1.0)]
+        return frames
     half = 0.5 * np.asarray(size if size is not None else (0.05, 0.05, 0.05), float)
     if kind == "box":
         frames = []
@@ -250,6 +290,18 @@ def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list
             frames.append(GraspFrame(pos.copy(), down, _unit(rot[:, k]), float(half[k])))
         return sorted(frames, key=lambda f: f.radius)
     return [GraspFrame(pos.copy(), down, None, float(half[0]))]
+
+
+def _palm_frame(palm: PalmTarget) -> tuple[np.ndarray, np.ndarray]:
+    """The palm frame (origin [m], axes as columns) that meets ``palm`` exactly (an x axis
+    across the approach is chosen when the target leaves it free)."""
+    z = palm.approach
+    if palm.x_axis is not None:
+        x = palm.x_axis
+    else:  # any axis across the approach
+        x = _unit(np.cross(UP if abs(z @ UP) < 0.9 else np.array([1.0, 0.0, 0.0]), z))
+    ideal = np.column_stack([x, np.cross(z, x), z])
+    return palm.position - ideal @ palm.point, ideal
 
 
 def palm_axes(frame: GraspFrame) -> tuple[np.ndarray, np.ndarray | None]:
@@ -375,6 +427,11 @@ class MotionPlanner:
     def _grasps(self, side: str, kind: str, pos: np.ndarray, rot: np.ndarray, grip: str,
                 size=None) -> list[Grasp]:
         """The planner's grasp candidates for an object at (``pos``, ``rot``), best first."""
+        return [g for _, g in self._named_grasps(side, kind, pos, rot, (grip,), size)]
+
+    def _named_grasps(self, side: str, kind: str, pos: np.ndarray, rot: np.ndarray,
+                      grips: tuple[str, ...], size=None) -> list[tuple[str, Grasp]]:
+        """(name, grasp) for every grasp frame of the object and every grip in ``grips``."""
         grasps = []
         offset = self.finger_offset(side)
         for fr in grasp_frames(kind, pos, rot, size):
@@ -385,15 +442,117 @@ class MotionPlanner:
                 # direction): on a slab thinner than that, their tips touch its face at
                 # this distance from the axis.
                 radius = math.hypot(offset, radius)
-            grasps.append(Grasp(fr.centre, fr.approach, radius, grip, x_axis))
+            label = f"{fr.name} #{len(grasps) // len(grips) + 1}"
+            grasps += [(f"{label} ({grip})", Grasp(fr.centre, fr.approach, radius, grip, x_axis))
+                       for grip in grips]
         return grasps
 
+    def choose_grasp(self, side, data, q0, hand0, obj: int, kind: str, grips: tuple[str, ...],
+                     obstacles, size=None, seat=None) -> tuple[Grasp | None, dict]:
+        """End-state comfort (Rosenbaum): the grasp chosen with the placement in view.
+
+        Every candidate (every grasp frame of the object, every grip in ``grips``) is scored
+        by its reach's final posture (Pa) and, when the object goes to ``seat`` (position
+        [m], rotation) next, by the transport's Pa1 (insertion) and Pa2 (approach) with the
+        object held in that grip, all feasible; the score is the sum of their objectives,
+        and the cheapest candidate is taken. Returns it (None if none is feasible) and the
+        report: ``chosen``, ``tried`` and ``candidates`` (name, grip, objectives, cost).
+        """
+        planner = self.arm(side)
+        x0 = np.concatenate([q0, hand0])
+        pos, rot = data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy()
+        target = object_obstacle(self.model, data, obj, kind)
+        others = [o for o in obstacles if o.name != target.name]
+        flo, fhi = planner.arm.var_lower[-1], planner.arm.var_upper[-1]
+        cpu, report, ready = 0.0, [], []
+        for name, g in self._named_grasps(side, kind, pos, rot, grips, size):
+            row = {"name": name, "grip": g.grip, "feasible": False, "cost": None}
+            report.append(row)
+            closure = planner.closure.solve(g.radius, g.grip)
+            if not closure.converged:
+                row["why"] = "no finger closure"
+                continue
+            finger = float(np.clip(min(closure.angles) - planner.settings.open_margin,
+                                   flo, fhi))
+            palm = PalmTarget(g.centre, g.approach, g.x_axis,
+                              point=np.array([0.0, 0.0, closure.standoff]))
+            ra = planner.final_posture(x0, palm, others, hand=np.array([0.0, finger]),
+                                       name="Pa", delta=planner.settings.grasp_delta)
+            cpu += ra.stats.cpu_s
+            row.update(obj_grasp=ra.stats.obj, cpu_s=ra.stats.cpu_s)
+            if not ra.success:
+                row["why"] = f"grasp posture: {ra.stats.status}"
+                continue
+            ready.append((ra.stats.obj, len(report) - 1, g, palm, closure, ra))
+        best = None
+        # Cheapest grasps first: once a grasp alone costs more than the best grasp and
+        # placement together, no later one can win (the placement's objectives are >= 0).
+        for cost, k, g, palm, closure, ra in sorted(ready, key=lambda r: (r[0], r[1])):
+            row = report[k]
+            if best is not None and cost >= best[0]:
+                row["why"] = "not scored: its grasp alone costs more than the best"
+                continue
+            if seat is not None:
+                extra, why, used = self._placement_cost(side, data, obj, kind, palm, closure,
+                                                        ra, others, seat)
+                cpu += used
+                row["cpu_s"] += used
+                row.update(extra)
+                if why:
+                    row["why"] = why
+                    continue
+                cost += sum(extra.values())
+            row.update(feasible=True, cost=float(cost))
+            if best is None or cost < best[0]:
+                best = (cost, row["name"], g)
+        doc = {"chosen": None if best is None else best[1], "tried": len(report),
+               "candidates": report, "cpu_s": cpu}
+        return (None if best is None else best[2]), doc
+
+    def _placement_cost(self, side: str, data, obj: int, kind: str, palm: PalmTarget,
+                        closure, ra, obstacles, seat) -> tuple[dict, str, float]:
+        """The transport's final postures with ``obj`` held as the grasp ``palm`` (answered
+        by ``ra``) holds it: their objectives (``obj_insert``, ``obj_approach``), why they
+        are infeasible (empty if they are not) and their CPU time [s]."""
+        planner = self.arm(side)
+        grip_hand = np.array([0.0, float(max(closure.angles))])
+        qg = np.concatenate([ra.x, grip_hand])
+        held = self._held_in(data, obj, kind, palm, grip_hand)
+        placement = self._placement(data, obj, kind, *seat)
+        distance = APPROACH_DISTANCE.get(kind, planner.settings.approach_distance)
+        insert_t, approach_t = placement.palm_targets(held, distance)
+        r1 = planner.final_posture(qg, insert_t, obstacles, hand=grip_hand, name="Pa1",
+                                   delta=planner.settings.place_delta)
+        if not r1.success:
+            return {}, f"insertion posture: {r1.stats.status}", r1.stats.cpu_s
+        r2 = planner.final_posture(np.concatenate([r1.x, grip_hand]), approach_t, obstacles,
+                                   hand=grip_hand, name="Pa2", start=r1,
+                                   delta=planner.settings.place_delta,
+                                   held=held.palm_spheres())
+        used = r1.stats.cpu_s + r2.stats.cpu_s
+        if not r2.success:
+            return {}, f"approach posture: {r2.stats.status}", used
+        return {"obj_insert": r1.stats.obj, "obj_approach": r2.stats.obj}, "", used
+
+    def _held_in(self, data, obj: int, kind: str, palm: PalmTarget,
+                 hand: np.ndarray) -> HeldObject:
+        """The object as the hand would hold it with the grasp ``palm``: its pose relative
+        to the grasp's ideal palm frame, with the fingers at ``hand`` (spread, finger)."""
+        origin, ideal = _palm_frame(palm)
+        pos, rot = data.xpos[obj], data.xmat[obj].reshape(3, 3)
+        return HeldObject(self.model.body(obj).name, ideal.T @ (pos - origin), ideal.T @ rot,
+                          held_spheres(self.model, obj, kind), finger=float(hand[1]),
+                          spread=float(hand[0]))
+
     def reach_to_grasp(self, side, data, q0, hand0, obj: int, kind: str, grip: str,
-                       obstacles, size=None, T=None) -> PlanResult:
+                       obstacles, size=None, T=None, grasps=None) -> PlanResult:
+        """Pa + Pb to grasp ``obj``: with ``grasps`` (e.g. the one :meth:`choose_grasp`
+        chose), else the object's candidates in order, the first feasible one."""
         planner = self.arm(side)
         pos = data.xpos[obj].copy()
         rot = data.xmat[obj].reshape(3, 3).copy()
-        grasps = self._grasps(side, kind, pos, rot, grip, size)
+        if grasps is None:
+            grasps = self._grasps(side, kind, pos, rot, grip, size)
         target = object_obstacle(self.model, data, obj, kind)
         plan = planner.reach_to_grasp(np.concatenate([q0, hand0]), grasps, target, obstacles,
                                       data, target_body=self.model.body(obj).name, T=T)
@@ -501,10 +660,7 @@ class MotionPlanner:
         """The object's world pose (position [m], rotation) in the open hand at the end of
         ``phase``: its pose relative to the ideal palm frame of ``palm`` (a grasp centred at
         ``place``, held ``HANDOVER_OFFSET`` back), carried by the posture's actual palm."""
-        z = palm.approach
-        x = palm.x_axis if palm.x_axis is not None else _unit(np.cross(UP, z))
-        ideal = np.column_stack([x, np.cross(z, x), z])
-        origin = palm.position - ideal @ palm.point
+        origin, ideal = _palm_frame(palm)
         rel_pos, rel_rot = ideal.T @ (place - origin), ideal.T @ rot
         scratch = mujoco.MjData(self.model)
         scratch.qpos[:] = data.qpos
@@ -536,11 +692,14 @@ class MotionPlanner:
         held = HeldObject.from_data(self.model, data, self.model.body(obj).name,
                                     f"{side}_palm", held_spheres(self.model, obj, kind),
                                     finger=hand0[1], spread=hand0[0])
+        return held, self._placement(data, obj, kind, seat_pos, seat_rot)
+
+    def _placement(self, data, obj: int, kind: str, seat_pos, seat_rot) -> Placement:
+        """Where the object goes: its seat, inserted along -seat z."""
         if kind == "box":
             seat_rot = self._nearest_box_yaw(data, obj, seat_rot)
-        placement = Placement(seat_pos, seat_rot, -seat_rot[:, 2],
-                              symmetric=kind in ("wheel", "nut", "column", "cylinder", "sphere"))
-        return held, placement
+        return Placement(seat_pos, seat_rot, -seat_rot[:, 2],
+                         symmetric=kind in ("wheel", "nut", "column", "cylinder", "sphere"))
 
     def _nearest_box_yaw(self, data, obj: int, seat_rot: np.ndarray) -> np.ndarray:
         """The seat frame turned about its z axis by the box's symmetry (a half turn; a

@@ -30,9 +30,9 @@ A scenario is a TOML file::
 
     [[movements]]
     type = "reach_to_grasp"              # request | reach_to_grasp | transport | return_home
-    arm = "right"                        # right | left
+    arm = "right"                        # right | left | auto (grasps, transports, returns)
     object = "wheel2"                    # reach_to_grasp, transport
-    grip = "precision"                   # precision | full
+    grip = "precision"                   # precision | full; omitted: the planner chooses
     slot = "wheel2_slot"                 # transport: a slot site, or pos (+ euler_deg)
     # pos = [-0.45, 0.25, 1.25]          # request: where the partner hands the object over
     panels = ["G grasp nut"]             # optional snapshot letters and captions
@@ -56,6 +56,7 @@ from aros_sim.objects import OBJECT_KINDS, PRIMITIVE_KINDS
 
 MOVEMENT_TYPES = ("request", "reach_to_grasp", "transport", "return_home")
 GRIPS = ("precision", "full")
+AUTO = "auto"  # a movement's arm: the planner chooses (the cheapest grasp and placement)
 SOLVERS = ("ours", "paper")
 
 
@@ -97,7 +98,7 @@ class MovementSpec:
     type: str
     arm: str = "right"
     object: str | None = None
-    grip: str = "precision"
+    grip: str | None = None  # None: the planner chooses the grip type too
     slot: str | None = None
     pos: tuple[float, float, float] | None = None
     euler_deg: tuple[float, float, float] | None = None
@@ -264,7 +265,9 @@ def _movement(table: Any, i: int) -> MovementSpec:
     if "type" not in table:
         raise ScenarioError(f"{where}.type is missing; allowed: {', '.join(MOVEMENT_TYPES)}")
     mtype = _choice(table["type"], MOVEMENT_TYPES, f"{where}.type")
-    arm = _choice(table.get("arm", "right"), names.SIDES, f"{where}.arm")
+    arms = (*names.SIDES, AUTO) if mtype in ("reach_to_grasp", "transport", "return_home") \
+        else names.SIDES
+    arm = _choice(table.get("arm", "right"), arms, f"{where}.arm")
     obj = table.get("object")
     if mtype in ("reach_to_grasp", "transport") and obj is None:
         raise ScenarioError(f"{where}.object is missing (a {mtype} needs the object's name)")
@@ -301,7 +304,8 @@ def _movement(table: Any, i: int) -> MovementSpec:
         squeeze = _number(squeeze, f"{where}.squeeze_deg", minimum=0.0, maximum=45.0)
     return MovementSpec(
         type=mtype, arm=arm, object=obj,
-        grip=_choice(table.get("grip", "precision"), GRIPS, f"{where}.grip"),
+        grip=None if table.get("grip") is None else _choice(table["grip"], GRIPS,
+                                                             f"{where}.grip"),
         slot=slot, pos=pos, euler_deg=euler, name=name or f"{mtype}_{obj or arm}",
         panels=tuple(panels), duration_s=duration, squeeze_deg=squeeze,
     )

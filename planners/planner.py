@@ -229,7 +229,8 @@ class ArmPlanner:
     def final_posture(self, q0: np.ndarray, target: PalmTarget,
                       obstacles: Sequence[Obstacle] = (), hand: np.ndarray | None = None,
                       name: str = "Pa", delta: float | None = None,
-                      start: SubproblemResult | None = None) -> SubproblemResult:
+                      start: SubproblemResult | None = None,
+                      held: np.ndarray | None = None) -> SubproblemResult:
         """Pa alone: the arm posture nearest ``q0`` that puts the palm at ``target``, with the
         hand variables ``hand`` ([spread, finger], default those of ``q0``); ``delta``
         overrides the orientation tolerance (e.g. the settings' ``place_delta``).
@@ -237,11 +238,13 @@ class ArmPlanner:
         ``start``: the answer of a Pa for a nearby target and ``q0`` (e.g. the previous
         waypoint of a chain); fast mode starts IPOPT there, with its multipliers and
         warm-start options, then cold from there, and falls back to the IK seeds if both
-        fail. The paper setting ignores it (cold start)."""
+        fail. The paper setting ignores it (cold start). ``held``: the spheres of an object
+        the hand holds (:meth:`HeldObject.palm_spheres`), kept clear of the obstacles too."""
         q0 = self._check_posture("q0", q0)
         hand = q0[self.arm.n_arm:] if hand is None else np.asarray(hand, dtype=float)
         obstacles = list(obstacles)
-        return self._solve_final(name, q0, target, hand, obstacles, delta=delta, start=start)
+        return self._solve_final(name, q0, target, hand, obstacles, delta=delta, start=start,
+                                 held=held)
 
     def request(self, q0: np.ndarray, qf: np.ndarray, obstacles: Sequence[Obstacle] = (),
                 data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:
