@@ -22,7 +22,13 @@ import numpy as np
 from aros_sim import model as aros_model
 from aros_sim import names
 from aros_sim.control import ArmController, PDGains
-from aros_sim.objects import euler_deg_to_quat
+from aros_sim.objects import (
+    NUT_CIRCUMRADIUS,
+    NUT_THICKNESS,
+    WHEEL_RADIUS,
+    WHEEL_THICKNESS,
+    euler_deg_to_quat,
+)
 from aros_sim.planning import (
     HANDOVER_PLACE,
     OPEN_FINGER,
@@ -31,6 +37,7 @@ from aros_sim.planning import (
     body_geoms,
     handover_path,
 )
+from aros_sim.regrasp import stand_spots
 from aros_sim.scenario import AUTO, GRIPS, MovementSpec, ObjectSpec, Scenario
 from aros_sim.verdicts import (
     ContactMonitor,
@@ -62,6 +69,13 @@ LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
 GRASP_MIN_CONTACTS = 3
 MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
 MAX_PLACE_M, MAX_PLACE_RAD = 0.01, math.radians(10.0)
+# A piece stood up for a regrasp need only stand, near its spot: it is taken again from where
+# it is (its grasp is planned from the state then), so a few millimetres of slip in the hand
+# and a settling roll onto a flat of its rim are allowed [m].
+STAND_DRIFT_M, STAND_PLACE_M = 0.010, 0.03
+UP = np.array([0.0, 0.0, 1.0])
+# A piece stood on its rim: its centre this high over the table (its corners' radius) [m].
+STAND_RADIUS = {"wheel": WHEEL_RADIUS / math.cos(math.pi / 12), "nut": NUT_CIRCUMRADIUS}
 
 
 @dataclass
@@ -99,6 +113,7 @@ class MovementResult:
     grip: str | None = None  # a grasp's grip type
     # A grasp's choice: the chosen candidate, how many were tried, each with its objectives.
     grasp_choice: dict | None = None
+    regrasp: bool = False  # added by the plan: picking a piece up and standing it up
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -248,6 +263,10 @@ class Executor:
         self.panels: list[tuple[float, str, str]] = []
         self.last_arm = names.SIDES[0]  # the arm of the last movement run
         self.phase_log: list[dict] = []
+        self.inserted: list[MovementResult] = []  # movements a plan added (a regrasp)
+        self._then: dict[str, MovementSpec] = {}  # added grasp -> the placement it serves
+        self._seats: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # added placement -> pose
+        self._search_cpu = 0.0  # CPU of the grasp choices a regrasp's search tried [s]
         self.sim_wall = 0.0
         self._scratch = mujoco.MjData(self.model)
         self._fingers = {s: self._finger_table(s) for s in names.SIDES}
@@ -441,18 +460,28 @@ class Executor:
     # ------------------------------------------------------------------ movements
 
     def run_movement(self, mv: MovementSpec) -> MovementResult:
-        """Plan ``mv`` from the state now, verify it, run it, judge it."""
-        self.phase_log = []
+        """Plan ``mv`` from the state now, verify it, run it, judge it. Movements the plan
+        needed first (a regrasp) are run too and kept in :attr:`inserted`."""
+        outer, self.phase_log = self.phase_log, []
         res = self._run_movement(mv)
-        res.phases = self.phase_log
+        res.phases, self.phase_log = self.phase_log, outer
         return res
 
     def _run_movement(self, mv: MovementSpec) -> MovementResult:
         mv, choice = self._resolve_arm(mv)
         side = mv.arm
+        search_cpu = 0.0  # grasp choices tried on the way (a regrasp's spots)
+        if mv.type == "reach_to_grasp" and choice is None:
+            choice = self._choose_grasp(mv, side)
+            if choice[0] is None and choice[1].get("placement"):
+                search_cpu = choice[1]["cpu_s"]
+                if self._regrasp(mv, side):
+                    search_cpu += self._search_cpu
+                    choice = self._choose_grasp(mv, side)  # the piece stands now
         self.monitor.begin(mv.name)
         res = MovementResult(mv.name, mv.type, side, mv.object, self.data.time, self.data.time,
-                             slot=mv.slot if mv.type == "transport" else None)
+                             slot=mv.slot if mv.type == "transport" else None,
+                             regrasp=mv.name in self._seats or mv.name in self._then)
         self.last_arm = side
         obj = self.model.body(mv.object).id if mv.object else None
         q0, v0, a0 = self.measured_state(side)
@@ -502,6 +531,7 @@ class Executor:
             spec = self.scenario.object(mv.object)
             grasp, choice = choice or self._choose_grasp(mv, side)
             res.grasp_choice = choice
+            res.plan_cpu_s += choice["cpu_s"] + search_cpu
             if grasp is None:
                 res.message = "no grasp candidate serves both the grasp and the placement"
                 return self._finish(res, [])
@@ -513,7 +543,7 @@ class Executor:
             seat_pos, seat_rot = self._seat_pose(mv, obj)
             plan = self.planner.transport(side, data, q0, hand0, obj,
                                           self.object_kinds[obj], seat_pos, seat_rot,
-                                          obstacles, T=mv.duration_s)
+                                          obstacles, T=mv.duration_s, free=mv.slot is None)
         res.subproblems += plan.subproblems
         res.plan_cpu_s += plan.cpu_s
         res.plan_success = plan.success
@@ -543,24 +573,81 @@ class Executor:
         choice["arm_costs"] = {s: c if np.isfinite(c) else None for s, c in costs.items()}
         return replace(mv, arm=side), (grasp, choice)
 
-    def _choose_grasp(self, mv: MovementSpec, side: str) -> tuple:
-        """The grasp of ``mv`` chosen with the placement that follows in view (see
-        :meth:`MotionPlanner.choose_grasp`): the scenario's next transport of the object,
-        if any; only the scenario's grip, if it names one."""
-        obj = self.model.body(mv.object).id
-        spec = self.scenario.object(mv.object)
+    def _next_transport(self, mv: MovementSpec, side: str) -> MovementSpec | None:
+        """The transport of ``mv``'s object by ``side`` that comes next, if the next movement
+        of that object is one."""
+        if mv.name in self._then:
+            return self._then[mv.name]
         movements = self.scenario.movements
         later = movements[movements.index(mv) + 1:] if mv in movements else ()
         nxt = next((m for m in later if m.object == mv.object), None)
-        seat = None
         if nxt is not None and nxt.type == "transport" and nxt.arm in (side, AUTO):
-            seat = self._seat_pose(nxt, obj)
+            return nxt
+        return None
+
+    def _choose_grasp(self, mv: MovementSpec, side: str, data: mujoco.MjData | None = None,
+                      then: MovementSpec | None = None) -> tuple:
+        """The grasp of ``mv`` chosen with the placement that follows in view (see
+        :meth:`MotionPlanner.choose_grasp`): ``then`` or the scenario's next transport of
+        the object, if any; only the scenario's grip, if it names one. ``data``: the scene
+        as it will be (default: now). The report says whether a placement was in view."""
+        data = self.data if data is None else data
+        obj = self.model.body(mv.object).id
+        spec = self.scenario.object(mv.object)
+        nxt = then or self._next_transport(mv, side)
+        seat = None if nxt is None else (*self._seat_pose(nxt, obj), nxt.slot is None)
         q0, _, _ = self.measured_state(side)
         held = self.held.get(side)
-        obstacles = self.planner.obstacles(self.data, side, self._exclude(side, obj, held))
+        obstacles = self.planner.obstacles(data, side, self._exclude(side, obj, held))
         grips = GRIPS if mv.grip is None else (mv.grip,)
-        return self.planner.choose_grasp(side, self.data, q0, self.hand_state(side), obj,
-                                         spec.kind, grips, obstacles, spec.size, seat)
+        grasp, doc = self.planner.choose_grasp(side, data, q0, self.hand_state(side), obj,
+                                               spec.kind, grips, obstacles, spec.size, seat)
+        doc["placement"] = None if nxt is None else (nxt.slot or "free")
+        return grasp, doc
+
+    def _regrasp(self, mv: MovementSpec, side: str) -> bool:
+        """What a person does when no grasp of a piece serves both its pick-up and its
+        insertion: stand it up and take it again. For a wheel or nut lying flat, a spot
+        (:func:`aros_sim.regrasp.stand_spots`, at the edge of the table or the base plate)
+        where, stood on its rim, some grasp serves the insertion and some grasp of the lying
+        piece serves standing it there; the piece is picked up for that, stood up there
+        (two movements, planned, verified and judged like any other, kept in
+        :attr:`inserted`), and ``mv`` then takes it again. False if no spot will do, or
+        the two movements failed."""
+        obj = self.model.body(mv.object).id
+        kind = self.object_kinds[obj]
+        nxt = self._next_transport(mv, side)
+        if kind not in ("wheel", "nut") or nxt is None or nxt.slot is None:
+            return False
+        if abs(self.data.xmat[obj].reshape(3, 3)[:, 2] @ UP) < 0.9:
+            return False  # it is not lying flat
+        skip = set(aros_model.robot_body_ids(self.model).tolist()) | {
+            b for b in range(self.model.nbody) if self.model.body(b).name.startswith("human")}
+        thickness = WHEEL_THICKNESS if kind == "wheel" else NUT_THICKNESS
+        self._search_cpu = 0.0
+        for spot in stand_spots(self.model, self.data, obj, STAND_RADIUS[kind],
+                                0.5 * thickness, skip):
+            standing = self.planner.moved(self.data, {obj: spot})
+            grasp, doc = self._choose_grasp(mv, side, standing, nxt)
+            self._search_cpu += doc["cpu_s"]
+            if grasp is None:
+                continue
+            pick = replace(mv, name=f"{mv.name} (regrasp: pick up)", panels=())
+            stand = MovementSpec("transport", side, mv.object, pos=tuple(spot[0]),
+                                 name=f"{mv.name} (regrasp: stand up)")
+            self._seats[stand.name] = spot
+            grasp, doc = self._choose_grasp(pick, side, then=stand)
+            self._search_cpu += doc["cpu_s"]
+            if grasp is None:
+                continue
+            self._then[pick.name] = stand
+            for step in (pick, stand):
+                r = self.run_movement(step)
+                self.inserted.append(r)
+                if not r.success:
+                    return False
+            return True
+        return False
 
     def _handover_object(self, mv: MovementSpec) -> tuple[ObjectSpec, str] | None:
         """For a request while the partner holds an object: that object and the grip the
@@ -675,7 +762,7 @@ class Executor:
             res.grasp_drift_m, res.grasp_drift_deg = drift_m, math.degrees(drift_rad)
             res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
             res.grasp_success = bool(
-                drift_m <= MAX_DRIFT_M
+                drift_m <= (STAND_DRIFT_M if mv.name in self._seats else MAX_DRIFT_M)
                 and drift_rad <= MAX_DRIFT_RAD
                 and res.grasp_contacts >= GRASP_MIN_CONTACTS
             )
@@ -721,7 +808,8 @@ class Executor:
         again = self.planner.insertion(side, self.data, q0, self.hand_state(side), obj,
                                        self.object_kinds[obj], seat_pos, seat_rot,
                                        self.planner.obstacles(self.data, side, exclude),
-                                       CORRECT_S, sum(p.T for p in planned))
+                                       CORRECT_S, sum(p.T for p in planned),
+                                       free=mv.slot is None)
         res.subproblems += again.subproblems
         res.plan_cpu_s += again.cpu_s
         if not again.success:
@@ -819,7 +907,7 @@ class Executor:
         if res.placement_error_m is not None:
             ok = (
                 ok
-                and res.placement_error_m <= MAX_PLACE_M
+                and res.placement_error_m <= (STAND_PLACE_M if res.regrasp else MAX_PLACE_M)
                 and res.placement_error_deg <= math.degrees(MAX_PLACE_RAD)
             )
         res.success = bool(ok)
@@ -845,7 +933,11 @@ class Executor:
     # ------------------------------------------------------------------ task geometry
 
     def _seat_pose(self, mv: MovementSpec, obj: int) -> tuple[np.ndarray, np.ndarray]:
-        """Where the object must end up: the slot site's frame (z = object axis)."""
+        """Where the object must end up: the slot site's frame (z = object axis), or the
+        placement's pose."""
+        if mv.name in self._seats:
+            pos, rot = self._seats[mv.name]
+            return pos.copy(), rot.copy()
         if mv.slot is not None:
             sid = self.model.site(mv.slot).id
             return self.data.site_xpos[sid].copy(), self.data.site_xmat[sid].reshape(3, 3).copy()
@@ -904,6 +996,8 @@ class Executor:
             else:
                 LOG.info("movement %s (%s, %s arm)", mv.name, mv.type, mv.arm)
                 r = self.run_movement(mv)
+                results += self.inserted
+                self.inserted = []
                 if not r.success and failed is None:
                     failed = mv.name
             results.append(r)
@@ -914,7 +1008,7 @@ class Executor:
             scenario=self.scenario.name,
             success=bool(results)
             and all(r.success for r in results)
-            and len(results) == len(self.scenario.movements),
+            and len(results) >= len(self.scenario.movements),
             movements=results,
             panels=sorted(self.panels),
             recording=self.recording,

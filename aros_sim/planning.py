@@ -518,13 +518,21 @@ class MotionPlanner:
         grip_hand = np.array([0.0, float(max(closure.angles))])
         qg = np.concatenate([ra.x, grip_hand])
         held = self._held_in(data, obj, kind, palm, grip_hand)
-        placement = self._placement(data, obj, kind, *seat)
+        placement = self._placement(data, obj, kind, *seat)  # seat: (pos, rot, free)
         distance = APPROACH_DISTANCE.get(kind, planner.settings.approach_distance)
         insert_t, approach_t = placement.palm_targets(held, distance)
         r1 = planner.final_posture(qg, insert_t, obstacles, hand=grip_hand, name="Pa1",
                                    delta=planner.settings.place_delta)
         if not r1.success:
             return {}, f"insertion posture: {r1.stats.status}", r1.stats.cpu_s
+        # The seated posture in MuJoCo, the object carried in this grip (its seating
+        # contacts intended): the spheres of Pa1 can pass where a finger meets the base.
+        qi = np.concatenate([r1.x, grip_hand])
+        ok, _, msg = self.verify_phases(side, self.posed(data, side, qg),
+                                        [planner.phase("seated", qi, qi, None, 1.0)], held=obj,
+                                        n_t=1)
+        if not ok:
+            return {}, f"insertion posture: {msg}", r1.stats.cpu_s
         r2 = planner.final_posture(np.concatenate([r1.x, grip_hand]), approach_t, obstacles,
                                    hand=grip_hand, name="Pa2", start=r1,
                                    delta=planner.settings.place_delta,
@@ -662,12 +670,7 @@ class MotionPlanner:
         ``place``, held ``HANDOVER_OFFSET`` back), carried by the posture's actual palm."""
         origin, ideal = _palm_frame(palm)
         rel_pos, rel_rot = ideal.T @ (place - origin), ideal.T @ rot
-        scratch = mujoco.MjData(self.model)
-        scratch.qpos[:] = data.qpos
-        q = phase.sample(np.array([phase.T])).q[0]
-        for j, value in zip(phase.joints, q, strict=True):
-            scratch.qpos[self.model.joint(j).qposadr[0]] = value
-        mujoco.mj_kinematics(self.model, scratch)
+        scratch = self.posed(data, side, phase.thetaf)
         sid = self.model.site(f"{side}_palm").id
         p, r = scratch.site_xpos[sid].copy(), scratch.site_xmat[sid].reshape(3, 3).copy()
         return p + r @ rel_pos, r @ rel_rot
@@ -687,18 +690,20 @@ class MotionPlanner:
         return copy
 
     def _held_and_placement(self, data, side, obj: int, kind: str, hand0, seat_pos,
-                            seat_rot) -> tuple[HeldObject, Placement]:
-        """The object as the hand holds it now, and where it goes (along -seat z)."""
+                            seat_rot, free: bool = False) -> tuple[HeldObject, Placement]:
+        """The object as the hand holds it now, and where it goes (see :meth:`_placement`)."""
         held = HeldObject.from_data(self.model, data, self.model.body(obj).name,
                                     f"{side}_palm", held_spheres(self.model, obj, kind),
                                     finger=hand0[1], spread=hand0[0])
-        return held, self._placement(data, obj, kind, seat_pos, seat_rot)
+        return held, self._placement(data, obj, kind, seat_pos, seat_rot, free)
 
-    def _placement(self, data, obj: int, kind: str, seat_pos, seat_rot) -> Placement:
-        """Where the object goes: its seat, inserted along -seat z."""
+    def _placement(self, data, obj: int, kind: str, seat_pos, seat_rot,
+                   free: bool = False) -> Placement:
+        """Where the object goes: into a slot along -seat z, or (``free``) put down from
+        above onto a surface, whatever the seat's orientation (a piece stood on its rim)."""
         if kind == "box":
             seat_rot = self._nearest_box_yaw(data, obj, seat_rot)
-        return Placement(seat_pos, seat_rot, -seat_rot[:, 2],
+        return Placement(seat_pos, seat_rot, -UP if free else -seat_rot[:, 2],
                          symmetric=kind in ("wheel", "nut", "column", "cylinder", "sphere"))
 
     def _nearest_box_yaw(self, data, obj: int, seat_rot: np.ndarray) -> np.ndarray:
@@ -721,10 +726,12 @@ class MotionPlanner:
         return best
 
     def transport(self, side, data, q0, hand0, obj: int, kind: str, seat_pos, seat_rot,
-                  obstacles, T=None) -> PlanResult:
+                  obstacles, T=None, free: bool = False) -> PlanResult:
+        """Carry the held ``obj`` to its seat (``free``: put it down there, see
+        :meth:`_placement`) and insert it in one movement along the line."""
         planner = self.arm(side)
         held, placement = self._held_and_placement(data, side, obj, kind, hand0, seat_pos,
-                                                   seat_rot)
+                                                   seat_rot, free)
         # Wheels and nuts start their insertion clear of the axle's end.
         approach = APPROACH_DISTANCE.get(kind)
         plan = planner.transport(np.concatenate([q0, hand0]), placement, held, obstacles, data,
@@ -751,13 +758,24 @@ class MotionPlanner:
         return self.shift(side, data, q0, hand0, obstacles, -distance * approach, T,
                           "withdraw", "Pr", verify_in=check)
 
-    def verify_phases(self, side, data, phases, held: int | None = None
-                      ) -> tuple[bool, float, str]:
+    def posed(self, data: mujoco.MjData, side: str, x: np.ndarray) -> mujoco.MjData:
+        """A copy of the state with the ``side`` arm and hand at the planner posture ``x``."""
+        planner = self.arm(side)
+        phase = planner.phase("posture", x, x, None, 1.0)
+        copy = self.moved(data, {})
+        q = phase.sample(np.array([0.0])).q[0]
+        for j, value in zip(phase.joints, q, strict=True):
+            copy.qpos[self.model.joint(j).qposadr[0]] = value
+        mujoco.mj_kinematics(self.model, copy)
+        return copy
+
+    def verify_phases(self, side, data, phases, held: int | None = None,
+                      n_t: int | None = None) -> tuple[bool, float, str]:
         """The dense MuJoCo check of ``phases`` in ``data``: (collision-free, clearance [m],
         a message when not). ``held``: an object the hand carries; the last phase seats it
         (its contacts there are intended)."""
         planner = self.arm(side)
-        v = planner.verifier.verify(data, phases, planner.settings.n_t, held_body=held,
+        v = planner.verifier.verify(data, phases, n_t or planner.settings.n_t, held_body=held,
                                     contact_window=1.0 if held is not None else 0.1,
                                     margin=planner.settings.verify_margin)
         msg = "" if v.collision_free else (
@@ -789,7 +807,8 @@ class MotionPlanner:
         return out
 
     def insertion(self, side, data, q0, hand0, obj: int, kind: str, seat_pos, seat_rot,
-                  obstacles, T_correct: float, T_insert: float) -> PlanResult:
+                  obstacles, T_correct: float, T_insert: float,
+                  free: bool = False) -> PlanResult:
         """Re-plan an insertion from where the hand is now (near the approach pose), for the
         held object's *measured* pose in the hand: a grip that shifted by a few millimetres
         on the way no longer pushes the hole past the axle or the column past its socket.
@@ -799,7 +818,7 @@ class MotionPlanner:
         """
         planner = self.arm(side)
         held, placement = self._held_and_placement(data, side, obj, kind, hand0, seat_pos,
-                                                   seat_rot)
+                                                   seat_rot, free)
         distance = APPROACH_DISTANCE.get(kind, planner.settings.approach_distance)
         insert_t, approach_t = placement.palm_targets(held, distance)
         hand = np.asarray(hand0, dtype=float)
