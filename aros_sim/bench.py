@@ -20,8 +20,8 @@ import mujoco
 import numpy as np
 
 from aros_sim import model as aros_model
+from aros_sim.robot import arm_description
 from planners import obstacles as ob
-from planners.description import ArmDescription
 from planners.plan import MovementPlan
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings, SolverSettings
@@ -70,7 +70,7 @@ def scenario(settings: PlannerSettings | None = None) -> Scenario:
     data.qpos[adr:adr + 3] = HANDOVER
     data.qpos[adr + 3:adr + 7] = [np.sqrt(0.5), 0, np.sqrt(0.5), 0]
     mujoco.mj_forward(model, data)
-    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), settings)
+    planner = ArmPlanner(model, arm_description(model, "right"), settings)
     return Scenario(model, data, planner, planner.variables_from_qpos(data.qpos))
 
 

@@ -15,11 +15,26 @@ def arm_joints(side: str) -> tuple[str, ...]:
     return tuple(f"{side}_j{i}" for i in range(1, N_ARM_JOINTS + 1))
 
 
+def arm_links(side: str) -> tuple[str, ...]:
+    """Bodies of links 1-7: ``right_link1`` ... ``right_link7``."""
+    return tuple(f"{side}_link{i}" for i in range(1, N_ARM_JOINTS + 1))
+
+
+def spread_joints(side: str) -> tuple[str, ...]:
+    """Spread joints of fingers 1 and 2."""
+    return (f"{side}_f1_spread", f"{side}_f2_spread")
+
+
+def fingers(side: str) -> tuple[tuple[str, str, str], ...]:
+    """Per finger: its proximal joint, distal joint and fingertip site."""
+    return tuple((f"{side}_f{k}_prox", f"{side}_f{k}_dist", f"{side}_f{k}_tip")
+                 for k in FINGERS)
+
+
 def hand_joints(side: str) -> tuple[str, ...]:
     """Spread joints of fingers 1 and 2, then proximal and distal joints of each finger."""
     return (
-        f"{side}_f1_spread",
-        f"{side}_f2_spread",
+        *spread_joints(side),
         *(f"{side}_f{k}_{part}" for k in FINGERS for part in ("prox", "dist")),
     )
 

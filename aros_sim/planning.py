@@ -24,7 +24,7 @@ from aros_sim.objects import (
     WHEEL_RADIUS,
     WHEEL_THICKNESS,
 )
-from planners.description import ArmDescription
+from aros_sim.robot import arm_description
 from planners.obstacles import Obstacle, from_geom
 from planners.plan import MovementPlan, Phase
 from planners.planner import ArmPlanner
@@ -287,7 +287,7 @@ class MotionPlanner:
 
     def arm(self, side: str) -> ArmPlanner:
         if side not in self._arms:
-            desc = ArmDescription.from_prefix(self.model, f"{side}_")
+            desc = arm_description(self.model, side)
             self._arms[side] = ArmPlanner(self.model, desc, self.settings)
         return self._arms[side]
 

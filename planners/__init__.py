@@ -8,13 +8,17 @@ Public API
 - :mod:`planners.trajectory`: Eq. (1). ``evaluate(t, theta0, thetaf, thetab=None, v0, a0, T,
   tb)`` (numpy, vectorised over ``t``) returns ``JointSamples(q, qd, qdd)``;
   ``evaluate_casadi`` is the same formula for CasADi; ``Eq1Trajectory`` holds one movement.
-- :class:`ArmDescription` (``from_prefix(model, "right_")`` for the ARoS naming contract):
-  arm joints, palm and link sites, fingers, hand coupling (read from joint equalities).
+- :class:`ArmDescription` (``from_joints(model, joints, palm_site, hand=None,
+  link_sites=None)`` for any MuJoCo arm with six or more hinge or slide joints): arm
+  joints, palm site, link sites (or spheres fitted to the collision geoms), and a hand
+  (:mod:`planners.hands`: :class:`BarrettLikeHand`, :class:`ParallelJawGripper`,
+  :class:`NoHand`; couplings read from joint equalities).
 - :class:`ArmPlanner` ``(model, arm, settings=PlannerSettings(), verify=True)``, built once
-  and reused. Postures are planner variables ``[arm joints..., spread, finger]``
+  and reused. Postures are planner variables ``[arm joints..., hand variables...]``
   (``planner.variables``; ``planner.variables_from_qpos(qpos)`` reads them from a state).
   Methods, each returning a :class:`MovementPlan`:
 
+  - ``reach(q0, palm_target, obstacles, data)``: Pa + Pb to a palm target, any arm;
   - ``request(q0, qf, obstacles, data)``: Pb only, final posture given;
   - ``reach_to_grasp(q0, grasps, target, obstacles, data, target_body)``: Pa + Pb;
   - ``transport(q0, placement, held, obstacles, data, approach_distance=None)``:
@@ -44,7 +48,10 @@ Public API
 
 Example::
 
-    arm = ArmDescription.from_prefix(model, "right_")
+    hand = BarrettLikeHand.from_model(model, ["f1_spread", "f2_spread"],
+                                      [FingerDescription(f"f{k}_prox", f"f{k}_dist",
+                                                         f"f{k}_tip") for k in (1, 2, 3)])
+    arm = ArmDescription.from_joints(model, [f"j{k}" for k in range(1, 8)], "palm", hand)
     planner = ArmPlanner(model, arm)
     q0 = planner.variables_from_qpos(data.qpos)
     obstacles = from_names(model, data, ["table_top", "base_plate", "torso"])
@@ -52,12 +59,20 @@ Example::
     plan = planner.reach_to_grasp(q0, grasp, wheel_obstacle, obstacles, data, "wheel1")
     if plan.success:
         for phase in plan.phases:
-            s = phase.with_duration(2.0).sample(np.arange(0, 2.0, 0.002))  # s.q: (m, 15)
+            s = phase.with_duration(2.0).sample(np.arange(0, 2.0, 0.002))  # s.q: (m, joints)
 """
 
 from planners.closure import FingerClosure, GraspClosure
-from planners.description import ArmDescription, FingerDescription, HandCoupling
+from planners.description import ArmDescription
 from planners.errors import InvalidInputError, PlannerError, UnknownNameError
+from planners.hands import (
+    BarrettLikeHand,
+    FingerDescription,
+    Hand,
+    HandCoupling,
+    NoHand,
+    ParallelJawGripper,
+)
 from planners.nlp import SubproblemResult, SubproblemStats
 from planners.obstacles import Obstacle, from_body, from_geom, from_names
 from planners.plan import MovementPlan, Phase, Verification
@@ -66,9 +81,10 @@ from planners.settings import BodyModelSettings, PlannerSettings, SolverSettings
 from planners.targets import Grasp, HeldObject, PalmTarget, Placement, disc_spheres
 
 __all__ = [
-    "ArmDescription", "ArmPlanner", "BodyModelSettings", "FingerClosure", "FingerDescription",
-    "Grasp", "GraspClosure", "HandCoupling", "HeldObject", "InvalidInputError", "MovementPlan",
-    "Obstacle", "PalmTarget", "Phase", "Placement", "PlannerError", "PlannerSettings",
+    "ArmDescription", "ArmPlanner", "BarrettLikeHand", "BodyModelSettings", "FingerClosure",
+    "FingerDescription", "Grasp", "GraspClosure", "Hand", "HandCoupling", "HeldObject",
+    "InvalidInputError", "MovementPlan", "NoHand", "Obstacle", "PalmTarget",
+    "ParallelJawGripper", "Phase", "Placement", "PlannerError", "PlannerSettings",
     "SolverSettings", "SubproblemResult", "SubproblemStats", "UnknownNameError", "Verification",
     "disc_spheres", "from_body", "from_geom", "from_names",
 ]

@@ -1,8 +1,8 @@
 """One arm as the NLPs see it: kinematics, body spheres, limits and the variable map.
 
-Planner variables are ``x = [arm joints, spread, finger]`` (nj = 9) or the arm joints
-alone (nj = 7, hand variables fixed). Model joints follow linearly:
-``q_model = [x_arm; A @ [spread, finger] + b]`` (:meth:`ArmDescription.hand_map`).
+Planner variables are ``x = [arm joints, hand variables]`` (nj = arm + hand; ARoS: 7 + 2 =
+9) or the arm joints alone (hand variables fixed). Model joints follow linearly:
+``q_model = [x_arm; A @ hand + b]`` (:meth:`ArmDescription.hand_map`).
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ class ArmModel:
         self.palm = self.kin.site_frame(arm.palm_site)
         self.n_arm = len(arm.arm_joints)
         self.hand_a, self.hand_b = arm.hand_map()
+        self.n_hand = arm.hand.n
         self.has_hand = bool(arm.hand_coupling)
         ids = [model.joint(j).id for j in arm.driven_joints]
         self.model_lower = model.jnt_range[ids, 0].copy()
@@ -73,7 +74,7 @@ class ArmModel:
         return np.asarray(anchor, dtype=float), 1.05 * dist + 0.02
 
     def _variable_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """Limits of ``[arm, spread, finger]`` implied by the limits of their model joints."""
+        """Limits of ``[arm, hand variables]`` implied by the limits of their model joints."""
         lo, hi = list(self.model_lower[:self.n_arm]), list(self.model_upper[:self.n_arm])
         if self.has_hand:
             hl, hu = self.model_lower[self.n_arm:], self.model_upper[self.n_arm:]
@@ -89,21 +90,31 @@ class ArmModel:
 
     @property
     def n_vars(self) -> int:
-        """Size of ``[arm, spread, finger]`` (arm only without a hand)."""
-        return self.n_arm + (self.hand_a.shape[1] if self.has_hand else 0)
+        """Size of ``[arm, hand variables]`` (arm only without a hand)."""
+        return self.n_arm + (self.n_hand if self.has_hand else 0)
+
+    def movement_bounds(self, lower: np.ndarray, upper: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds ``lower``, ``upper`` on ``[arm, hand variables]`` with the hand variables
+        that stay fixed during movements (:attr:`Hand.fixed_in_movement`) pinned, in place
+        (ARoS: the spread at 0, the paper's theta8)."""
+        if len(lower) > self.n_arm:
+            for i, v in self.arm.hand.fixed_in_movement:
+                lower[self.n_arm + i] = upper[self.n_arm + i] = v
+        return lower, upper
 
     def model_q(self, x_arm: Any, hand: Any) -> Any:
-        """Model joint values for arm values and hand variables ``[spread, finger]``."""
+        """Model joint values for arm values and hand variables."""
         if not self.has_hand:
             return x_arm
         return ca.vertcat(x_arm, ca.DM(self.hand_a) @ hand + ca.DM(self.hand_b))
 
     def model_q_numeric(self, x: np.ndarray) -> np.ndarray:
-        """Model joint values for ``x = [arm, spread, finger]``, rows of a (m, n) array too."""
+        """Model joint values for ``x = [arm, hand variables]``, rows of a (m, n) array too."""
         x = np.atleast_2d(x)
         if not self.has_hand:
             return x[:, :self.n_arm]
-        hand = x[:, self.n_arm:self.n_arm + 2] @ self.hand_a.T + self.hand_b
+        hand = x[:, self.n_arm:self.n_arm + self.n_hand] @ self.hand_a.T + self.hand_b
         return np.hstack([x[:, :self.n_arm], hand])
 
     def geometry(self, x_arm: Any, hand: Any, held: Any | None = None) -> Geometry:

@@ -17,8 +17,10 @@ This is the full transcription (every reach-pruned sphere/obstacle pair at every
 used by the paper setting and as the fast setting's fallback; the fast setting solves the
 same problem by screening (:mod:`planners.bounce_screened`).
 
-nj = 9: ``thetab = [arm, spread, finger]`` (spread fixed at 0 by its bounds) for reaching;
-nj = 7: the arm only, the hand locked on a held object (hand variables are parameters).
+nj = arm + hand: ``thetab = [arm, hand variables]`` for reaching (hand variables the hand
+keeps fixed during movements, e.g. ARoS's spread, pinned by their bounds; ARoS: nj = 9);
+nj = arm: the arm only, the hand locked on a held object (hand variables are parameters;
+ARoS: nj = 7).
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ class BouncePostureProblem:
 
     Args:
         arm: The arm model.
-        nj: 9 (arm + spread + finger) or 7 (arm only).
+        nj: Arm + hand variables, or the arm's joints only.
         obstacle_kinds: Kinds of the obstacles, in order.
         pairs: Per obstacle, the sphere indices checked against it (held-object spheres
             follow the arm's, from index ``len(arm.spheres)``).
@@ -63,7 +65,7 @@ class BouncePostureProblem:
         P = Parameters(ca.MX)
         theta0, thetaf = P.add("theta0", nj), P.add("thetaf", nj)
         v0, a0, T = P.add("v0", nj), P.add("a0", nj), P.add("T", 1)
-        lam, hand_fixed, eps0 = P.add("lambdas", nj), P.add("hand", 2), P.add("eps0", 1)
+        lam, hand_fixed, eps0 = P.add("lambdas", nj), P.add("hand", arm.n_hand), P.add("eps0", 1)
         held_p = P.add("held", 4 * held) if held else ca.MX.zeros(0)
         tgt = P.add("target", N_PARAMS) if target_kind else ca.MX.zeros(N_PARAMS)
         obs = [P.add(f"obs{i}", N_PARAMS) for i in range(len(obstacle_kinds))]
@@ -74,7 +76,7 @@ class BouncePostureProblem:
             tau = i / n_t
             q = evaluate_casadi(tau, theta0, thetaf, x, v0, a0, T, settings.tb)[0]
             rows_joint.append(q)
-            hand = q[na:na + 2] if nj > na else hand_fixed
+            hand = q[na:na + arm.n_hand] if nj > na else hand_fixed
             margin = settings.body.clearance * np.sin(np.pi * tau)
             rows_obs.append(clear(q[:na], hand, margin, eps0 * (1 - tau), held_p, tgt, obs_all))
         g = ca.vertcat(*rows_joint, *rows_obs)
@@ -92,7 +94,7 @@ class BouncePostureProblem:
         """Avoidance rows at one sample as one SX function, called at every t_i: its
         derivatives are generated once, not once per sample."""
         na = arm.n_arm
-        q, hand = ca.SX.sym("q", na), ca.SX.sym("hand", 2)
+        q, hand = ca.SX.sym("q", na), ca.SX.sym("hand", arm.n_hand)
         margin, eps = ca.SX.sym("margin"), ca.SX.sym("eps")
         held_p, tgt = ca.SX.sym("held", 4 * held), ca.SX.sym("target", N_PARAMS)
         obs = ca.SX.sym("obs", N_PARAMS * len(kinds))
@@ -122,7 +124,7 @@ class BouncePostureProblem:
 
         Args:
             theta0, thetaf: Initial and final values of the nj variables [rad].
-            hand: Hand variables [spread, finger] for nj = 7 [rad].
+            hand: Hand variables for nj = arm joints [rad or m].
             v0, a0: Initial velocities [rad/s] and accelerations [rad/s^2].
             eps0: Target clearance at t = 0 [m] (default from the settings).
         """
@@ -131,7 +133,7 @@ class BouncePostureProblem:
         lam = np.ones(nj) if s.lambdas is None else np.resize(np.asarray(s.lambdas), nj)
         values = dict(theta0=theta0, thetaf=thetaf, v0=zeros if v0 is None else v0,
                       a0=zeros if a0 is None else a0, T=s.T, lambdas=lam,
-                      hand=np.zeros(2) if hand is None else hand,
+                      hand=np.zeros(self.arm.n_hand) if hand is None else hand,
                       eps0=s.target_clearance if eps0 is None else eps0)
         values.update(scene_values(obstacles, target_obstacle if self.target_kind else None,
                                    held if self.held else None))
@@ -142,8 +144,7 @@ class BouncePostureProblem:
         ubg = np.concatenate([np.tile(hi, nrep), np.full(self.n_g - self.n_joint_rows, np.inf)])
         blo = lo - s.thetab_margin
         bhi = hi + s.thetab_margin
-        if nj > self.arm.n_arm:  # the paper's theta8 = 0: spread fixed during the movement
-            blo[self.arm.n_arm] = bhi[self.arm.n_arm] = 0.0
+        self.arm.movement_bounds(blo, bhi)  # e.g. the paper's theta8 = 0 (ARoS's spread)
         start = np.clip(theta0 if x0 is None else x0, blo, bhi)
         warm = None
         if s.solver.mode == "fast" and x0 is None:

@@ -90,7 +90,7 @@ class SlotPieces:
     def positions(self, q: ca.SX, hand: ca.SX) -> tuple[ca.SX, ca.SX]:
         """``P`` (3 x F) and the palm rotation at posture ``(q, hand)``."""
         if self._positions is None:
-            qs, hs = ca.SX.sym("q", q.shape[0]), ca.SX.sym("hand", 2)
+            qs, hs = ca.SX.sym("q", q.shape[0]), ca.SX.sym("hand", hand.shape[0])
             pf, _, palm_rot = self.frames.positions(qs, hs)
             self._positions = ca.Function("frames", [qs, hs], [pf, palm_rot])
         return self._positions(q, hand)
@@ -121,7 +121,7 @@ class SlotBounceProblem:
     Args:
         arm: The arm model.
         frames: The sphere frames (entries, see :mod:`planners.slots`).
-        nj: 9 (arm + spread + finger) or 7 (arm only).
+        nj: Arm + hand variables, or the arm's joints only.
         slots: ``(kind, count)``: slots per sample for each obstacle kind.
         settings: Planner settings.
         n_t: Trajectory samples N_T.
@@ -143,7 +143,7 @@ class SlotBounceProblem:
         P = Parameters(ca.MX)
         theta0, thetaf = P.add("theta0", nj), P.add("thetaf", nj)
         v0, a0, T = P.add("v0", nj), P.add("a0", nj), P.add("T", 1)
-        lam, hand = P.add("lambdas", nj), P.add("hand", 2)
+        lam, hand = P.add("lambdas", nj), P.add("hand", arm.n_hand)
         slots_p = ca.reshape(P.add("slots", n_s * per), per, n_s)
         p = P.symbol
         g, jac_g = ca.MX(0, 1), None
@@ -210,7 +210,7 @@ class SlotBounceProblem:
         theta0, thetaf, v0, a0 = (common[k * nj:(k + 1) * nj] for k in range(4))
         T, hand_fixed = common[4 * nj], common[4 * nj + 1:]
         q = evaluate_casadi(tau, theta0, thetaf, x, v0, a0, T, self.settings.tb)[0]
-        hand = q[na:na + 2] if nj > na else hand_fixed
+        hand = q[na:na + self.arm.n_hand] if nj > na else hand_fixed
         value = self._sample_function()(q[:na], hand, sl)
         args = [x, common, tau, sl]
         return (ca.Function("row", args, [value]),
@@ -222,7 +222,7 @@ class SlotBounceProblem:
         :func:`~planners.obstacles.softmin`) of ``g(slot centre, obstacle, radius)`` over the
         slots; the dummies' values (~1e3) do not count."""
         pieces = self.pieces
-        q, hand = ca.SX.sym("q", self.arm.n_arm), ca.SX.sym("hand", 2)
+        q, hand = ca.SX.sym("q", self.arm.n_arm), ca.SX.sym("hand", self.arm.n_hand)
         slot_p = ca.SX.sym("slots", self.n_slots * self.width)
         pf, palm_rot = pieces.positions(q, hand)
         rows, k = [], 0
@@ -272,7 +272,7 @@ class ScreenedBounceSolver:
     def _centre_function(self, held: int) -> ca.Function:
         if held not in self._centres:
             arm = self.arm
-            q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
+            q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", arm.n_hand)
             held_p = ca.SX.sym("held", 4 * held)
             geo = arm.geometry(q, hand, held_p if held else None)
             self._centres[held] = ca.Function("centres", [q, hand, held_p], [geo.centres])
@@ -306,7 +306,7 @@ class ScreenedBounceSolver:
         zeros = np.zeros(nj)
         v0 = zeros if v0 is None else np.asarray(v0, dtype=float)
         a0 = zeros if a0 is None else np.asarray(a0, dtype=float)
-        hand = np.zeros(2) if hand is None else np.asarray(hand, dtype=float)
+        hand = np.zeros(arm.n_hand) if hand is None else np.asarray(hand, dtype=float)
         eps0 = s.target_clearance if eps0 is None else eps0
         lam = np.ones(nj) if s.lambdas is None else np.resize(np.asarray(s.lambdas), nj)
         tau = np.arange(1, n_t) / n_t
@@ -325,7 +325,7 @@ class ScreenedBounceSolver:
         def clearance(thetab: np.ndarray) -> np.ndarray:
             """(samples, obstacles, spheres): distance lower bound minus inflated radius."""
             q = evaluate(tau * s.T, theta0, thetaf, thetab, v0, a0, s.T, s.tb).q
-            hands = q[:, arm.n_arm:arm.n_arm + 2].T if nj > arm.n_arm else np.tile(
+            hands = q[:, arm.n_arm:arm.n_arm + arm.n_hand].T if nj > arm.n_arm else np.tile(
                 hand[:, None], (1, len(tau)))
             c = np.array(centre_fn(q[:, :arm.n_arm].T, hands, held_v))
             pts = c.reshape(3, len(tau), -1).transpose(1, 2, 0)  # (samples, spheres, 3)
@@ -339,8 +339,7 @@ class ScreenedBounceSolver:
 
         lo, hi = arm.var_lower[:nj], arm.var_upper[:nj]
         blo, bhi = lo - s.thetab_margin, hi + s.thetab_margin
-        if nj > arm.n_arm:  # the paper's theta8 = 0: spread fixed during the movement
-            blo[arm.n_arm] = bhi[arm.n_arm] = 0.0
+        arm.movement_bounds(blo, bhi)  # e.g. the paper's theta8 = 0 (ARoS's spread)
         # Eq. (1) is affine in each thetab_k with a positive weight at every interior
         # sample, so the joint limits along the trajectory are exactly bounds on thetab.
         base = evaluate(tau * s.T, theta0, thetaf, theta0, v0, a0, s.T, s.tb).q

@@ -25,15 +25,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import casadi as ca
 import mujoco
 import numpy as np
 
-from planners.description import ArmDescription
 from planners.errors import InvalidInputError
 from planners.kinematics import TreeKinematics
+
+if TYPE_CHECKING:
+    from planners.description import ArmDescription
 
 Grip = Literal["precision", "full"]
 GRIPS = ("precision", "full")
@@ -48,12 +50,15 @@ class GraspClosure:
         standoff: Palm-to-object-centre distance along the approach axis [m].
         converged: Whether every finger found a contact in its joint range.
         residuals: Contact-equation residual per finger [m].
+        opening: Sign of the change of the hand variables that opens the hand (-1: the
+            fingers close as their angles grow; +1: a jaw closes as its value falls).
     """
 
     angles: tuple[float, ...]
     standoff: float
     converged: bool
     residuals: tuple[float, ...]
+    opening: float = -1.0
 
 
 def _palm_protrusion(model: mujoco.MjModel, arm: ArmDescription) -> float:
@@ -79,11 +84,11 @@ def _palm_protrusion(model: mujoco.MjModel, arm: ArmDescription) -> float:
             continue
         centre = rot.T @ (data.geom_xpos[g] - data.site_xpos[sid])
         axes = rot.T @ data.geom_xmat[g].reshape(3, 3)
-        out = max(out, float(centre[2]) + _extent(model, g, axes[2]))
+        out = max(out, float(centre[2]) + geom_extent(model, g, axes[2]))
     return out
 
 
-def _extent(model: mujoco.MjModel, g: int, u: np.ndarray) -> float:
+def geom_extent(model: mujoco.MjModel, g: int, u: np.ndarray) -> float:
     """Half extent of geom ``g`` along direction ``u`` given in the geom's frame [m]."""
     size, kind = model.geom_size[g], int(model.geom_type[g])
     G = mujoco.mjtGeom  # compared as ints: an enum on the left of == never equals a number

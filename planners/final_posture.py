@@ -8,7 +8,7 @@
            g_held(held spheres(x)) >= 0                 (held object clears obstacles)
            joint limits
 
-``x`` holds the arm joints; the hand variables ``[spread, finger]`` are parameters (the
+``x`` holds the arm joints; the hand variables (ARoS: ``[spread, finger]``) are parameters (the
 hand is open to the grasp, or locked on a held object). ``o``, ``u1``, ``u2`` are a point and
 two axes in the palm frame (for a grasp: the origin, z and x; for placing: the held object's
 origin and axes), see :class:`~planners.targets.PalmTarget`. ``x_t`` (weight ``w`` = 0 or 1)
@@ -38,16 +38,17 @@ from planners.settings import PlannerSettings
 from planners.targets import PalmTarget
 
 
-def pa_parameters(n: int) -> tuple[Parameters, tuple[ca.SX, ...]]:
+def pa_parameters(n: int, n_hand: int) -> tuple[Parameters, tuple[ca.SX, ...]]:
     """The parameters every transcription of Pa starts with, in this order (the solvers
     pack them the same way): theta0, lambdas (n each), the target's position, approach and
-    x axis, the palm-frame point and axes, the x-axis weight, delta and the hand (2)."""
+    x axis, the palm-frame point and axes, the x-axis weight, delta and the hand
+    variables (``n_hand``)."""
     P = Parameters()
     theta0, lam = P.add("theta0", n), P.add("lambdas", n)
     pos_t, z_t, x_t = P.add("position", 3), P.add("approach", 3), P.add("x_axis", 3)
     o, u1, u2 = P.add("point", 3), P.add("approach_palm", 3), P.add("x_axis_palm", 3)
     w_x, delta = P.add("x_weight", 1), P.add("delta", 1)
-    return P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, P.add("hand", 2))
+    return P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, P.add("hand", n_hand))
 
 
 def pa_values(settings: PlannerSettings, n: int, theta0: np.ndarray, target: PalmTarget,
@@ -87,7 +88,8 @@ class FinalPostureProblem:
         self.settings = settings
         n = arm.n_arm
         x = ca.SX.sym("x", n)
-        P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, hand) = pa_parameters(n)
+        P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, hand) = pa_parameters(
+            n, arm.n_hand)
         held_p = P.add("held", 4 * held) if held else None
         tgt = P.add("target", N_PARAMS) if target_kind else None
         obs = [P.add(f"obs{i}", N_PARAMS) for i in range(len(obstacle_kinds))]

@@ -114,7 +114,8 @@ class SlotFinalProblem:
         self.arm, self.frames, self.layout, self.settings = arm, frames, layout, settings
         n = arm.n_arm
         x = ca.SX.sym("x", n)
-        P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, hand) = pa_parameters(n)
+        P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, hand) = pa_parameters(
+            n, arm.n_hand)
         per = [N_PARAMS + e * frames.width for _, _, e in layout]
         slot_p = P.add("slots", sum(s * w for (_, s, _), w in zip(layout, per, strict=True)))
         pf, palm_pos, rot = frames.positions(x, hand)
@@ -172,7 +173,7 @@ class ScreenedFinalSolver:
         self.frames = SphereFrames(arm)
         self.seed = IkSeed(model, arm)
         self.newton = TargetNewton(arm)
-        q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
+        q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", arm.n_hand)
         geo = arm.geometry(q, hand)
         self._geometry = ca.Function("geometry", [q, hand],
                                      [geo.centres, geo.palm_pos, geo.palm_rot],

@@ -19,8 +19,18 @@ from planners.nlp import BufferedCall
 from planners.targets import PalmTarget
 
 
+def _primes(count: int) -> list[int]:
+    out: list[int] = []
+    k = 2
+    while len(out) < count:
+        if all(k % p for p in out):
+            out.append(k)
+        k += 1
+    return out
+
+
 def _halton(n: int, dim: int) -> np.ndarray:
-    primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37][:dim]
+    primes = _primes(dim)
     out = np.zeros((n, dim))
     for j, b in enumerate(primes):
         for i in range(n):
@@ -48,7 +58,7 @@ class IkSeed:
     def _task(self) -> tuple[list[ca.SX], ca.SX, ca.SX]:
         """Symbols ``[q, hand, point, u1, u2]``, the task (9) and its Jacobian (dense)."""
         arm = self.arm
-        q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", 2)
+        q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", arm.n_hand)
         pt, u1, u2 = (ca.SX.sym(n, 3) for n in ("point", "u1", "u2"))
         poses = arm.kin.body_poses(arm.model_q(q, hand))
         pos, rot = arm.kin.frame_pose(poses, arm.palm)

@@ -23,7 +23,7 @@ import numpy as np
 from planners.errors import InvalidInputError, UnknownNameError
 
 
-def _quat_to_mat(quat: np.ndarray) -> np.ndarray:
+def quat_to_mat(quat: np.ndarray) -> np.ndarray:
     mat = np.zeros(9)
     mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
     return mat.reshape(3, 3)
@@ -80,6 +80,7 @@ class TreeKinematics:
             if int(model.jnt_type[j]) not in allowed:
                 raise InvalidInputError(f"joint {n!r} is not a hinge or slide joint")
         self._model = model
+        self.model = model
         driven_bodies = {int(model.jnt_bodyid[j]) for j in self.joint_ids}
         depth = {b: self._depth(b) for b in driven_bodies}
         root = min(driven_bodies, key=depth.__getitem__)
@@ -129,7 +130,7 @@ class TreeKinematics:
             pp, pr = ((ca.DM(self.base_pos), ca.DM(self.base_rot)) if b == self.root
                       else poses[int(m.body_parentid[b])])
             pos = pp + pr @ ca.DM(m.body_pos[b])
-            rot = pr @ ca.DM(_quat_to_mat(m.body_quat[b]))
+            rot = pr @ ca.DM(quat_to_mat(m.body_quat[b]))
             for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
                 if j not in self._index:
                     continue  # undriven joints stay at qpos0: identity
@@ -148,7 +149,7 @@ class TreeKinematics:
         """The :class:`Frame` of a site of the tree."""
         s = name_to_id(self._model, mujoco.mjtObj.mjOBJ_SITE, "site", name)
         return self._frame(int(self._model.site_bodyid[s]), self._model.site_pos[s],
-                           _quat_to_mat(self._model.site_quat[s]), f"site {name!r}")
+                           quat_to_mat(self._model.site_quat[s]), f"site {name!r}")
 
     def joint_anchor(self, name: str) -> Frame:
         """The :class:`Frame` at a joint's anchor point (``jnt_pos`` in its body)."""

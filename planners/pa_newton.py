@@ -98,7 +98,8 @@ class TargetNewton:
         n = self.n = arm.n_arm
         x, nu = ca.SX.sym("x", n), ca.SX.sym("nu", 6)
         fixed, reg = ca.SX.sym("fixed", n), ca.SX.sym("reg")
-        P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, hand) = pa_parameters(n)
+        P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, hand) = pa_parameters(
+            n, arm.n_hand)
         self.params = P
         self._pa = P.symbol.shape[0]
         self._slices = {k: P.index(k) for k in ("approach", "x_axis", "x_weight", "delta")}

@@ -15,15 +15,15 @@ from planners.trajectory import Eq1Trajectory, JointSamples
 
 @dataclass(frozen=True)
 class Phase:
-    """One sub-movement: Eq. (1) over the planner variables ``[arm, spread, finger]``.
+    """One sub-movement: Eq. (1) over the planner variables ``[arm, hand variables]``.
 
     Attributes:
         name: ``"request"``, ``"reach"``, ``"approach"``, ``"insert"`` or ``"home"``.
-        variables: Names of the planner variables (arm joint names, ``"spread"``,
-            ``"finger"``).
+        variables: Names of the planner variables (arm joint names, then the hand's, e.g.
+            ``"spread"``, ``"finger"``).
         joints: The model joints the phase drives (arm joints, then hand joints).
         trajectory: Eq. (1) over the variables (theta0, thetaf, thetab or None, v0, a0, T, tb).
-        hand_a, hand_b: Coupling, ``q_hand = hand_a @ [spread, finger] + hand_b``.
+        hand_a, hand_b: Coupling, ``q_hand = hand_a @ hand variables + hand_b``.
     """
 
     name: str
@@ -54,7 +54,7 @@ class Phase:
         """Model joint positions [rad], velocities and accelerations at times ``t`` [s],
         columns in the order of :attr:`joints`, with the finger coupling applied."""
         s = self.trajectory.sample(t)
-        n = len(self.variables) - 2
+        n = len(self.variables) - self.hand_a.shape[1]
         out = []
         for v, with_b in ((s.q, True), (s.qd, False), (s.qdd, False)):
             hand = v[:, n:] @ self.hand_a.T + (self.hand_b if with_b else 0.0)

@@ -2,12 +2,14 @@
 
 | movement | subproblems | phases |
 |---|---|---|
-| :meth:`ArmPlanner.request` | Pb (nj = 9), final posture given | request |
-| :meth:`ArmPlanner.reach_to_grasp` | Pa + Pb (nj = 9) | reach |
-| :meth:`ArmPlanner.transport` | Pa1 + Pa2 + Pb (nj = 7) | approach (bounce), insert (direct) |
-| :meth:`ArmPlanner.return_home` | Pb (nj = 9), final posture = home | home |
+| :meth:`ArmPlanner.reach` | Pa + Pb (nj = arm + hand) to a palm target | reach |
+| :meth:`ArmPlanner.request` | Pb (nj = arm + hand), final posture given | request |
+| :meth:`ArmPlanner.reach_to_grasp` | Pa + Pb (nj = arm + hand) | reach |
+| :meth:`ArmPlanner.transport` | Pa1 + Pa2 + Pb (nj = arm) | approach (bounce), insert (direct) |
+| :meth:`ArmPlanner.return_home` | Pb (nj = arm + hand), final posture = home | home |
 
-Postures are vectors of planner variables ``[arm joints (7), spread, finger]`` [rad]. One
+(ARoS: arm 7, hand 2.) Postures are vectors of planner variables ``[arm joints, hand
+variables]`` [rad, or m for slide joints] (:attr:`ArmPlanner.variables`). One
 planner is built per (model, arm, settings) and reused: every NLP structure is built once and
 cached (paper mode: obstacle kinds and which spheres face which obstacle; fast mode: slot
 counts per obstacle kind, see :mod:`planners.final_screened` and
@@ -25,8 +27,7 @@ import numpy as np
 from planners.arm_model import ArmModel
 from planners.bounce_posture import BouncePostureProblem
 from planners.bounce_screened import ScreenedBounceSolver, SlotBounceProblem
-from planners.closure import FingerClosure
-from planners.description import HAND_VARIABLES, ArmDescription
+from planners.description import ArmDescription
 from planners.errors import InvalidInputError
 from planners.final_posture import FinalPostureProblem
 from planners.final_screened import ScreenedFinalSolver, SlotFinalProblem
@@ -51,7 +52,8 @@ class ArmPlanner:
 
     Args:
         model: The MuJoCo model.
-        arm: The arm's names (e.g. ``ArmDescription.from_prefix(model, "right_")``).
+        arm: The arm's names and hand (e.g. ``ArmDescription.from_joints(model, joints,
+            "palm", hand)``).
         settings: Planner settings (paper defaults).
         verify: Check every successful plan with MuJoCo geom distances (needs ``data``).
     """
@@ -62,11 +64,11 @@ class ArmPlanner:
         self.description = arm
         self.settings = settings or PlannerSettings()
         self.arm = ArmModel(model, arm, self.settings.body)
-        self.closure = FingerClosure(model, arm) if arm.fingers else None
+        self.closure = arm.hand.closure_solver(model, arm) if arm.hand.can_grasp else None
         self.verify = verify
         palm_body = int(model.site_bodyid[model.site(arm.palm_site).id])
         self.verifier = PlanVerifier(model, self.arm.kin.root, palm_body)
-        self.variables = arm.arm_joints + (HAND_VARIABLES if self.arm.has_hand else ())
+        self.variables = arm.arm_joints + (arm.hand_variables if self.arm.has_hand else ())
         self._final_cache: dict[tuple, FinalPostureProblem | SlotFinalProblem] = {}
         self._bounce_cache: dict[tuple, BouncePostureProblem | SlotBounceProblem] = {}
         self._screened = ScreenedBounceSolver(self.arm, self.settings, self._bounce_cache)
@@ -76,15 +78,16 @@ class ArmPlanner:
     # ------------------------------------------------------------------ helpers
 
     def variables_from_qpos(self, qpos: np.ndarray) -> np.ndarray:
-        """Planner variables read from a model ``qpos`` (finger = mean proximal angle)."""
+        """Planner variables read from a model ``qpos`` (the hand's from its joints, see
+        :meth:`~planners.hands.Hand.variables_from_joints`; ARoS: finger = mean proximal
+        angle)."""
         m, d = self.model, self.description
         arm = [qpos[m.joint(j).qposadr[0]] for j in d.arm_joints]
         if not self.arm.has_hand:
             return np.array(arm)
-        spread = [qpos[m.joint(c.joint).qposadr[0]] for c in d.hand_coupling
-                  if c.variable == "spread"]
-        prox = [qpos[m.joint(f.proximal_joint).qposadr[0]] for f in d.fingers]
-        return np.array(arm + [spread[0] if spread else 0.0, float(np.mean(prox))])
+        hand = d.hand.variables_from_joints([qpos[m.joint(j).qposadr[0]]
+                                             for j in d.hand_joints])
+        return np.array(arm + list(hand))
 
     def _check_posture(self, name: str, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float).ravel()
@@ -231,7 +234,7 @@ class ArmPlanner:
                       name: str = "Pa", delta: float | None = None,
                       start: SubproblemResult | None = None) -> SubproblemResult:
         """Pa alone: the arm posture nearest ``q0`` that puts the palm at ``target``, with the
-        hand variables ``hand`` ([spread, finger], default those of ``q0``); ``delta``
+        hand variables ``hand`` (default those of ``q0``); ``delta``
         overrides the orientation tolerance (e.g. the settings' ``place_delta``).
 
         ``start``: the answer of a Pa for a nearby target and ``q0`` (e.g. the previous
@@ -243,9 +246,28 @@ class ArmPlanner:
         obstacles = list(obstacles)
         return self._solve_final(name, q0, target, hand, obstacles, delta=delta, start=start)
 
+    def reach(self, q0: np.ndarray, target: PalmTarget, obstacles: Sequence[Obstacle] = (),
+              data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:
+        """Reach a palm target, for any arm, with or without a hand: Pa (the final posture
+        nearest ``q0``, the hand as it is in ``q0``) then Pb (nj = arm + hand) around
+        ``obstacles``; verified in ``data``'s scene when given. Phase ``reach``."""
+        q0 = self._check_posture("q0", q0)
+        obstacles = list(obstacles)
+        hand = q0[self.arm.n_arm:]
+        res = self._solve_final("Pa", q0, target, hand, obstacles)
+        if not res.success:
+            return self._finish("reach", [res], [], None, palm_targets=(target,))
+        qf = np.concatenate([res.x, hand])
+
+        def build(n_t: int, x0: np.ndarray | None):  # noqa: ANN202
+            rb = self._solve_bounce(self.arm.n_vars, obstacles, None, n_t, q0, qf, x0=x0)
+            return rb, [self.phase("reach", q0, qf, rb.x, T)]
+
+        return self._bounce("reach", build, data, [res], palm_targets=(target,))
+
     def request(self, q0: np.ndarray, qf: np.ndarray, obstacles: Sequence[Obstacle] = (),
                 data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:
-        """Request gesture (or any movement to a given posture): Pb only, nj = 9."""
+        """Request gesture (or any movement to a given posture): Pb only, nj = arm + hand."""
         return self._to_posture("request", q0, qf, obstacles, data, T)
 
     def return_home(self, q0: np.ndarray, q_home: np.ndarray,
@@ -271,7 +293,8 @@ class ArmPlanner:
                        target: Obstacle, obstacles: Sequence[Obstacle] = (),
                        data: mujoco.MjData | None = None, target_body: str | None = None,
                        T: float | None = None) -> MovementPlan:
-        """Reach-to-grasp: Pa (final posture, hand open to the grasp) then Pb (nj = 9).
+        """Reach-to-grasp: Pa (final posture, hand open to the grasp) then Pb (nj = arm +
+        hand).
 
         Args:
             q0: Initial posture (planner variables) [rad].
@@ -291,16 +314,18 @@ class ArmPlanner:
             raise InvalidInputError("no grasp candidates given")
         obstacles = [o for o in obstacles if o.name != target.name]
         results: list[SubproblemResult] = []
-        flo, fhi = self.arm.var_lower[-1], self.arm.var_upper[-1]
+        n = self.arm.n_arm
+        hlo, hhi = self.arm.var_lower[n:], self.arm.var_upper[n:]
+        hand_of = self.description.hand
+        margin = self.settings.open_margin
+        margin = hand_of.default_open_margin if margin is None else margin
         best = None
         for g in grasps:
             closure = self.closure.solve(g.radius, g.grip)
             if not closure.converged:
                 LOG.info("no finger closure for radius %.3f m (%s)", g.radius, g.grip)
                 continue
-            finger_open = float(np.clip(min(closure.angles) - self.settings.open_margin,
-                                        flo, fhi))
-            hand = np.array([0.0, finger_open])
+            hand = hand_of.open_for(closure, margin, hlo, hhi)
             # The grasp centre (on the palm axis, ``standoff`` out) goes to the object's
             # centre: the orientation tolerance then tilts the hand about the object, not
             # about the palm (a 4 deg tilt about the palm puts the fingertips' centre 6 mm
@@ -325,7 +350,7 @@ class ArmPlanner:
             return rb, [self.phase("reach", q0, qf, rb.x, T)]
 
         return self._bounce("reach_to_grasp", build, data, [res], closure=closure,
-                            grip_angle=float(max(closure.angles)), palm_targets=(palm,),
+                            grip_angle=hand_of.grip_value(closure), palm_targets=(palm,),
                             target_body=self._body_id(target_body))
 
     def transport(self, q0: np.ndarray, placement: Placement, held: HeldObject,
@@ -333,7 +358,7 @@ class ArmPlanner:
                   T: float | None = None, T_insert: float | None = None,
                   approach_distance: float | None = None) -> MovementPlan:
         """Transport-and-place: Pa1 (insertion pose), Pa2 (approach pose behind it), Pb
-        (nj = 7, hand locked) to the approach pose, then a direct movement to insert.
+        (nj = arm, hand locked) to the approach pose, then a direct movement to insert.
 
         The insert phase is a direct movement in joint space (as in the paper): its hand
         path is not exactly the straight insertion line, so the held object's contacts
@@ -346,7 +371,7 @@ class ArmPlanner:
         q0 = self._check_posture("q0", q0)
         obstacles = [o for o in obstacles if o.name != held.body]
         n = self.arm.n_arm
-        hand = np.array([held.spread, held.finger])
+        hand = self.description.hand.locked(held)
         q0 = np.concatenate([q0[:n], hand])
         rot = np.asarray(placement.rotation)
         axis_palm = held.rotation[:, 2]

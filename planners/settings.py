@@ -90,6 +90,10 @@ class BodyModelSettings:
         sharpness: The constraints of all spheres against one obstacle are aggregated
             into one by a smooth minimum of this sharpness [1/m] (conservative by at most
             ``ln(#spheres) / sharpness`` m); 0 keeps one constraint per sphere.
+        fit_spacing: For arms described without link sites: spheres along a collision
+            geom's long axis are at most this many cross-section radii apart.
+        fit_max_per_geom: ... and at most this many per geom (their radii grow to cover
+            the gaps).
     """
 
     link_points: tuple[int, ...] = (4, 5, 4)
@@ -99,6 +103,8 @@ class BodyModelSettings:
     clearance: float = 0.015
     exponent: float = 300.0
     sharpness: float = 300.0
+    fit_spacing: float = 1.0
+    fit_max_per_geom: int = 5
 
 
 @dataclass(frozen=True)
@@ -113,8 +119,9 @@ class PlannerSettings:
         n_t: Trajectory samples N_T (N_T + 1 points, interior ones constrained).
         target_clearance: Clearance eps(t) from the target object at t = 0 [m]; it shrinks
             linearly to 0 at t = T.
-        open_margin: How much further open than the closure angle the fingers are at the
-            final posture of a reach [rad].
+        open_margin: How much further open than the closure the hand is at the final
+            posture of a reach, in the hand's own units (rad for a finger angle, m for a
+            jaw); None: the hand's default (ARoS's hand: 0.35 rad).
         approach_distance: Distance of the approach pose behind the insertion pose [m].
         place_delta: Orientation tolerance of the insertion and approach poses (tighter
             than ``delta``: the insertion is a straight slide along the axis).
@@ -135,7 +142,7 @@ class PlannerSettings:
     lambdas: tuple[float, ...] | None = None
     n_t: int = 10
     target_clearance: float = 0.05
-    open_margin: float = 0.35
+    open_margin: float | None = None
     approach_distance: float = 0.12
     place_delta: float = 1e-4
     grasp_delta: float = 1e-3

@@ -16,8 +16,8 @@ import mujoco
 import numpy as np
 
 from aros_sim import model as aros_model
+from aros_sim.robot import arm_description
 from planners.arm_model import ArmModel
-from planners.description import ArmDescription
 from planners.final_posture import FinalPostureProblem
 from planners.settings import PlannerSettings
 from planners.targets import PalmTarget
@@ -32,7 +32,7 @@ def main() -> None:
     aros_model.reset_home(model, data)
     settings = PlannerSettings()
     for side in ("right", "left"):
-        desc = ArmDescription.from_prefix(model, f"{side}_")
+        desc = arm_description(model, side)
         arm = ArmModel(model, desc, settings.body)
         pa = FinalPostureProblem(model, arm, (), (), None, False, settings, "Pa")
         idx = aros_model.ArmIndex.build(model, side)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from test_planner_models import aros_like_xml
 
+from aros_sim.robot import arm_description
 from planners import obstacles as ob
-from planners.description import ArmDescription
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings
 from planners.trajectory import evaluate
@@ -18,7 +18,7 @@ QF = np.radians([-60.0, -40.0, 40.0, -70.0, 0.0, -30.0, 0.0, 0, 20])
 
 def _planted_model():
     base = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
-    arm = ArmDescription.from_prefix(base, "right_")
+    arm = arm_description(base, "right")
     planner = ArmPlanner(base, arm, verify=False)
     d = mujoco.MjData(base)
     mid = evaluate(0.5, Q0, QF).q[0]
@@ -37,7 +37,7 @@ def test_planted_obstacle_avoided_by_bounce_and_direct_collides():
     model = _planted_model()
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), PlannerSettings())
+    planner = ArmPlanner(model, arm_description(model, "right"), PlannerSettings())
     obstacles = ob.from_names(model, data, ["planted_box", "torso_geom", "table_top",
                                             "base_plate_geom", "base_pedestal"])
     direct = planner.phase("direct", Q0, QF, None, None)
@@ -54,7 +54,7 @@ def test_direct_movement_without_obstacles_is_chosen():
     model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"))
+    planner = ArmPlanner(model, arm_description(model, "right"))
     plan = planner.request(Q0, QF, [], data)
     # No obstacle: thetab = theta0 is optimal, Obj ~ 0 as in the paper's P1b.
     assert plan.success and plan.stats[0].obj < 1e-8
@@ -71,7 +71,7 @@ def test_screened_bounce_keeps_joint_limits_and_clears_every_box_at_the_samples(
     model = _planted_model()
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), verify=False)
+    planner = ArmPlanner(model, arm_description(model, "right"), verify=False)
     obstacles = ob.from_names(model, data, ["planted_box", "torso_geom", "table_top",
                                             "base_plate_geom", "base_pedestal"])
     plan = planner.request(Q0, QF, obstacles, data)

@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 from test_planner_models import SCENE, aros_like_model
 
+from aros_sim.robot import arm_description
 from planners.closure import FingerClosure
-from planners.description import ArmDescription, FingerDescription, HandCoupling
+from planners.description import ArmDescription
 from planners.errors import InvalidInputError
+from planners.hands import BarrettLikeHand, FingerDescription, HandCoupling
 from planners.kinematics import TreeKinematics
 
 A1, L, PHI2 = 0.05, 0.12, 0.04
@@ -31,8 +33,9 @@ def _straight_finger_hand():
   </body></body></worldbody></mujoco>""")
     arm = ArmDescription(
         "test", ("j1",), "palm", ("base_site", "palm"),
-        (FingerDescription("prox", "dist", "tip"),),
-        (HandCoupling("prox", "finger"), HandCoupling("dist", "finger", 0.0, 0.0)))
+        BarrettLikeHand((FingerDescription("prox", "dist", "tip"),),
+                        (HandCoupling("prox", "finger"), HandCoupling("dist", "finger", 0.0,
+                                                                       0.0))))
     return model, arm
 
 
@@ -65,7 +68,7 @@ def _models():
 
 @pytest.mark.parametrize("model", _models())
 def test_aros_precision_tips_touch_object(model):
-    arm = ArmDescription.from_prefix(model, "right_")
+    arm = arm_description(model, "right")
     res = FingerClosure(model, arm).solve(0.07, "precision")
     assert res.converged
     kin = TreeKinematics(model, arm.driven_joints)
@@ -101,7 +104,7 @@ def test_aros_full_grip_clears_the_palm_and_touches_with_the_fingers():
     MuJoCo's own geom distances."""
     r = 0.045
     model = mujoco.MjModel.from_xml_path(str(SCENE))
-    arm = ArmDescription.from_prefix(model, "right_")
+    arm = arm_description(model, "right")
     closure = FingerClosure(model, arm)
     assert closure.palm_protrusion > 0.01  # ARoS's knuckles stand proud of the palm pad
     res = closure.solve(r, "full")

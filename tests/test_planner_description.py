@@ -1,12 +1,15 @@
-"""ArmDescription.from_prefix: names, couplings read from the model's equalities."""
+"""ARoS's arm description (aros_sim.robot.arm_description): names, couplings read from the
+model's equalities; ArmDescription's own checks."""
 
 import mujoco
 import numpy as np
 import pytest
 from test_planner_models import SCENE, aros_like_model
 
-from planners.description import ArmDescription, HandCoupling
+from aros_sim.robot import arm_description
+from planners.description import ArmDescription
 from planners.errors import InvalidInputError, UnknownNameError
+from planners.hands import BarrettLikeHand, HandCoupling
 
 
 def _models():
@@ -17,8 +20,8 @@ def _models():
 
 
 @pytest.mark.parametrize("model", _models())
-def test_from_prefix_reads_coupling(model):
-    arm = ArmDescription.from_prefix(model, "left_")
+def test_arm_description_reads_coupling(model):
+    arm = arm_description(model, "left")
     assert arm.arm_joints[0] == "left_j1" and arm.palm_site == "left_palm"
     assert len(arm.fingers) == 3
     a, b = arm.hand_map()
@@ -32,9 +35,10 @@ def test_from_prefix_reads_coupling(model):
 
 def test_unknown_prefix_lists_names():
     with pytest.raises(UnknownNameError, match="middle_j1"):
-        ArmDescription.from_prefix(aros_like_model(), "middle_")
+        arm_description(aros_like_model(), "middle")
 
 
 def test_bad_coupling_variable():
     with pytest.raises(InvalidInputError, match="thumb"):
-        ArmDescription("x", ("j",), "p", ("s", "p"), (), (HandCoupling("j", "thumb"),))
+        ArmDescription("x", ("j",), "p", ("s", "p"),
+                       BarrettLikeHand((), (HandCoupling("j", "thumb"),)))

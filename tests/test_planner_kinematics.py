@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from test_planner_models import SCENE, aros_like_model, irregular_arm_model
 
+from aros_sim.robot import arm_description
 from planners.errors import InvalidInputError, UnknownNameError
 from planners.kinematics import TreeKinematics
 
@@ -68,11 +69,10 @@ def test_ik_seed_task_and_jacobian_match_mujoco(name, model):
     and mj_jacSite for random arm postures (the aros-like arm's Jacobian has structural
     zeros: the seed must read it densely)."""
     from planners.arm_model import ArmModel
-    from planners.description import ArmDescription
     from planners.ik_seed import IkSeed
     from planners.settings import BodyModelSettings
 
-    desc = ArmDescription.from_prefix(model, "right_")
+    desc = arm_description(model, "right")
     arm = ArmModel(model, desc, BodyModelSettings())
     fn = IkSeed(model, arm)._task_function()
     data = mujoco.MjData(model)
@@ -111,11 +111,10 @@ def test_ik_seed_step_is_the_damped_least_squares_step(name, model, with_x_axis)
     rows (checked against MuJoCo above), with the step length capped and the joint limits
     clipped."""
     from planners.arm_model import ArmModel
-    from planners.description import ArmDescription
     from planners.ik_seed import IkSeed
     from planners.settings import BodyModelSettings
 
-    desc = ArmDescription.from_prefix(model, "right_")
+    desc = arm_description(model, "right")
     arm = ArmModel(model, desc, BodyModelSettings())
     seed = IkSeed(model, arm)
     task_fn, step_fn = seed._task_function(), seed._step_function()

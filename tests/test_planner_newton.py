@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from test_planner_models import aros_like_xml
 
-from planners.description import ArmDescription
+from aros_sim.robot import arm_description
 from planners.final_posture import pa_values
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings
@@ -33,7 +33,7 @@ def _target(model, planner, q, full: bool) -> PalmTarget:
                                                        (False, 1e-4, None), (False, 1e-2, 1)])
 def test_newton_finds_the_kkt_point_ipopt_finds(full, delta, upper):
     model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
-    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), PlannerSettings(),
+    planner = ArmPlanner(model, arm_description(model, "right"), PlannerSettings(),
                          verify=False)
     solver = planner._screened_final
     target = _target(model, planner, QF, full)
@@ -66,7 +66,7 @@ def test_newton_finds_ipopt_s_answer_or_says_it_failed():
     # fixed, the axes cannot stay on target (stage 1 is infeasible) and Newton fails;
     # elsewhere it finds IPOPT's answer. It never reports a wrong point as converged.
     model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
-    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), PlannerSettings(),
+    planner = ArmPlanner(model, arm_description(model, "right"), PlannerSettings(),
                          verify=False)
     solver = planner._screened_final
     target = _target(model, planner, QF, False)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from test_planner_models import SCENE, aros_like_xml
 
+from aros_sim.robot import arm_description
 from planners import final_screened as fs
 from planners import obstacles as ob
-from planners.description import ArmDescription
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings, SolverSettings
 from planners.slots import SphereFrames
@@ -36,7 +36,7 @@ def test_numeric_constraint_values_equal_the_symbolic_ones(kind):
 
 
 def _planner(model, **solver):
-    return ArmPlanner(model, ArmDescription.from_prefix(model, "right_"),
+    return ArmPlanner(model, arm_description(model, "right"),
                       PlannerSettings(solver=SolverSettings(**solver)), verify=False)
 
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from test_planner_models import aros_like_xml
 
+from aros_sim.robot import arm_description
 from planners import obstacles as ob
-from planners.description import ArmDescription
 from planners.errors import InvalidInputError
 from planners.nlp import ipopt_options
 from planners.planner import ArmPlanner
@@ -34,7 +34,7 @@ def test_structure_built_once_and_reused_when_obstacles_move():
     model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), verify=False)
+    planner = ArmPlanner(model, arm_description(model, "right"), verify=False)
     table = ob.from_names(model, data, ["table_top"])[0]
     first = planner.request(Q0, QF, [table], data)
     solver = next(iter(planner._bounce_cache.values())).nlp.solver

@@ -77,7 +77,8 @@ class ExpertDemo:
 def planner_for(env: ReachGraspEnv, settings: Settings) -> ArmPlanner:
     """The env's right-arm planner for these settings, built once and kept on the env (its
     NLP structures are cached inside it, so only the first plan pays for building them)."""
-    from planners import ArmDescription, ArmPlanner, PlannerSettings, SolverSettings
+    from aros_sim.robot import arm_description
+    from planners import ArmPlanner, PlannerSettings, SolverSettings
 
     cache = env.__dict__.setdefault("_expert_planners", {})
     if settings not in cache:
@@ -86,7 +87,7 @@ def planner_for(env: ReachGraspEnv, settings: Settings) -> ArmPlanner:
             T=settings.duration_s, tb=settings.tb, n_t=settings.n_t,
             solver=SolverSettings(mode=mode),
         )  # fmt: skip
-        desc = ArmDescription.from_prefix(env.model, f"{SIDE}_")
+        desc = arm_description(env.model, SIDE)
         cache[settings] = ArmPlanner(env.model, desc, planner_settings)
     return cache[settings]
 
