@@ -1,10 +1,18 @@
-"""Joint-space PD control of ARoS's arms with gravity, bias, damping and inertia feed-forward.
+"""Joint-space PD control of an arm with gravity, bias, damping and inertia feed-forward.
 
-The arm actuators are torque motors; this controller closes the loop in Python at the physics
-rate (500 Hz with the shipped 2 ms timestep):
+The kind of control comes from the model's actuators (their gain and bias types):
 
-    tau = clip(qfrc_bias + M qdd_ref + B qd_ref + Kp (q_ref - q) + Kd (qd_ref - qd),
-               -tau_max, tau_max)
+- *torque motors* (ARoS's arms): this controller closes the loop in Python at the physics
+  rate (500 Hz with the shipped 2 ms timestep):
+
+      tau = clip(qfrc_bias + M qdd_ref + B qd_ref + Kp (q_ref - q) + Kd (qd_ref - qd),
+                 -tau_max, tau_max)
+
+- *position actuators* (most published arm models): the actuator's own servo,
+  ``kp (ctrl - q) - kv qd``, closes the loop; the controller offsets its target so that
+  the servo applies the same law with the actuator's gains,
+  ``ctrl = q_ref + ((kv + B) qd_ref + ff) / kp``, ``ff = qfrc_bias - qfrc_gravcomp +
+  M qdd_ref`` (gravity that bodies' ``gravcomp`` already cancels is not fed forward twice).
 
 ``qfrc_bias`` (gravity, Coriolis, centrifugal) comes from MuJoCo; ``M qdd_ref`` from
 ``mj_mulM``; ``B qd_ref`` (with ``PDGains.damping_ff``) cancels the joints' own viscous
@@ -19,11 +27,76 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
+from aros_sim.errors import ModelError
 from aros_sim.model import ArmIndex
+
+
+class Drive(Protocol):
+    """What the controller needs of an arm (:class:`ArmIndex` and :class:`JointDrive`)."""
+
+    qpos: np.ndarray
+    dof: np.ndarray
+    arm_act: np.ndarray
+    torque_limit: np.ndarray
+
+
+@dataclass(frozen=True)
+class JointDrive:
+    """The arm joints of any model and the actuators that drive them, resolved once.
+
+    Attributes:
+        qpos, dof: Addresses of the joints.
+        arm_act: Per joint, the actuator whose transmission is that joint.
+        torque_limit: Per actuator, its control limit (motors) or force limit [N m].
+    """
+
+    qpos: np.ndarray
+    dof: np.ndarray
+    arm_act: np.ndarray
+    torque_limit: np.ndarray
+
+    @classmethod
+    def from_joints(cls, model: mujoco.MjModel, joints: Sequence[str]) -> JointDrive:
+        """Resolve ``joints`` and their actuators; a :class:`ModelError` names a joint no
+        actuator drives."""
+        ids = [model.joint(j).id for j in joints]
+        act = []
+        for j, jid in zip(joints, ids, strict=True):
+            found = [a for a in range(model.nu)
+                     if int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
+                     and int(model.actuator_trnid[a, 0]) == jid]
+            if not found:
+                raise ModelError(f"joint '{j}' has no actuator; the controller needs one "
+                                 "per arm joint")
+            act.append(found[0])
+        act = np.array(act)
+        limit = np.where(kinds(model, act) == "position", model.actuator_forcerange[act, 1],
+                         model.actuator_ctrlrange[act, 1])
+        return cls(np.array([model.jnt_qposadr[j] for j in ids]),
+                   np.array([model.jnt_dofadr[j] for j in ids]), act, limit)
+
+
+def kinds(model: mujoco.MjModel, actuators: np.ndarray) -> np.ndarray:
+    """Per actuator, ``"motor"`` (fixed gain, no bias: a torque), ``"position"`` (fixed
+    gain ``kp``, affine bias ``-kp q - kv qd``) or ``"other"``."""
+    out = []
+    for a in np.asarray(actuators, dtype=int):
+        fixed = int(model.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED)
+        bias = int(model.actuator_biastype[a])
+        kp, b = model.actuator_gainprm[a, 0], model.actuator_biasprm[a]
+        if fixed and bias == int(mujoco.mjtBias.mjBIAS_NONE):
+            out.append("motor")
+        elif fixed and bias == int(mujoco.mjtBias.mjBIAS_AFFINE) and kp > 0 \
+                and b[0] == 0 and np.isclose(b[1], -kp):
+            out.append("position")
+        else:
+            out.append("other")
+    return np.array(out)
 
 
 @dataclass(frozen=True)
@@ -43,12 +116,14 @@ class PDGains:
 
 
 class ArmController:
-    """PD tracking of the 7 joints of one arm, or of several arms stacked (7 per arm, in the
-    order given); indices are resolved once, :meth:`apply` runs every step."""
+    """PD tracking of the joints of one arm, or of several arms stacked (in the order
+    given); indices are resolved once, :meth:`apply` runs every step. The arms' actuators
+    must be all torque motors (``gains`` apply) or all position actuators (their own gains
+    apply; see the module docstring)."""
 
-    def __init__(self, model: mujoco.MjModel, arm: ArmIndex | Sequence[ArmIndex],
+    def __init__(self, model: mujoco.MjModel, arm: Drive | Sequence[Drive],
                  gains: PDGains | None = None) -> None:
-        arms = (arm,) if isinstance(arm, ArmIndex) else tuple(arm)
+        arms = (arm,) if isinstance(arm, (ArmIndex, JointDrive)) else tuple(arm)
         gains = gains or PDGains()
         self.model = model
         self.arm = arms[0]
@@ -60,20 +135,38 @@ class ArmController:
         self._tau_max = np.concatenate([a.torque_limit for a in arms])
         self._tau_min = -self._tau_max
         n = len(self._dof)
-        self._kp = np.tile(np.asarray(gains.kp, dtype=float), len(arms))
-        self._kd = np.tile(np.asarray(gains.kd, dtype=float), len(arms))
-        # Gain on the reference velocity: Kd, plus the joints' damping when it is fed forward.
-        self._kd_ff = self._kd + (model.dof_damping[self._dof] if gains.damping_ff else 0.0)
         self._err = np.zeros(n)
         self._tmp = np.zeros(n)
         self._acc = np.zeros(model.nv)
         self._force = np.zeros(model.nv)
         self._bound: mujoco.MjData | None = None  # the data whose array views are held
         self._views: tuple[np.ndarray, ...] = ()
+        kind = set(kinds(model, self._act).tolist())
+        if len(kind) != 1 or kind - {"motor", "position"}:
+            raise ModelError(f"the arm actuators are {', '.join(sorted(kind))}; the controller "
+                             "drives all torque motors or all position actuators")
+        self.mode = kind.pop()
+        if self.mode == "position":
+            act = self._act
+            self._servo_kp = model.actuator_gainprm[act, 0].copy()
+            # The servo's damping and the joints' own are fed forward on the reference
+            # velocity (the servo's kv would otherwise drag the arm behind it).
+            self._servo_kd_ff = -model.actuator_biasprm[act, 2] + model.dof_damping[self._dof]
+            limited = model.actuator_ctrllimited[act].astype(bool)
+            self._ctrl_lo = np.where(limited, model.actuator_ctrlrange[act, 0], -np.inf)
+            self._ctrl_hi = np.where(limited, model.actuator_ctrlrange[act, 1], np.inf)
+        else:  # the gain on the reference velocity: Kd, plus the joints' damping if fed forward
+            self._kp = np.tile(np.asarray(gains.kp, dtype=float), len(arms))
+            self._kd = np.tile(np.asarray(gains.kd, dtype=float), len(arms))
+            if len(self._kp) != n:
+                raise ModelError(f"PD gains for {len(gains.kp)} joints; the arm has "
+                                 f"{n // len(arms)}")
+            self._kd_ff = self._kd + (model.dof_damping[self._dof] if gains.damping_ff
+                                      else 0.0)
 
     @property
     def size(self) -> int:
-        """Number of joints driven (7 per arm)."""
+        """Number of joints driven (all arms)."""
         return len(self._dof)
 
     def apply(
@@ -85,10 +178,12 @@ class ArmController:
     ) -> np.ndarray:
         """Write the arm torques into ``data.ctrl`` and return the joint error [rad].
 
-        ``q_ref``, ``qd_ref`` [rad/s] and ``qdd_ref`` [rad/s^2] have 7 entries per arm; the
-        velocity and acceleration default to zero. The returned array is reused by the next
-        call: copy it to keep it.
+        ``q_ref``, ``qd_ref`` [rad/s] and ``qdd_ref`` [rad/s^2] have one entry per joint;
+        the velocity and acceleration default to zero. The returned array is reused by the
+        next call: copy it to keep it. (Position actuators: the servo targets.)
         """
+        if self.mode == "position":
+            return self._apply_position(data, q_ref, qd_ref, qdd_ref)
         err, tmp = self._err, self._tmp
         if data is not self._bound:  # views bound once per data (an attribute costs ~0.3 us)
             self._bound = data
@@ -110,6 +205,23 @@ class ArmController:
         np.minimum(tau, self._tau_max, out=tau)
         np.maximum(tau, self._tau_min, out=tau)
         ctrl[self._act] = tau
+        return err
+
+    def _apply_position(self, data: mujoco.MjData, q_ref: np.ndarray,
+                        qd_ref: np.ndarray | None, qdd_ref: np.ndarray | None) -> np.ndarray:
+        """The same law through position servos: their targets, offset by the feed-forward
+        (see the module docstring)."""
+        err = self._err
+        np.subtract(q_ref, data.qpos[self._qpos], out=err)
+        ff = data.qfrc_bias[self._dof] - data.qfrc_gravcomp[self._dof]
+        if qd_ref is not None:
+            ff += self._servo_kd_ff * qd_ref
+        if qdd_ref is not None:
+            self._acc[self._dof] = qdd_ref
+            mujoco.mj_mulM(self.model, data, self._force, self._acc)
+            ff += self._force[self._dof]
+        target = q_ref + ff / self._servo_kp
+        data.ctrl[self._act] = np.clip(target, self._ctrl_lo, self._ctrl_hi)
         return err
 
     def hold(self, data: mujoco.MjData, q_ref: np.ndarray) -> np.ndarray:

@@ -57,10 +57,13 @@ class ArmModel:
         self.anchor, self.reach = self._reach()
 
     def _reach(self, samples: int = 256) -> tuple[np.ndarray, np.ndarray]:
-        """A world point fixed for the arm (its first link site if that never moves, else
-        the tree's base) and, per sphere, a bound on its centre's distance from it [m]."""
+        """A world point fixed for the arm (its first link site, or without link sites its
+        first joint's anchor, if that never moves, else the tree's base) and, per sphere, a
+        bound on its centre's distance from it [m]."""
         n = self.kin.n
-        fk = self.kin.function([self.kin.site_frame(self.arm.link_sites[0])])
+        first_frame = (self.kin.site_frame(self.arm.link_sites[0]) if self.arm.link_sites
+                       else self.kin.joint_anchor(self.arm.arm_joints[0]))
+        fk = self.kin.function([first_frame])
         q = np.random.default_rng(0).uniform(
             np.nan_to_num(self.model_lower, neginf=-np.pi),
             np.nan_to_num(self.model_upper, posinf=np.pi), (samples, n))

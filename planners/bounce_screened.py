@@ -205,7 +205,7 @@ class SlotBounceProblem:
         one small graph and the functions are mapped over the samples, so a build costs
         about one sample's differentiation and an evaluation one sweep per sample."""
         nj, na = self.nj, self.arm.n_arm
-        x, common = ca.SX.sym("thetab", nj), ca.SX.sym("common", 4 * nj + 3)
+        x, common = ca.SX.sym("thetab", nj), ca.SX.sym("common", 4 * nj + 1 + self.arm.n_hand)
         tau, sl, w = ca.SX.sym("tau"), ca.SX.sym("slots", per), ca.SX.sym("w")
         theta0, thetaf, v0, a0 = (common[k * nj:(k + 1) * nj] for k in range(4))
         T, hand_fixed = common[4 * nj], common[4 * nj + 1:]

@@ -1,0 +1,163 @@
+"""The planner on arms other than ARoS: a Franka-Panda-like arm with a parallel-jaw gripper
+and a KUKA-iiwa-14-like arm without a hand (tests/assets/, written by
+scripts/build_test_arms.py), planned with `ArmPlanner.reach`, verified, and run in MuJoCo
+physics with their own position actuators."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import mujoco
+import numpy as np
+import pytest
+
+from aros_sim.arm_run import ArmRun
+from aros_sim.control import ArmController, JointDrive
+from planners import (
+    ArmDescription,
+    ArmPlanner,
+    InvalidInputError,
+    NoHand,
+    PalmTarget,
+    ParallelJawGripper,
+    PlannerSettings,
+)
+from planners.obstacles import from_names
+
+ASSETS = Path(__file__).resolve().parent / "assets"
+JOINTS = tuple(f"joint{k}" for k in range(1, 8))
+ARMS = {"panda_like": ("tcp", ("finger_joint1", "finger_joint2")), "iiwa_like": ("palm", ())}
+DOWN = np.array([0.0, 0.0, -1.0])
+#: Palm targets around the obstacle (a 0.3 m pillar at (0.5, 0.15)): beside it and behind
+#: it (the direct movement from home sweeps the hand or forearm through it), and across.
+TARGETS = ([0.45, 0.3, 0.1], [0.35, 0.35, 0.1], [0.6, -0.15, 0.1])
+
+
+def arm_scene(name: str) -> tuple[mujoco.MjModel, ArmDescription]:
+    """The arm of ``tests/assets/<name>.xml`` on a table with a pillar in front of it."""
+    spec = mujoco.MjSpec.from_file(str(ASSETS / f"{name}.xml"))
+    wb = spec.worldbody
+    pillar = wb.add_body(name="pillar", pos=[0.5, 0.15, 0.15])
+    pillar.add_geom(name="pillar", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.04, 0.04, 0.15])
+    table = wb.add_body(name="table", pos=[0.5, 0.0, -0.02])
+    table.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.3, 0.6, 0.02])
+    model = spec.compile()
+    palm, fingers = ARMS[name]
+    hand = ParallelJawGripper.from_model(model, fingers) if fingers else None
+    return model, ArmDescription.from_joints(model, JOINTS, palm, hand, name=name)
+
+
+def _home(model: mujoco.MjModel) -> mujoco.MjData:
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_forward(model, data)
+    return data
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_fitted_spheres_cover_the_collision_geoms(name):
+    """Every point inside an arm capsule or box lies inside some body sphere (sampled in
+    each geom's frame at the reference pose; the spheres ride on the same bodies)."""
+    model, desc = arm_scene(name)
+    planner = ArmPlanner(model, desc, verify=False)
+    arm = planner.arm
+    x, h = ca.SX.sym("x", arm.n_arm), ca.SX.sym("h", arm.n_hand)
+    centres = np.array(ca.Function("c", [x, h], [arm.geometry(x, h).centres])(
+        model.qpos0[[model.joint(j).qposadr[0] for j in desc.arm_joints]],
+        desc.hand.variables_from_joints(
+            model.qpos0[[model.joint(j).qposadr[0] for j in desc.hand_joints]]))).T
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    rng = np.random.default_rng(0)
+    checked = 0
+    for g in range(model.ngeom):
+        if int(model.geom_bodyid[g]) not in arm.kin.bodies:
+            continue
+        size, kind = model.geom_size[g], int(model.geom_type[g])
+        if kind == int(mujoco.mjtGeom.mjGEOM_CAPSULE):
+            u = rng.normal(size=(300, 3))
+            u *= (size[0] * rng.uniform(0, 1, (300, 1)) ** (1 / 3)) / np.linalg.norm(
+                u, axis=1, keepdims=True)
+            u[:, 2] += rng.uniform(-size[1], size[1], 300)
+        elif kind == int(mujoco.mjtGeom.mjGEOM_BOX):
+            u = rng.uniform(-1, 1, (300, 3)) * size
+        else:
+            continue
+        pts = data.geom_xpos[g] + u @ data.geom_xmat[g].reshape(3, 3).T
+        inside = np.linalg.norm(pts[:, None] - centres[None], axis=2) <= arm.radii + 1e-9
+        assert inside.any(axis=1).all(), f"geom {g} of {name} sticks out of the spheres"
+        checked += 1
+    assert checked >= 10
+
+
+def test_jaw_closure_is_the_object_width():
+    model, desc = arm_scene("panda_like")
+    closure = desc.hand.closure_solver(model, desc)
+    for width in (0.02, 0.05, 0.07):
+        res = closure.solve(width / 2)
+        assert res.converged
+        # Set the jaw there and measure the pads' gap with MuJoCo (1e-6 m: mj_geomDistance).
+        data = mujoco.MjData(model)
+        a, b = desc.hand_map()
+        for j, q in zip(desc.hand_joints, a @ res.angles + b, strict=True):
+            data.qpos[model.joint(j).qposadr[0]] = q
+        mujoco.mj_kinematics(model, data)
+        left = [g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name
+                == "left_finger"]
+        right = [g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name
+                 == "right_finger"]
+        gap = min(mujoco.mj_geomDistance(model, data, g1, g2, 1.0, None)
+                  for g1 in left for g2 in right)
+        assert gap == pytest.approx(width, abs=1e-6)
+    assert not closure.solve(0.1).converged  # wider than the jaw opens (0.08 m)
+
+
+def test_no_hand_cannot_grasp_but_reaches():
+    model, desc = arm_scene("iiwa_like")
+    assert desc.hand == NoHand()
+    planner = ArmPlanner(model, desc, verify=False)
+    assert planner.variables == JOINTS and planner.closure is None
+    with pytest.raises(InvalidInputError, match="no hand"):
+        planner.reach_to_grasp(np.zeros(7), [], None)
+
+
+def test_from_joints_needs_six_hinges():
+    model, _ = arm_scene("iiwa_like")
+    with pytest.raises(InvalidInputError, match="at least 6"):
+        ArmDescription.from_joints(model, JOINTS[:5], "palm")
+
+
+def test_controller_picks_position_actuators():
+    model, desc = arm_scene("iiwa_like")
+    assert ArmController(model, JointDrive.from_joints(model, JOINTS)).mode == "position"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_reach_around_an_obstacle_in_physics(name):
+    """reach() to targets around the pillar: planned and verified collision-free, and the
+    arm's own position actuators run it in physics without touching anything."""
+    model, desc = arm_scene(name)
+    planner = ArmPlanner(model, desc, PlannerSettings(T=2.0))
+    bounced = 0
+    for target in TARGETS:
+        data = _home(model)
+        obstacles = from_names(model, data, ["pillar", "table"])
+        q0 = planner.variables_from_qpos(data.qpos)
+        plan = planner.reach(q0, PalmTarget(np.array(target), DOWN), obstacles, data)
+        assert plan.success, plan.message
+        assert plan.verification.collision_free
+        reach = plan.phases[0]
+        direct = planner.phase("direct", reach.theta0, reach.thetaf, None, reach.T)
+        hit = planner.verifier.verify(data, [direct], planner.settings.n_t)
+        bounced += not hit.collision_free  # the bounce is what cleared the pillar
+        run = ArmRun(model, data, desc)
+        worst = run.run(plan.phases, settle_s=0.5)
+        assert run.record.contacts == []
+        # Tracking: the servos with their feed-forward stay within 0.5 deg (seen: 0.01);
+        # the palm ends within 2 mm of the target.
+        assert np.degrees(worst) < 0.5
+        assert np.linalg.norm(data.site(desc.palm_site).xpos - target) < 2e-3
+        assert not any(w.number for w in data.warning)
+    assert bounced >= 1, "no target needed the bounce: the test does not test avoidance"
