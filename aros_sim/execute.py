@@ -187,10 +187,11 @@ class Executor:
         aros_model.reset_home(self.model, self.data)
         check_placement(self.model, self.data, scenario)
         self.arms = {s: aros_model.ArmIndex.build(self.model, s) for s in names.SIDES}
-        # One controller drives both arms (7 joints each, in names.SIDES order) every step.
+        # One controller drives both arms (in names.SIDES order) every step.
         self.control = ArmController(self.model, [self.arms[s] for s in names.SIDES],
                                      PDGains(damping_ff=True))
-        self._slots = {s: slice(7 * k, 7 * k + 7) for k, s in enumerate(names.SIDES)}
+        n_arm = len(self.arms[names.SIDES[0]].qpos)
+        self._slots = {s: slice(n_arm * k, n_arm * (k + 1)) for k, s in enumerate(names.SIDES)}
         self._ref, self._vel, self._acc = (np.zeros(self.control.size) for _ in range(3))
         self._hand_ctrl = {s: _as_slice(a.hand_act) for s, a in self.arms.items()}
         self.home = {s: self.data.qpos[a.qpos].copy() for s, a in self.arms.items()}
@@ -281,17 +282,18 @@ class Executor:
         errs = []
         # A held object keeps the grip's per-finger command.
         holding = keep_hand or side in self.held
+        n = len(self.arms[side].qpos)
         for i in range(n_steps):
             if not holding:
                 self.hand_cmd[side] = hand[i]
-            errs.append(self._step(side, s.q[i, :7], s.qd[i, :7], s.qdd[i, :7]))
-        self.hold_ref[side] = s.q[-1, :7].copy()
+            errs.append(self._step(side, s.q[i, :n], s.qd[i, :n], s.qdd[i, :n]))
+        self.hold_ref[side] = s.q[-1, :n].copy()
         return errs
 
     def _hand_columns(self, phase: Phase) -> list[int]:
         """Columns of a phase's samples that feed the servos: spread, f1, f2, f3 proximal."""
         side = phase.joints[0].split("_")[0]
-        wanted = [f"{side}_f1_spread", f"{side}_f1_prox", f"{side}_f2_prox", f"{side}_f3_prox"]
+        wanted = [names.spread_joints(side)[0], *(f[0] for f in names.fingers(side))]
         return [phase.joints.index(j) for j in wanted]
 
     def _hold(self, side: str, seconds: float, hand_to: np.ndarray | None = None) -> list[float]:
@@ -607,8 +609,9 @@ class Executor:
             self._withdraw_clearance(res, back.min_clearance_m)
             return self._track_phase(side, back.phases[0], keep_hand=True)
         approach = plan.phases[0].thetaf.copy()
-        now = np.concatenate([self.data.qpos[arm.qpos], approach[7:]])
-        approach[8] = now[8] = hand[1]
+        now = np.concatenate([self.data.qpos[arm.qpos], approach[len(arm.qpos):]])
+        finger = self.planner.arm(side).variables.index("finger")
+        approach[finger] = now[finger] = hand[1]
         retract = self.planner.arm(side).phase("retract", now, approach, None, RETRACT_S)
         ok, clearance, msg = self.planner.verify_phases(
             side, self.planner.without(self.data, {obj}), [retract])
@@ -640,9 +643,10 @@ class Executor:
         """
         squeeze = math.radians(self.scenario.settings.squeeze_deg if mv.squeeze_deg is None
                                else mv.squeeze_deg)
-        angles = np.array(plan.finger_angles or (plan.grip_angle,) * 3)
+        angles = np.array(plan.finger_angles or (plan.grip_angle,) * len(names.FINGERS))
+        prox = names.fingers(mv.arm)[0][0]
         return np.clip(angles + squeeze * np.array([1.0, 1.0, 2.0]), 0.0,
-                       self.model.jnt_range[self.model.joint("right_f1_prox").id, 1])
+                       self.model.jnt_range[self.model.joint(prox).id, 1])
 
     def _finish(self, res: MovementResult, errs: list[float]) -> MovementResult:
         res.t_end = self.data.time
