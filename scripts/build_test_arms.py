@@ -77,6 +77,12 @@ def _frame(alpha_deg: float, a: float, d: float) -> tuple[list[float], list[floa
     return [a, -d * math.sin(al), d * math.cos(al)], [math.cos(al / 2), math.sin(al / 2), 0, 0]
 
 
+def _geom(attrs: str, contact: str = "") -> str:
+    """A collision primitive and its visual twin (group 2, no contacts)."""
+    return (f'<geom class="collision" {attrs}{contact}/>'
+            f'<geom class="visual" {attrs}/>')
+
+
 def _chain(prefix: str, links: list[Link], flange: float, tool: str) -> str:
     """Nested link bodies; each carries a capsule to the next frame's origin (when apart)
     and one along its joint axis (the joint housing)."""
@@ -85,11 +91,11 @@ def _chain(prefix: str, links: list[Link], flange: float, tool: str) -> str:
         pos, quat = _frame(ln.alpha, ln.a, ln.d)
         nxt = links[i + 1] if i + 1 < len(links) else None
         tip, _ = _frame(nxt.alpha, nxt.a, nxt.d) if nxt else ([0, 0, flange], None)
-        geoms = (f'<geom class="collision" type="capsule" size="{ln.radius}" '
-                 f'fromto="0 0 {-ln.radius} 0 0 {ln.radius}"/>')
+        geoms = _geom(f'type="capsule" size="{ln.radius}" '
+                      f'fromto="0 0 {-ln.radius} 0 0 {ln.radius}"')
         if math.dist(tip, (0, 0, 0)) > 1e-3:
-            geoms += (f'<geom class="collision" type="capsule" size="{ln.radius * 0.9:.4g}" '
-                      f'fromto="0 0 0 {_v(tip)}"/>')
+            geoms += _geom(f'type="capsule" size="{ln.radius * 0.9:.4g}" '
+                           f'fromto="0 0 0 {_v(tip)}"')
         xml += f"""
 <body name="{prefix}link{i + 1}" pos="{_v(pos)}" quat="{_v(quat)}" gravcomp="1">
   <inertial pos="{_v([c / 2 for c in tip])}" mass="{ln.mass}"
@@ -126,12 +132,15 @@ def _model(name: str, comment: str, prefix: str, links: list[Link], flange: floa
       <joint axis="0 0 1" armature="0.1" damping="1"/>
     </default>
     <default class="collision">
-      <geom group="3" contype="1" conaffinity="0" rgba="0.8 0.8 0.85 1"/>
+      <geom group="3" contype="1" conaffinity="0"/>
+    </default>
+    <default class="visual">
+      <geom group="2" contype="0" conaffinity="0" rgba="0.85 0.85 0.9 1"/>
     </default>
   </default>
   <worldbody>
     <body name="{prefix}base">
-      <geom class="collision" type="cylinder" size="0.09 0.05" pos="0 0 0.05"/>
+      {_geom('type="cylinder" size="0.09 0.05" pos="0 0 0.05"')}
       {_chain(prefix, links, flange, tool)}
     </body>
   </worldbody>
@@ -153,17 +162,23 @@ def panda_like() -> str:
         <joint name="finger_joint{k}" type="slide" axis="0 {s} 0" range="0 0.04"
                armature="0.01" damping="10"/>
         <inertial pos="0 0 0.03" mass="0.015" diaginertia="1e-5 1e-5 1e-5"/>
-        <geom class="collision" type="box" size="0.011 0.006 0.022" pos="0 {p} 0.027"
-              friction="1.5 0.02 0.002" condim="4"/>
-        <geom class="collision" type="box" size="0.011 0.012 0.009" pos="0 {q} 0.006"/>
+        {pad}
+        {knuckle}
       </body>"""
+    def pad(y: float) -> str:  # the finger pads: torsional friction for a pinch
+        return _geom(f'type="box" size="0.011 0.006 0.022" pos="0 {y} 0.027"',
+                     ' friction="1.5 0.02 0.002" condim="4"')
+
+    def knuckle(y: float) -> str:
+        return _geom(f'type="box" size="0.011 0.012 0.009" pos="0 {y} 0.006"')
+
     tool = f"""
     <body name="hand" quat="{_v([math.cos(-math.pi / 8), 0, 0, math.sin(-math.pi / 8)])}">
       <inertial pos="0 0 0.03" mass="0.73" diaginertia="0.001 0.0025 0.0017"/>
-      <geom class="collision" type="box" size="0.03 0.1 0.028" pos="0 0 0.03"/>
+      {_geom('type="box" size="0.03 0.1 0.028" pos="0 0 0.03"')}
       <site name="tcp" pos="0 0 0.1034" size="0.005" group="4"/>
-      {finger.format(side="left", k=1, s=1, p=0.006, q=0.012)}
-      {finger.format(side="right", k=2, s=-1, p=-0.006, q=-0.012)}
+      {finger.format(side="left", k=1, s=1, pad=pad(0.006), knuckle=knuckle(0.012))}
+      {finger.format(side="right", k=2, s=-1, pad=pad(-0.006), knuckle=knuckle(-0.012))}
     </body>"""
     grip = ('<position name="finger1" joint="finger_joint1" kp="1000" kv="30" '
             'ctrlrange="0 0.04" forcerange="-40 40"/>\n    '
@@ -174,8 +189,8 @@ def panda_like() -> str:
 
 
 def iiwa_like() -> str:
-    tool = '<site name="palm" pos="0 0 0.03" size="0.005" group="4"/>' \
-        '<geom class="collision" type="cylinder" size="0.04 0.015" pos="0 0 0.015"/>'
+    tool = '<site name="palm" pos="0 0 0.03" size="0.005" group="4"/>' + \
+        _geom('type="cylinder" size="0.04 0.015" pos="0 0 0.015"')
     return _model("iiwa_like", "A KUKA-iiwa-14-like arm (written by build_test_arms.py)",
                   "", IIWA, IIWA_FLANGE, tool, "", IIWA_HOME, "")
 
