@@ -1,0 +1,105 @@
+"""Pa and Pb CPU times of ``ArmPlanner.reach`` on arms other than ARoS.
+
+    python scripts/bench_any_arm.py [--repeats N] [--aros-bench FILE.json]
+
+For the Panda-like and iiwa-like test arms (``tests/assets``), the reach of
+``scripts/any_arm.py`` (a box half way, 0.05 m below the straight line) to four palm
+targets around the start (``OFFSETS``: 0.25 m to either side and 0.15 m down; 0.2 m to
+the right, 0.1 m out or in, 0.1 m down),
+each planned ``--repeats`` times by one planner (structures built once, as in a run). Prints
+median and p90 CPU times of the Pa and Pb solves (``SubproblemStats.cpu_s``, fast mode);
+with ``--aros-bench`` (``aros bench --json FILE``), ARoS's reach-to-grasp medians (P2a, P2b)
+beside them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import statistics
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+ARMS = {
+    "panda_like": ("tcp", ("finger_joint1", "finger_joint2")),
+    "iiwa_like": ("palm", ()),
+}
+OFFSETS = ([0.0, 0.25, -0.15], [0.0, -0.25, -0.15], [0.1, -0.2, -0.1], [-0.1, -0.2, -0.1])
+
+
+def _any_arm():
+    spec = importlib.util.spec_from_file_location("any_arm", REPO / "scripts" / "any_arm.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def bench_arm(name: str, repeats: int) -> dict[str, list[float]]:
+    """CPU seconds of every successful Pa and Pb solve, and the failures."""
+    from planners import ArmPlanner, PlannerSettings
+    from planners.obstacles import from_names
+
+    tool = _any_arm()
+    palm, gripper = ARMS[name]
+    times: dict[str, list[float]] = {"Pa": [], "Pb": [], "failed": []}
+    for offset in OFFSETS:
+        args = tool.parse([str(REPO / "tests" / "assets" / f"{name}.xml"), "--joints",
+                           *[f"joint{k}" for k in range(1, 8)], "--palm-site", palm,
+                           *(["--gripper", *gripper] if gripper else []), "--no-render"])
+        spec = tool.load_spec(args)
+        model = spec.compile()
+        start = tool.start_state(model, None)
+        args.target = list(start.site(palm).xpos + offset)
+        target, centre, half = tool.task(args, start, model.site(palm).id)
+        model = tool.place_obstacle(spec, centre, half)
+        data = tool.start_state(model, None)
+        planner = ArmPlanner(model, tool.describe(model, args), PlannerSettings(T=2.0))
+        obstacles = from_names(model, data, [tool.OBSTACLE])
+        q0 = planner.variables_from_qpos(data.qpos)
+        for _ in range(repeats):
+            plan = planner.reach(q0, target, obstacles, data)
+            if not plan.success:
+                times["failed"].append(1.0)
+                continue
+            for s in plan.stats:
+                times[s.name].append(s.cpu_s)
+    return times
+
+
+def _row(label: str, values: list[float]) -> str:
+    if not values:
+        return f"  {label:4s} no successful solves"
+    p90 = float(np.percentile(values, 90))
+    return (f"  {label:4s} median {1e3 * statistics.median(values):7.1f} ms   p90 "
+            f"{1e3 * p90:7.1f} ms   ({len(values)} solves)")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--aros-bench", type=Path, help="JSON written by aros bench --json")
+    args = p.parse_args()
+    if args.aros_bench:
+        doc = json.loads(args.aros_bench.read_text())
+        print("ARoS (aros bench, fast), medians:", ", ".join(
+            f"{k} {v:.1f} ms" for k, v in _aros_medians(doc).items()))
+    for name in ARMS:
+        t = bench_arm(name, args.repeats)
+        print(f"{name}: {len(t['failed'])} failed plans")
+        print(_row("Pa", t["Pa"]))
+        print(_row("Pb", t["Pb"]))
+
+
+def _aros_medians(doc: dict) -> dict[str, float]:
+    """ARoS's medians [ms] from an ``aros bench`` JSON: over all its Pa and Pb solves
+    (``planner_summary``) and of the reach-to-grasp (P2a, P2b), fast mode."""
+    summary, planner = doc["planner_summary"], doc["planner"]
+    return {"Pa": summary["pa_median_ms"], "Pb": summary["pb_median_ms"],
+            "P2a": planner["P2a"]["ours_ms"], "P2b": planner["P2b"]["ours_ms"]}
+
+
+if __name__ == "__main__":
+    main()
