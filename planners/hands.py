@@ -249,7 +249,7 @@ class ParallelJawGripper(Hand):
     """
 
     coupling: tuple[HandCoupling, ...] = ()
-    default_open_margin: float = 0.015
+    default_open_margin: float = 0.02
     depth: float | None = None
     variables: tuple[str, ...] = ("jaw",)
 
@@ -261,7 +261,7 @@ class ParallelJawGripper(Hand):
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel, joints: Sequence[str],
-                   default_open_margin: float = 0.015,
+                   default_open_margin: float = 0.02,
                    depth: float | None = None) -> ParallelJawGripper:
         """The gripper of ``model`` on these slide joints (the first drives ``jaw``)."""
         for j in joints:

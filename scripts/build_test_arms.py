@@ -177,8 +177,8 @@ def panda_like() -> str:
       <inertial pos="0 0 0.03" mass="0.73" diaginertia="0.001 0.0025 0.0017"/>
       {_geom('type="box" size="0.03 0.1 0.028" pos="0 0 0.03"')}
       <site name="tcp" pos="0 0 0.1034" size="0.005" group="4"/>
-      {finger.format(side="left", k=1, s=1, pad=pad(0.006), knuckle=knuckle(0.012))}
-      {finger.format(side="right", k=2, s=-1, pad=pad(-0.006), knuckle=knuckle(-0.012))}
+      {finger.format(side="left", k=1, s=1, pad=pad(0.006), knuckle=knuckle(0.018))}
+      {finger.format(side="right", k=2, s=-1, pad=pad(-0.006), knuckle=knuckle(-0.018))}
     </body>"""
     grip = ('<position name="finger1" joint="finger_joint1" kp="1000" kv="30" '
             'ctrlrange="0 0.04" forcerange="-40 40"/>\n    '

@@ -17,13 +17,17 @@ from aros_sim.control import ArmController, JointDrive
 from planners import (
     ArmDescription,
     ArmPlanner,
+    BodyModelSettings,
+    Grasp,
+    HeldObject,
     InvalidInputError,
     NoHand,
     PalmTarget,
     ParallelJawGripper,
+    Placement,
     PlannerSettings,
 )
-from planners.obstacles import from_names
+from planners.obstacles import from_geom, from_names
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 JOINTS = tuple(f"joint{k}" for k in range(1, 8))
@@ -161,3 +165,99 @@ def test_reach_around_an_obstacle_in_physics(name):
         assert np.linalg.norm(data.site(desc.palm_site).xpos - target) < 2e-3
         assert not any(w.number for w in data.warning)
     assert bounced >= 1, "no target needed the bounce: the test does not test avoidance"
+
+
+BOX_HALF = np.array([0.015, 0.015, 0.03])  # a 3 x 3 x 6 cm box of 0.1 kg
+PICK, PLACE = np.array([0.5, -0.2, 0.03]), np.array([0.45, 0.25, 0.03])
+X = np.array([1.0, 0.0, 0.0])
+
+
+def box_scene() -> tuple[mujoco.MjModel, mujoco.MjData, ArmDescription]:
+    """The Panda-like arm, a table, a 0.2 m pillar between the pick and place spots, and a
+    box on the table (friction pads: elliptic cones, impratio 10, condim 4)."""
+    spec = mujoco.MjSpec.from_file(str(ASSETS / "panda_like.xml"))
+    wb = spec.worldbody
+    table = wb.add_body(name="table", pos=[0.5, 0.0, -0.02])
+    table.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.3, 0.6, 0.02])
+    pillar = wb.add_body(name="pillar", pos=[0.5, 0.03, 0.1])
+    pillar.add_geom(name="pillar", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.04, 0.04, 0.1])
+    box = wb.add_body(name="box", pos=PICK)
+    box.add_freejoint(name="box_free")
+    box.add_geom(name="box", type=mujoco.mjtGeom.mjGEOM_BOX, size=BOX_HALF, mass=0.1,
+                 friction=[1.0, 0.02, 0.002], condim=4)
+    model = spec.compile()
+    data = _home(model)
+    hand = ParallelJawGripper.from_model(model, ["finger_joint1", "finger_joint2"])
+    return model, data, ArmDescription.from_joints(model, JOINTS, "tcp", hand)
+
+
+def _box_in_palm(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    rot = data.site("tcp").xmat.reshape(3, 3)
+    return rot.T @ (data.body("box").xpos - data.site("tcp").xpos)
+
+
+def _lift(planner: ArmPlanner, data: mujoco.MjData, obstacles, box: int):
+    """A direct movement raising the palm 6 cm, checked with the box carried (its table
+    contact at the start is intended)."""
+    q = planner.variables_from_qpos(data.qpos)
+    up = PalmTarget(data.site("tcp").xpos + [0, 0, 0.06], DOWN, X)
+    res = planner.final_posture(q, up, obstacles, delta=1e-4)
+    assert res.success, res.stats.status
+    lift = planner.phase("lift", q, np.concatenate([res.x, q[7:]]), None, 1.0)
+    check = planner.verifier.verify(data, [lift], planner.settings.n_t, held_body=box,
+                                    contact_window=1.0)
+    assert check.collision_free
+    return lift
+
+
+@pytest.mark.slow
+def test_panda_grasps_transports_and_places_a_box_by_friction():
+    """Reach-to-grasp, close the jaw, lift, transport over the pillar and place: the box
+    is held by friction alone (no weld), and the arm touches nothing but the box."""
+    model, data, desc = box_scene()
+    # The open jaw clears the box by ~2 cm a side; the smooth minimum over the finger
+    # spheres (conservative by ln(n) / sharpness) must be sharper than ARoS's default for
+    # that room to count.
+    settings = PlannerSettings(T=2.0, body=BodyModelSettings(sharpness=1000.0,
+                                                             exponent=1000.0))
+    planner = ArmPlanner(model, desc, settings)
+    run = ArmRun(model, data, desc)
+    box = model.body("box").id
+    run.hold(data.qpos[:7].copy(), 0.5, allowed={box})  # the box settles on the table
+    mujoco.mj_forward(model, data)
+    obstacles = from_names(model, data, ["table", "pillar"])
+    start = data.body("box").xpos.copy()
+    grasp = Grasp(PICK + [0, 0, 0.02], DOWN, radius=BOX_HALF[0], x_axis=X)
+    reach = planner.reach_to_grasp(planner.variables_from_qpos(data.qpos), grasp,
+                                   from_geom(model, data, "box"), obstacles, data, "box")
+    assert reach.success, reach.message
+    run.run(reach.phases, allowed={box})
+    assert np.linalg.norm(data.body("box").xpos - start) < 1e-3  # the open jaw missed it
+    run.hand_cmd = np.full(2, reach.grip_angle - 0.015)  # 15 mm past contact: ~15 N a pad
+    run.hold(reach.phases[-1].thetaf[:7], 0.5, allowed={box})
+    jaw = data.qpos[[model.joint(j).qposadr[0] for j in desc.hand_joints]]
+    assert np.all(jaw > reach.grip_angle - 0.002)  # the box stops the jaw at its width
+    mujoco.mj_forward(model, data)
+    run.run([_lift(planner, data, obstacles, box)], allowed={box}, keep_hand=True)
+    mujoco.mj_forward(model, data)
+    in_palm = _box_in_palm(model, data)  # off the table, the grip carries it all
+    held = HeldObject.from_data(model, data, "box", "tcp",
+                                np.array([[0, 0, -0.015, 0.033], [0, 0, 0.015, 0.033]]),
+                                finger=reach.grip_angle)
+    placement = Placement(PLACE + [0, 0, 0.001], np.eye(3), -np.array([0, 0, 1.0]))
+    transport = planner.transport(planner.variables_from_qpos(data.qpos), placement, held,
+                                  obstacles, data)
+    assert transport.success, transport.message
+    run.run(transport.phases[:1], allowed={box}, keep_hand=True)
+    # Carried by friction through the transport's bounce: the box creeps in the pinch as
+    # the arm accelerates (seen: 3.1 mm along the pads, 1 mm along the approach, growing
+    # smoothly with the movement; noslip iterations do not change it); less than 5 mm.
+    assert np.linalg.norm(_box_in_palm(model, data) - in_palm) < 5e-3
+    run.run(transport.phases[1:], allowed={box}, keep_hand=True)
+    run.hand_cmd = np.full(2, 0.04)  # open: the box stands on the table
+    run.hold(transport.phases[-1].thetaf[:7], 0.5, allowed={box})
+    placed = data.body("box")
+    assert np.linalg.norm(placed.xpos - placement.position) < 6e-3
+    assert placed.xmat.reshape(3, 3)[2, 2] > np.cos(np.radians(3))  # upright
+    assert run.record.contacts == []  # the arm touched nothing but the box
+    assert not any(w.number for w in data.warning)

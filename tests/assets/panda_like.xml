@@ -70,7 +70,7 @@
                armature="0.01" damping="10"/>
         <inertial pos="0 0 0.03" mass="0.015" diaginertia="1e-5 1e-5 1e-5"/>
         <geom class="collision" type="box" size="0.011 0.006 0.022" pos="0 0.006 0.027" friction="1.5 0.02 0.002" condim="4"/><geom class="visual" type="box" size="0.011 0.006 0.022" pos="0 0.006 0.027"/>
-        <geom class="collision" type="box" size="0.011 0.012 0.009" pos="0 0.012 0.006"/><geom class="visual" type="box" size="0.011 0.012 0.009" pos="0 0.012 0.006"/>
+        <geom class="collision" type="box" size="0.011 0.012 0.009" pos="0 0.018 0.006"/><geom class="visual" type="box" size="0.011 0.012 0.009" pos="0 0.018 0.006"/>
       </body>
       
       <body name="right_finger" pos="0 0 0.0584">
@@ -78,7 +78,7 @@
                armature="0.01" damping="10"/>
         <inertial pos="0 0 0.03" mass="0.015" diaginertia="1e-5 1e-5 1e-5"/>
         <geom class="collision" type="box" size="0.011 0.006 0.022" pos="0 -0.006 0.027" friction="1.5 0.02 0.002" condim="4"/><geom class="visual" type="box" size="0.011 0.006 0.022" pos="0 -0.006 0.027"/>
-        <geom class="collision" type="box" size="0.011 0.012 0.009" pos="0 -0.012 0.006"/><geom class="visual" type="box" size="0.011 0.012 0.009" pos="0 -0.012 0.006"/>
+        <geom class="collision" type="box" size="0.011 0.012 0.009" pos="0 -0.018 0.006"/><geom class="visual" type="box" size="0.011 0.012 0.009" pos="0 -0.018 0.006"/>
       </body>
     </body></body></body></body></body></body></body></body></body>
     </body>
