@@ -90,7 +90,7 @@ def end_state(sc: Scenario, plan: MovementPlan, finger: float | None = None) -> 
     x = ph.thetaf.copy()
     if finger is not None:
         x[-1] = finger
-    q = np.concatenate([x[:7], ph.hand_a @ x[7:] + ph.hand_b])
+    q = sc.planner.arm.model_q_numeric(x)[0]
     d.qpos[[sc.model.joint(j).qposadr[0] for j in ph.joints]] = q
     mujoco.mj_forward(sc.model, d)
     return d
@@ -109,7 +109,7 @@ def run_all(sc: Scenario) -> dict[str, MovementPlan]:
     if not p2.success:
         return plans
     held_state = end_state(sc, p2, p2.grip_angle)
-    held = HeldObject.from_data(sc.model, held_state, "wheel1", "right_palm",
+    held = HeldObject.from_data(sc.model, held_state, "wheel1", sc.planner.description.palm_site,
                                 disc_spheres(0.07, 0.04), p2.grip_angle)
     q_grasp = p2.phases[-1].thetaf.copy()
     q_grasp[-1] = p2.grip_angle

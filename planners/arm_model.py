@@ -1,7 +1,7 @@
 """One arm as the NLPs see it: kinematics, body spheres, limits and the variable map.
 
-Planner variables are ``x = [arm joints, hand variables]`` (nj = arm + hand; ARoS: 7 + 2 =
-9) or the arm joints alone (hand variables fixed). Model joints follow linearly:
+Planner variables are ``x = [arm joints, hand variables]`` (nj = arm + hand; the paper's
+7 + 2 = 9) or the arm joints alone (hand variables fixed). Model joints follow linearly:
 ``q_model = [x_arm; A @ hand + b]`` (:meth:`ArmDescription.hand_map`).
 """
 
@@ -100,7 +100,7 @@ class ArmModel:
                         ) -> tuple[np.ndarray, np.ndarray]:
         """Bounds ``lower``, ``upper`` on ``[arm, hand variables]`` with the hand variables
         that stay fixed during movements (:attr:`Hand.fixed_in_movement`) pinned, in place
-        (ARoS: the spread at 0, the paper's theta8)."""
+        (the BarrettHand-like hand's spread at 0, the paper's theta8)."""
         if len(lower) > self.n_arm:
             for i, v in self.arm.hand.fixed_in_movement:
                 lower[self.n_arm + i] = upper[self.n_arm + i] = v

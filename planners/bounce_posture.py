@@ -18,9 +18,9 @@ used by the paper setting and as the fast setting's fallback; the fast setting s
 same problem by screening (:mod:`planners.bounce_screened`).
 
 nj = arm + hand: ``thetab = [arm, hand variables]`` for reaching (hand variables the hand
-keeps fixed during movements, e.g. ARoS's spread, pinned by their bounds; ARoS: nj = 9);
-nj = arm: the arm only, the hand locked on a held object (hand variables are parameters;
-ARoS: nj = 7).
+keeps fixed during movements, e.g. the BarrettHand-like spread, pinned by their bounds;
+the paper's nj = 9); nj = arm: the arm only, the hand locked on a held object (hand
+variables are parameters; the paper's nj = 7).
 """
 
 from __future__ import annotations
@@ -144,7 +144,7 @@ class BouncePostureProblem:
         ubg = np.concatenate([np.tile(hi, nrep), np.full(self.n_g - self.n_joint_rows, np.inf)])
         blo = lo - s.thetab_margin
         bhi = hi + s.thetab_margin
-        self.arm.movement_bounds(blo, bhi)  # e.g. the paper's theta8 = 0 (ARoS's spread)
+        self.arm.movement_bounds(blo, bhi)  # e.g. the paper's theta8 = 0 (the spread)
         start = np.clip(theta0 if x0 is None else x0, blo, bhi)
         warm = None
         if s.solver.mode == "fast" and x0 is None:

@@ -339,7 +339,7 @@ class ScreenedBounceSolver:
 
         lo, hi = arm.var_lower[:nj], arm.var_upper[:nj]
         blo, bhi = lo - s.thetab_margin, hi + s.thetab_margin
-        arm.movement_bounds(blo, bhi)  # e.g. the paper's theta8 = 0 (ARoS's spread)
+        arm.movement_bounds(blo, bhi)  # e.g. the paper's theta8 = 0 (the spread)
         # Eq. (1) is affine in each thetab_k with a positive weight at every interior
         # sample, so the joint limits along the trajectory are exactly bounds on thetab.
         base = evaluate(tau * s.T, theta0, thetaf, theta0, v0, a0, s.T, s.tb).q

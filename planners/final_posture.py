@@ -8,11 +8,11 @@
            g_held(held spheres(x)) >= 0                 (held object clears obstacles)
            joint limits
 
-``x`` holds the arm joints; the hand variables (ARoS: ``[spread, finger]``) are parameters (the
-hand is open to the grasp, or locked on a held object). ``o``, ``u1``, ``u2`` are a point and
-two axes in the palm frame (for a grasp: the origin, z and x; for placing: the held object's
-origin and axes), see :class:`~planners.targets.PalmTarget`. ``x_t`` (weight ``w`` = 0 or 1)
-is optional.
+``x`` holds the arm joints; the hand variables (the paper's ``[spread, finger]``) are
+parameters (the hand is open to the grasp, or locked on a held object). ``o``, ``u1``,
+``u2`` are a point and two axes in the palm frame (for a grasp: the origin, z and x; for
+placing: the held object's origin and axes), see :class:`~planners.targets.PalmTarget`.
+``x_t`` (weight ``w`` = 0 or 1) is optional.
 """
 
 from __future__ import annotations

@@ -171,7 +171,7 @@ class NoHand(Hand):
 @dataclass(frozen=True, eq=True)
 class BarrettLikeHand(Hand):
     """Three fingers: spread of fingers 1 and 2, one finger angle for every proximal link,
-    distal links coupled to it (the paper's hand; ARoS's).
+    distal links coupled to it (the paper's hand).
 
     Attributes:
         fingers: The fingers (proximal joint, distal joint, tip site).

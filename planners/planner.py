@@ -8,7 +8,7 @@
 | :meth:`ArmPlanner.transport` | Pa1 + Pa2 + Pb (nj = arm) | approach (bounce), insert (direct) |
 | :meth:`ArmPlanner.return_home` | Pb (nj = arm + hand), final posture = home | home |
 
-(ARoS: arm 7, hand 2.) Postures are vectors of planner variables ``[arm joints, hand
+(The paper's: arm 7, hand 2.) Postures are vectors of planner variables ``[arm joints, hand
 variables]`` [rad, or m for slide joints] (:attr:`ArmPlanner.variables`). One
 planner is built per (model, arm, settings) and reused: every NLP structure is built once and
 cached (paper mode: obstacle kinds and which spheres face which obstacle; fast mode: slot
@@ -79,7 +79,7 @@ class ArmPlanner:
 
     def variables_from_qpos(self, qpos: np.ndarray) -> np.ndarray:
         """Planner variables read from a model ``qpos`` (the hand's from its joints, see
-        :meth:`~planners.hands.Hand.variables_from_joints`; ARoS: finger = mean proximal
+        :meth:`~planners.hands.Hand.variables_from_joints`; BarrettHand-like: finger = mean proximal
         angle)."""
         m, d = self.model, self.description
         arm = [qpos[m.joint(j).qposadr[0]] for j in d.arm_joints]

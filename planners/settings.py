@@ -121,7 +121,7 @@ class PlannerSettings:
             linearly to 0 at t = T.
         open_margin: How much further open than the closure the hand is at the final
             posture of a reach, in the hand's own units (rad for a finger angle, m for a
-            jaw); None: the hand's default (ARoS's hand: 0.35 rad).
+            jaw); None: the hand's default (BarrettHand-like: 0.35 rad, jaw: 0.02 m).
         approach_distance: Distance of the approach pose behind the insertion pose [m].
         place_delta: Orientation tolerance of the insertion and approach poses (tighter
             than ``delta``: the insertion is a straight slide along the axis).

@@ -63,7 +63,8 @@ class Grasp:
     Attributes:
         centre: The point the fingers close on [m] (on the approach axis).
         approach: Palm z axis at the grasp (unit, world).
-        radius: Half the object's width across the closing direction [m].
+        radius: Half the object's width across the closing direction [m] (a jaw closes to
+            ``2 radius``).
         grip: ``"precision"`` (fingertips) or ``"full"`` (wrap).
         x_axis: Palm x axis (unit, world), or None to leave the rotation about the
             approach axis free. (The fingers close along the palm y axis.)
@@ -95,8 +96,8 @@ class HeldObject:
         position: Its frame origin in the palm frame [m].
         rotation: Its frame axes in the palm frame, 3x3.
         spheres: Spheres that stand for it in its own frame, rows ``(x, y, z, r)`` [m].
-        finger: Finger variable locked on it [rad].
-        spread: Spread variable [rad].
+        finger: Finger variable locked on it [rad] (a parallel-jaw gripper's jaw [m]).
+        spread: Spread variable [rad] (BarrettHand-like hands only).
     """
 
     body: str
