@@ -21,6 +21,10 @@ from planners.kinematics import TreeKinematics
 from planners.obstacles import Obstacle, obstacle_distance_bound
 from planners.settings import BodyModelSettings
 
+#: The bound that stands for "no limit" on an unlimited joint [rad or m]: finite, so that
+#: the Newton start's ratio tests and IPOPT's bounds stay numbers, and never reached.
+UNLIMITED = 1e3
+
 
 @dataclass(frozen=True)
 class Geometry:
@@ -50,9 +54,9 @@ class ArmModel:
         ids = [model.joint(j).id for j in arm.driven_joints]
         self.model_lower = model.jnt_range[ids, 0].copy()
         self.model_upper = model.jnt_range[ids, 1].copy()
-        limited = model.jnt_limited[ids].astype(bool)
-        self.model_lower[~limited] = -np.inf
-        self.model_upper[~limited] = np.inf
+        self.limited = model.jnt_limited[ids].astype(bool)
+        self.model_lower[~self.limited] = -UNLIMITED
+        self.model_upper[~self.limited] = UNLIMITED
         self.var_lower, self.var_upper = self._variable_limits()
         self.anchor, self.reach = self._reach()
 
@@ -64,9 +68,7 @@ class ArmModel:
         first_frame = (self.kin.site_frame(self.arm.link_sites[0]) if self.arm.link_sites
                        else self.kin.joint_anchor(self.arm.arm_joints[0]))
         fk = self.kin.function([first_frame])
-        q = np.random.default_rng(0).uniform(
-            np.nan_to_num(self.model_lower, neginf=-np.pi),
-            np.nan_to_num(self.model_upper, posinf=np.pi), (samples, n))
+        q = np.random.default_rng(0).uniform(*self.sampling_range(), (samples, n))
         first = np.array([np.array(fk(qi)[0]).ravel() for qi in q])
         anchor = first[0] if np.ptp(first, axis=0).max() < 1e-9 else self.kin.base_pos
         x = ca.SX.sym("q", n)
@@ -75,6 +77,14 @@ class ArmModel:
         dist = np.max([np.linalg.norm(np.array(cf(qi)) - anchor[:, None], axis=0) for qi in q],
                       axis=0)
         return np.asarray(anchor, dtype=float), 1.05 * dist + 0.02
+
+    def sampling_range(self, n: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Limits of the first ``n`` model joints (default all) to sample postures in: an
+        unlimited joint's are [-pi, pi]."""
+        n = len(self.model_lower) if n is None else n
+        lim = self.limited[:n]
+        return (np.where(lim, self.model_lower[:n], -np.pi),
+                np.where(lim, self.model_upper[:n], np.pi))
 
     def _variable_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """Limits of ``[arm, hand variables]`` implied by the limits of their model joints."""

@@ -49,8 +49,7 @@ class IkSeed:
     def __init__(self, model: mujoco.MjModel, arm: ArmModel, bank: int = 12) -> None:
         self.model = model
         self.arm = arm
-        self.lower = np.nan_to_num(arm.var_lower[:arm.n_arm], neginf=-np.pi)
-        self.upper = np.nan_to_num(arm.var_upper[:arm.n_arm], posinf=np.pi)
+        self.lower, self.upper = arm.sampling_range(arm.n_arm)
         self.bank = self.lower + _halton(bank, arm.n_arm) * (self.upper - self.lower)
         self._fn: BufferedCall | None = None
         self._step_fn: BufferedCall | None = None

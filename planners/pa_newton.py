@@ -243,4 +243,6 @@ class TargetNewton:
         mu = float(out[3 * n + 10]) if active else 0.0
         if mu < 0:  # the orientation row would rather be inactive: leave it to IPOPT
             return failed
+        if not (np.all(np.isfinite(x)) and np.isfinite(mu)):  # a singular KKT system
+            return failed
         return NewtonStart(x.copy(), np.concatenate([nu[:3], [mu]]), lam_x, True, total)

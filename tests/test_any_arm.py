@@ -261,3 +261,29 @@ def test_panda_grasps_transports_and_places_a_box_by_friction():
     assert placed.xmat.reshape(3, 3)[2, 2] > np.cos(np.radians(3))  # upright
     assert run.record.contacts == []  # the arm touched nothing but the box
     assert not any(w.number for w in data.warning)
+
+
+def test_six_joint_arm_with_a_slide_reaches():
+    """Six joints, one of them a slide, odd body frames, a branch (test_planner_models'
+    irregular arm), no hand: reach() puts the branch's tip site on a pose that a posture of
+    its own reaches (1e-6 m: IPOPT's tolerance on the target rows)."""
+    from test_planner_models import irregular_arm_model
+
+    model = irregular_arm_model()
+    joints = ("a1", "a2", "a3", "s4", "a5", "a6")
+    desc = ArmDescription.from_joints(model, joints, "branch_tip")
+    planner = ArmPlanner(model, desc, verify=False)
+    data = mujoco.MjData(model)
+    adr = [model.joint(j).qposadr[0] for j in joints]
+    goal = np.array([0.4, -0.3, 0.5, 0.02, 0.3, -0.2])
+    data.qpos[adr] = goal
+    mujoco.mj_kinematics(model, data)
+    site = data.site("branch_tip")
+    rot = site.xmat.reshape(3, 3)
+    target = PalmTarget(site.xpos.copy(), rot[:, 2], rot[:, 0])
+    data.qpos[adr] = 0.0
+    plan = planner.reach(np.zeros(6), target)
+    assert plan.success, plan.message
+    data.qpos[adr] = plan.phases[0].thetaf
+    mujoco.mj_kinematics(model, data)
+    assert np.linalg.norm(data.site("branch_tip").xpos - target.position) < 1e-6
