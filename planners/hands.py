@@ -299,7 +299,10 @@ class JawClosure:
                  hand: ParallelJawGripper) -> None:
         self.model, self.arm, self.hand = model, arm, hand
         j0 = model.joint(hand.coupling[0].joint).id
-        lo, hi = model.jnt_range[j0] if model.jnt_limited[j0] else (0.0, 0.04)
+        if not model.jnt_limited[j0]:
+            raise InvalidInputError(f"gripper joint {hand.coupling[0].joint!r} needs a range "
+                                    "(its travel from closed to open)")
+        lo, hi = model.jnt_range[j0]
         self.range = (float(lo), float(hi))
         (g_lo, z_lo), (g_hi, _) = self._measure(lo), self._measure(hi)
         self.slope = (g_hi - g_lo) / (hi - lo)

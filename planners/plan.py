@@ -18,7 +18,8 @@ class Phase:
     """One sub-movement: Eq. (1) over the planner variables ``[arm, hand variables]``.
 
     Attributes:
-        name: ``"request"``, ``"reach"``, ``"approach"``, ``"insert"`` or ``"home"``.
+        name: ``"request"``, ``"reach"``, ``"approach"``, ``"insert"`` or ``"home"`` (or a
+            caller's, see :meth:`~planners.planner.ArmPlanner.phase`).
         variables: Names of the planner variables (arm joint names, then the hand's, e.g.
             ``"spread"``, ``"finger"``).
         joints: The model joints the phase drives (arm joints, then hand joints).
@@ -99,7 +100,8 @@ class MovementPlan:
     """The answer to a movement request (check ``success`` first).
 
     Attributes:
-        kind: ``"request"``, ``"reach_to_grasp"``, ``"transport"`` or ``"return_home"``.
+        kind: ``"reach"``, ``"request"``, ``"reach_to_grasp"``, ``"transport"`` or
+            ``"return_home"``.
         success: All subproblems converged (and, when verified, the plan is collision-free).
         phases: The sub-movements, executed one after the other.
         stats: Per-subproblem statistics (Tables 2 and 3 of the paper).
