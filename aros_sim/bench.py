@@ -22,8 +22,8 @@ import numpy as np
 
 from aros_sim import model as aros_model
 from aros_sim.paper_tables import comparison
+from aros_sim.robot import arm_description
 from planners import obstacles as ob
-from planners.description import ArmDescription
 from planners.plan import MovementPlan
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings, SolverSettings
@@ -72,7 +72,7 @@ def scenario(settings: PlannerSettings | None = None) -> Scenario:
     data.qpos[adr:adr + 3] = HANDOVER
     data.qpos[adr + 3:adr + 7] = [np.sqrt(0.5), 0, np.sqrt(0.5), 0]
     mujoco.mj_forward(model, data)
-    planner = ArmPlanner(model, ArmDescription.from_prefix(model, "right_"), settings)
+    planner = ArmPlanner(model, arm_description(model, "right"), settings)
     return Scenario(model, data, planner, planner.variables_from_qpos(data.qpos))
 
 
@@ -92,7 +92,7 @@ def end_state(sc: Scenario, plan: MovementPlan, finger: float | None = None) -> 
     x = ph.thetaf.copy()
     if finger is not None:
         x[-1] = finger
-    q = np.concatenate([x[:7], ph.hand_a @ x[7:] + ph.hand_b])
+    q = sc.planner.arm.model_q_numeric(x)[0]
     d.qpos[[sc.model.joint(j).qposadr[0] for j in ph.joints]] = q
     mujoco.mj_forward(sc.model, d)
     return d
@@ -111,7 +111,7 @@ def run_all(sc: Scenario) -> dict[str, MovementPlan]:
     if not p2.success:
         return plans
     held_state = end_state(sc, p2, p2.grip_angle)
-    held = HeldObject.from_data(sc.model, held_state, "wheel1", "right_palm",
+    held = HeldObject.from_data(sc.model, held_state, "wheel1", sc.planner.description.palm_site,
                                 disc_spheres(0.07, 0.04), p2.grip_angle)
     q_grasp = p2.phases[-1].thetaf.copy()
     q_grasp[-1] = p2.grip_angle

@@ -25,8 +25,8 @@ from aros_sim.objects import (
     WHEEL_RADIUS,
     WHEEL_THICKNESS,
 )
+from aros_sim.robot import arm_description
 from aros_sim.verdicts import geom_gap
-from planners.description import ArmDescription
 from planners.line_motion import line_phase
 from planners.obstacles import Obstacle, from_geom
 from planners.plan import MovementPlan, Phase
@@ -371,7 +371,7 @@ class MotionPlanner:
 
     def arm(self, side: str) -> ArmPlanner:
         if side not in self._arms:
-            desc = ArmDescription.from_prefix(self.model, f"{side}_")
+            desc = arm_description(self.model, side)
             self._arms[side] = ArmPlanner(self.model, desc, self.settings)
         return self._arms[side]
 
@@ -463,7 +463,6 @@ class MotionPlanner:
         pos, rot = data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy()
         target = object_obstacle(self.model, data, obj, kind)
         others = [o for o in obstacles if o.name != target.name]
-        flo, fhi = planner.arm.var_lower[-1], planner.arm.var_upper[-1]
         cpu, report, ready = 0.0, [], []
         for name, g in self._named_grasps(side, kind, pos, rot, grips, size):
             row = {"name": name, "grip": g.grip, "feasible": False, "cost": None}
@@ -472,11 +471,9 @@ class MotionPlanner:
             if not closure.converged:
                 row["why"] = "no finger closure"
                 continue
-            finger = float(np.clip(min(closure.angles) - planner.settings.open_margin,
-                                   flo, fhi))
             palm = PalmTarget(g.centre, g.approach, g.x_axis,
                               point=np.array([0.0, 0.0, closure.standoff]))
-            ra = planner.final_posture(x0, palm, others, hand=np.array([0.0, finger]),
+            ra = planner.final_posture(x0, palm, others, hand=planner.open_hand(closure),
                                        name="Pa", delta=planner.settings.grasp_delta)
             cpu += ra.stats.cpu_s
             row.update(obj_grasp=ra.stats.obj, cpu_s=ra.stats.cpu_s)
@@ -515,7 +512,7 @@ class MotionPlanner:
         by ``ra``) holds it: their objectives (``obj_insert``, ``obj_approach``), why they
         are infeasible (empty if they are not) and their CPU time [s]."""
         planner = self.arm(side)
-        grip_hand = np.array([0.0, float(max(closure.angles))])
+        grip_hand = np.array([0.0, planner.description.hand.grip_value(closure)])
         qg = np.concatenate([ra.x, grip_hand])
         held = self._held_in(data, obj, kind, palm, grip_hand)
         placement = self._placement(data, obj, kind, *seat)  # seat: (pos, rot, free)
@@ -588,14 +585,11 @@ class MotionPlanner:
         target = object_obstacle(self.model, data, obj, kind)
         others = [o for o in obstacles if o.name != target.name]
         out = PlanResult(success=False, message="hand-over: no grasp-ready posture")
-        flo, fhi = planner.arm.var_lower[-1], planner.arm.var_upper[-1]
         for g in self._grasps(side, kind, place, rot, grip, size):
             closure = planner.closure.solve(g.radius, g.grip)
             if not closure.converged:
                 continue
-            finger = float(np.clip(min(closure.angles) - planner.settings.open_margin,
-                                   flo, fhi))
-            hand = np.array([float(hand0[0]), finger])
+            hand = planner.open_hand(closure)
             palm = PalmTarget(g.centre - HANDOVER_OFFSET * g.approach, g.approach, g.x_axis,
                               point=np.array([0.0, 0.0, closure.standoff]))
             res = planner.final_posture(x0, palm, others, hand=hand, name="Pa",

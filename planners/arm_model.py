@@ -1,8 +1,8 @@
 """One arm as the NLPs see it: kinematics, body spheres, limits and the variable map.
 
-Planner variables are ``x = [arm joints, spread, finger]`` (nj = 9) or the arm joints
-alone (nj = 7, hand variables fixed). Model joints follow linearly:
-``q_model = [x_arm; A @ [spread, finger] + b]`` (:meth:`ArmDescription.hand_map`).
+Planner variables are ``x = [arm joints, hand variables]`` (nj = arm + hand; the paper's
+7 + 2 = 9) or the arm joints alone (hand variables fixed). Model joints follow linearly:
+``q_model = [x_arm; A @ hand + b]`` (:meth:`ArmDescription.hand_map`).
 """
 
 from __future__ import annotations
@@ -20,6 +20,10 @@ from planners.description import ArmDescription
 from planners.kinematics import TreeKinematics
 from planners.obstacles import Obstacle, obstacle_distance_bound
 from planners.settings import BodyModelSettings
+
+#: The bound that stands for "no limit" on an unlimited joint [rad or m]: finite, so that
+#: the Newton start's ratio tests and IPOPT's bounds stay numbers, and never reached.
+UNLIMITED = 1e3
 
 
 @dataclass(frozen=True)
@@ -45,24 +49,26 @@ class ArmModel:
         self.palm = self.kin.site_frame(arm.palm_site)
         self.n_arm = len(arm.arm_joints)
         self.hand_a, self.hand_b = arm.hand_map()
+        self.n_hand = arm.hand.n
         self.has_hand = bool(arm.hand_coupling)
         ids = [model.joint(j).id for j in arm.driven_joints]
         self.model_lower = model.jnt_range[ids, 0].copy()
         self.model_upper = model.jnt_range[ids, 1].copy()
-        limited = model.jnt_limited[ids].astype(bool)
-        self.model_lower[~limited] = -np.inf
-        self.model_upper[~limited] = np.inf
+        self.limited = model.jnt_limited[ids].astype(bool)
+        self.model_lower[~self.limited] = -UNLIMITED
+        self.model_upper[~self.limited] = UNLIMITED
         self.var_lower, self.var_upper = self._variable_limits()
         self.anchor, self.reach = self._reach()
 
     def _reach(self, samples: int = 256) -> tuple[np.ndarray, np.ndarray]:
-        """A world point fixed for the arm (its first link site if that never moves, else
-        the tree's base) and, per sphere, a bound on its centre's distance from it [m]."""
+        """A world point fixed for the arm (its first link site, or without link sites its
+        first joint's anchor, if that never moves, else the tree's base) and, per sphere, a
+        bound on its centre's distance from it [m]."""
         n = self.kin.n
-        fk = self.kin.function([self.kin.site_frame(self.arm.link_sites[0])])
-        q = np.random.default_rng(0).uniform(
-            np.nan_to_num(self.model_lower, neginf=-np.pi),
-            np.nan_to_num(self.model_upper, posinf=np.pi), (samples, n))
+        first_frame = (self.kin.site_frame(self.arm.link_sites[0]) if self.arm.link_sites
+                       else self.kin.joint_anchor(self.arm.arm_joints[0]))
+        fk = self.kin.function([first_frame])
+        q = np.random.default_rng(0).uniform(*self.sampling_range(), (samples, n))
         first = np.array([np.array(fk(qi)[0]).ravel() for qi in q])
         anchor = first[0] if np.ptp(first, axis=0).max() < 1e-9 else self.kin.base_pos
         x = ca.SX.sym("q", n)
@@ -72,8 +78,16 @@ class ArmModel:
                       axis=0)
         return np.asarray(anchor, dtype=float), 1.05 * dist + 0.02
 
+    def sampling_range(self, n: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Limits of the first ``n`` model joints (default all) to sample postures in: an
+        unlimited joint's are [-pi, pi]."""
+        n = len(self.model_lower) if n is None else n
+        lim = self.limited[:n]
+        return (np.where(lim, self.model_lower[:n], -np.pi),
+                np.where(lim, self.model_upper[:n], np.pi))
+
     def _variable_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """Limits of ``[arm, spread, finger]`` implied by the limits of their model joints."""
+        """Limits of ``[arm, hand variables]`` implied by the limits of their model joints."""
         lo, hi = list(self.model_lower[:self.n_arm]), list(self.model_upper[:self.n_arm])
         if self.has_hand:
             hl, hu = self.model_lower[self.n_arm:], self.model_upper[self.n_arm:]
@@ -89,21 +103,31 @@ class ArmModel:
 
     @property
     def n_vars(self) -> int:
-        """Size of ``[arm, spread, finger]`` (arm only without a hand)."""
-        return self.n_arm + (self.hand_a.shape[1] if self.has_hand else 0)
+        """Size of ``[arm, hand variables]`` (arm only without a hand)."""
+        return self.n_arm + (self.n_hand if self.has_hand else 0)
+
+    def movement_bounds(self, lower: np.ndarray, upper: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds ``lower``, ``upper`` on ``[arm, hand variables]`` with the hand variables
+        that stay fixed during movements (:attr:`Hand.fixed_in_movement`) pinned, in place
+        (the BarrettHand-like hand's spread at 0, the paper's theta8)."""
+        if len(lower) > self.n_arm:
+            for i, v in self.arm.hand.fixed_in_movement:
+                lower[self.n_arm + i] = upper[self.n_arm + i] = v
+        return lower, upper
 
     def model_q(self, x_arm: Any, hand: Any) -> Any:
-        """Model joint values for arm values and hand variables ``[spread, finger]``."""
+        """Model joint values for arm values and hand variables."""
         if not self.has_hand:
             return x_arm
         return ca.vertcat(x_arm, ca.DM(self.hand_a) @ hand + ca.DM(self.hand_b))
 
     def model_q_numeric(self, x: np.ndarray) -> np.ndarray:
-        """Model joint values for ``x = [arm, spread, finger]``, rows of a (m, n) array too."""
+        """Model joint values for ``x = [arm, hand variables]``, rows of a (m, n) array too."""
         x = np.atleast_2d(x)
         if not self.has_hand:
             return x[:, :self.n_arm]
-        hand = x[:, self.n_arm:self.n_arm + 2] @ self.hand_a.T + self.hand_b
+        hand = x[:, self.n_arm:self.n_arm + self.n_hand] @ self.hand_a.T + self.hand_b
         return np.hstack([x[:, :self.n_arm], hand])
 
     def geometry(self, x_arm: Any, hand: Any, held: Any | None = None) -> Geometry:

@@ -98,7 +98,8 @@ class TargetNewton:
         n = self.n = arm.n_arm
         x, nu = ca.SX.sym("x", n), ca.SX.sym("nu", 6)
         fixed, reg = ca.SX.sym("fixed", n), ca.SX.sym("reg")
-        P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, hand) = pa_parameters(n)
+        P, (theta0, lam, pos_t, z_t, x_t, o, u1, u2, w_x, delta, hand) = pa_parameters(
+            n, arm.n_hand)
         self.params = P
         self._pa = P.symbol.shape[0]
         self._slices = {k: P.index(k) for k in ("approach", "x_axis", "x_weight", "delta")}
@@ -241,5 +242,7 @@ class TargetNewton:
         nu = self._z[n:n + 6]
         mu = float(out[3 * n + 10]) if active else 0.0
         if mu < 0:  # the orientation row would rather be inactive: leave it to IPOPT
+            return failed
+        if not (np.all(np.isfinite(x)) and np.isfinite(mu)):  # a singular KKT system
             return failed
         return NewtonStart(x.copy(), np.concatenate([nu[:3], [mu]]), lam_x, True, total)

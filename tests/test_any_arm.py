@@ -1,0 +1,289 @@
+"""The planner on arms other than ARoS: a Franka-Panda-like arm with a parallel-jaw gripper
+and a KUKA-iiwa-14-like arm without a hand (tests/assets/, written by
+scripts/build_test_arms.py), planned with `ArmPlanner.reach`, verified, and run in MuJoCo
+physics with their own position actuators."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import mujoco
+import numpy as np
+import pytest
+
+from aros_sim.arm_run import ArmRun
+from aros_sim.control import ArmController, JointDrive
+from planners import (
+    ArmDescription,
+    ArmPlanner,
+    BodyModelSettings,
+    Grasp,
+    HeldObject,
+    InvalidInputError,
+    NoHand,
+    PalmTarget,
+    ParallelJawGripper,
+    Placement,
+    PlannerSettings,
+)
+from planners.obstacles import from_geom, from_names
+
+ASSETS = Path(__file__).resolve().parent / "assets"
+JOINTS = tuple(f"joint{k}" for k in range(1, 8))
+ARMS = {"panda_like": ("tcp", ("finger_joint1", "finger_joint2")), "iiwa_like": ("palm", ())}
+DOWN = np.array([0.0, 0.0, -1.0])
+#: Palm targets around the obstacle (a 0.3 m pillar at (0.5, 0.15)): beside it and behind
+#: it (the direct movement from home sweeps the hand or forearm through it), and across.
+TARGETS = ([0.45, 0.3, 0.1], [0.35, 0.35, 0.1], [0.6, -0.15, 0.1])
+
+
+def arm_scene(name: str) -> tuple[mujoco.MjModel, ArmDescription]:
+    """The arm of ``tests/assets/<name>.xml`` on a table with a pillar in front of it."""
+    spec = mujoco.MjSpec.from_file(str(ASSETS / f"{name}.xml"))
+    wb = spec.worldbody
+    pillar = wb.add_body(name="pillar", pos=[0.5, 0.15, 0.15])
+    pillar.add_geom(name="pillar", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.04, 0.04, 0.15])
+    table = wb.add_body(name="table", pos=[0.5, 0.0, -0.02])
+    table.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.3, 0.6, 0.02])
+    model = spec.compile()
+    palm, fingers = ARMS[name]
+    hand = ParallelJawGripper.from_model(model, fingers) if fingers else None
+    return model, ArmDescription.from_joints(model, JOINTS, palm, hand, name=name)
+
+
+def _home(model: mujoco.MjModel) -> mujoco.MjData:
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_forward(model, data)
+    return data
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_fitted_spheres_cover_the_collision_geoms(name):
+    """Every point inside an arm capsule or box lies inside some body sphere (sampled in
+    each geom's frame at the reference pose; the spheres ride on the same bodies)."""
+    model, desc = arm_scene(name)
+    planner = ArmPlanner(model, desc, verify=False)
+    arm = planner.arm
+    x, h = ca.SX.sym("x", arm.n_arm), ca.SX.sym("h", arm.n_hand)
+    centres = np.array(ca.Function("c", [x, h], [arm.geometry(x, h).centres])(
+        model.qpos0[[model.joint(j).qposadr[0] for j in desc.arm_joints]],
+        desc.hand.variables_from_joints(
+            model.qpos0[[model.joint(j).qposadr[0] for j in desc.hand_joints]]))).T
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    rng = np.random.default_rng(0)
+    checked = 0
+    for g in range(model.ngeom):
+        if int(model.geom_bodyid[g]) not in arm.kin.bodies:
+            continue
+        size, kind = model.geom_size[g], int(model.geom_type[g])
+        if kind == int(mujoco.mjtGeom.mjGEOM_CAPSULE):
+            u = rng.normal(size=(300, 3))
+            u *= (size[0] * rng.uniform(0, 1, (300, 1)) ** (1 / 3)) / np.linalg.norm(
+                u, axis=1, keepdims=True)
+            u[:, 2] += rng.uniform(-size[1], size[1], 300)
+        elif kind == int(mujoco.mjtGeom.mjGEOM_BOX):
+            u = rng.uniform(-1, 1, (300, 3)) * size
+        else:
+            continue
+        pts = data.geom_xpos[g] + u @ data.geom_xmat[g].reshape(3, 3).T
+        inside = np.linalg.norm(pts[:, None] - centres[None], axis=2) <= arm.radii + 1e-9
+        assert inside.any(axis=1).all(), f"geom {g} of {name} sticks out of the spheres"
+        checked += 1
+    assert checked >= 10
+
+
+def test_jaw_closure_is_the_object_width():
+    model, desc = arm_scene("panda_like")
+    closure = desc.hand.closure_solver(model, desc)
+    for width in (0.02, 0.05, 0.07):
+        res = closure.solve(width / 2)
+        assert res.converged
+        # Set the jaw there and measure the pads' gap with MuJoCo (1e-6 m: mj_geomDistance).
+        data = mujoco.MjData(model)
+        a, b = desc.hand_map()
+        for j, q in zip(desc.hand_joints, a @ res.angles + b, strict=True):
+            data.qpos[model.joint(j).qposadr[0]] = q
+        mujoco.mj_kinematics(model, data)
+        left = [g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name
+                == "left_finger"]
+        right = [g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name
+                 == "right_finger"]
+        gap = min(mujoco.mj_geomDistance(model, data, g1, g2, 1.0, None)
+                  for g1 in left for g2 in right)
+        assert gap == pytest.approx(width, abs=1e-6)
+    assert not closure.solve(0.1).converged  # wider than the jaw opens (0.08 m)
+
+
+def test_no_hand_cannot_grasp_but_reaches():
+    model, desc = arm_scene("iiwa_like")
+    assert desc.hand == NoHand()
+    planner = ArmPlanner(model, desc, verify=False)
+    assert planner.variables == JOINTS and planner.closure is None
+    with pytest.raises(InvalidInputError, match="no hand"):
+        planner.reach_to_grasp(np.zeros(7), [], None)
+
+
+def test_from_joints_needs_six_hinges():
+    model, _ = arm_scene("iiwa_like")
+    with pytest.raises(InvalidInputError, match="at least 6"):
+        ArmDescription.from_joints(model, JOINTS[:5], "palm")
+
+
+def test_controller_picks_position_actuators():
+    model, desc = arm_scene("iiwa_like")
+    assert ArmController(model, JointDrive.from_joints(model, JOINTS)).mode == "position"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_reach_around_an_obstacle_in_physics(name):
+    """reach() to targets around the pillar: planned and verified collision-free, and the
+    arm's own position actuators run it in physics without touching anything."""
+    model, desc = arm_scene(name)
+    planner = ArmPlanner(model, desc, PlannerSettings(T=2.0))
+    bounced = 0
+    for target in TARGETS:
+        data = _home(model)
+        obstacles = from_names(model, data, ["pillar", "table"])
+        q0 = planner.variables_from_qpos(data.qpos)
+        plan = planner.reach(q0, PalmTarget(np.array(target), DOWN), obstacles, data)
+        assert plan.success, plan.message
+        assert plan.verification.collision_free
+        reach = plan.phases[0]
+        direct = planner.phase("direct", reach.theta0, reach.thetaf, None, reach.T)
+        hit = planner.verifier.verify(data, [direct], planner.settings.n_t)
+        bounced += not hit.collision_free  # the bounce is what cleared the pillar
+        run = ArmRun(model, data, desc)
+        worst = run.run(plan.phases, settle_s=0.5)
+        assert run.record.contacts == []
+        # Tracking: the servos with their feed-forward stay within 0.5 deg (seen: 0.01);
+        # the palm ends within 2 mm of the target.
+        assert np.degrees(worst) < 0.5
+        assert np.linalg.norm(data.site(desc.palm_site).xpos - target) < 2e-3
+        assert not any(w.number for w in data.warning)
+    assert bounced >= 1, "no target needed the bounce: the test does not test avoidance"
+
+
+BOX_HALF = np.array([0.015, 0.015, 0.03])  # a 3 x 3 x 6 cm box of 0.1 kg
+PICK, PLACE = np.array([0.5, -0.2, 0.03]), np.array([0.45, 0.25, 0.03])
+X = np.array([1.0, 0.0, 0.0])
+
+
+def box_scene() -> tuple[mujoco.MjModel, mujoco.MjData, ArmDescription]:
+    """The Panda-like arm, a table, a 0.2 m pillar between the pick and place spots, and a
+    box on the table (friction pads: elliptic cones, impratio 10, condim 4)."""
+    spec = mujoco.MjSpec.from_file(str(ASSETS / "panda_like.xml"))
+    wb = spec.worldbody
+    table = wb.add_body(name="table", pos=[0.5, 0.0, -0.02])
+    table.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.3, 0.6, 0.02])
+    pillar = wb.add_body(name="pillar", pos=[0.5, 0.03, 0.1])
+    pillar.add_geom(name="pillar", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.04, 0.04, 0.1])
+    box = wb.add_body(name="box", pos=PICK)
+    box.add_freejoint(name="box_free")
+    box.add_geom(name="box", type=mujoco.mjtGeom.mjGEOM_BOX, size=BOX_HALF, mass=0.1,
+                 friction=[1.0, 0.02, 0.002], condim=4)
+    model = spec.compile()
+    data = _home(model)
+    hand = ParallelJawGripper.from_model(model, ["finger_joint1", "finger_joint2"])
+    return model, data, ArmDescription.from_joints(model, JOINTS, "tcp", hand)
+
+
+def _box_in_palm(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    rot = data.site("tcp").xmat.reshape(3, 3)
+    return rot.T @ (data.body("box").xpos - data.site("tcp").xpos)
+
+
+def _lift(planner: ArmPlanner, data: mujoco.MjData, obstacles, box: int):
+    """A direct movement raising the palm 6 cm, checked with the box carried (its table
+    contact at the start is intended)."""
+    q = planner.variables_from_qpos(data.qpos)
+    up = PalmTarget(data.site("tcp").xpos + [0, 0, 0.06], DOWN, X)
+    res = planner.final_posture(q, up, obstacles, delta=1e-4)
+    assert res.success, res.stats.status
+    lift = planner.phase("lift", q, np.concatenate([res.x, q[7:]]), None, 1.0)
+    check = planner.verifier.verify(data, [lift], planner.settings.n_t, held_body=box,
+                                    contact_window=1.0)
+    assert check.collision_free
+    return lift
+
+
+@pytest.mark.slow
+def test_panda_grasps_transports_and_places_a_box_by_friction():
+    """Reach-to-grasp, close the jaw, lift, transport over the pillar and place: the box
+    is held by friction alone (no weld), and the arm touches nothing but the box."""
+    model, data, desc = box_scene()
+    # The open jaw clears the box by ~2 cm a side; the smooth minimum over the finger
+    # spheres (conservative by ln(n) / sharpness) must be sharper than ARoS's default for
+    # that room to count.
+    settings = PlannerSettings(T=2.0, body=BodyModelSettings(sharpness=1000.0,
+                                                             exponent=1000.0))
+    planner = ArmPlanner(model, desc, settings)
+    run = ArmRun(model, data, desc)
+    box = model.body("box").id
+    run.hold(data.qpos[:7].copy(), 0.5, allowed={box})  # the box settles on the table
+    mujoco.mj_forward(model, data)
+    obstacles = from_names(model, data, ["table", "pillar"])
+    start = data.body("box").xpos.copy()
+    grasp = Grasp(PICK + [0, 0, 0.02], DOWN, radius=BOX_HALF[0], x_axis=X)
+    reach = planner.reach_to_grasp(planner.variables_from_qpos(data.qpos), grasp,
+                                   from_geom(model, data, "box"), obstacles, data, "box")
+    assert reach.success, reach.message
+    run.run(reach.phases, allowed={box})
+    assert np.linalg.norm(data.body("box").xpos - start) < 1e-3  # the open jaw missed it
+    run.hand_cmd = np.full(2, reach.grip_angle - 0.015)  # 15 mm past contact: ~15 N a pad
+    run.hold(reach.phases[-1].thetaf[:7], 0.5, allowed={box})
+    jaw = data.qpos[[model.joint(j).qposadr[0] for j in desc.hand_joints]]
+    assert np.all(jaw > reach.grip_angle - 0.002)  # the box stops the jaw at its width
+    mujoco.mj_forward(model, data)
+    run.run([_lift(planner, data, obstacles, box)], allowed={box}, keep_hand=True)
+    mujoco.mj_forward(model, data)
+    in_palm = _box_in_palm(model, data)  # off the table, the grip carries it all
+    held = HeldObject.from_data(model, data, "box", "tcp",
+                                np.array([[0, 0, -0.015, 0.033], [0, 0, 0.015, 0.033]]),
+                                finger=reach.grip_angle)
+    placement = Placement(PLACE + [0, 0, 0.001], np.eye(3), -np.array([0, 0, 1.0]))
+    transport = planner.transport(planner.variables_from_qpos(data.qpos), placement, held,
+                                  obstacles, data)
+    assert transport.success, transport.message
+    run.run(transport.phases[:1], allowed={box}, keep_hand=True)
+    # Carried by friction through the transport's bounce: the box creeps in the pinch as
+    # the arm accelerates (seen: 3.1 mm along the pads, 1 mm along the approach, growing
+    # smoothly with the movement; noslip iterations do not change it); less than 5 mm.
+    assert np.linalg.norm(_box_in_palm(model, data) - in_palm) < 5e-3
+    run.run(transport.phases[1:], allowed={box}, keep_hand=True)
+    run.hand_cmd = np.full(2, 0.04)  # open: the box stands on the table
+    run.hold(transport.phases[-1].thetaf[:7], 0.5, allowed={box})
+    placed = data.body("box")
+    assert np.linalg.norm(placed.xpos - placement.position) < 6e-3
+    assert placed.xmat.reshape(3, 3)[2, 2] > np.cos(np.radians(3))  # upright
+    assert run.record.contacts == []  # the arm touched nothing but the box
+    assert not any(w.number for w in data.warning)
+
+
+def test_six_joint_arm_with_a_slide_reaches():
+    """Six joints, one of them a slide, odd body frames, a branch (test_planner_models'
+    irregular arm), no hand: reach() puts the branch's tip site on a pose that a posture of
+    its own reaches (1e-6 m: IPOPT's tolerance on the target rows)."""
+    from test_planner_models import irregular_arm_model
+
+    model = irregular_arm_model()
+    joints = ("a1", "a2", "a3", "s4", "a5", "a6")
+    desc = ArmDescription.from_joints(model, joints, "branch_tip")
+    planner = ArmPlanner(model, desc, verify=False)
+    data = mujoco.MjData(model)
+    adr = [model.joint(j).qposadr[0] for j in joints]
+    goal = np.array([0.4, -0.3, 0.5, 0.02, 0.3, -0.2])
+    data.qpos[adr] = goal
+    mujoco.mj_kinematics(model, data)
+    site = data.site("branch_tip")
+    rot = site.xmat.reshape(3, 3)
+    target = PalmTarget(site.xpos.copy(), rot[:, 2], rot[:, 0])
+    data.qpos[adr] = 0.0
+    plan = planner.reach(np.zeros(6), target)
+    assert plan.success, plan.message
+    data.qpos[adr] = plan.phases[0].thetaf
+    mujoco.mj_kinematics(model, data)
+    assert np.linalg.norm(data.site("branch_tip").xpos - target.position) < 1e-6
