@@ -1,4 +1,4 @@
-"""The ``aros`` command line: ``aros info`` (and, as they land, demo, run, bench, sweep).
+"""The ``aros`` command line: ``aros info``, ``demo``, ``run``, ``sweep``, ``bench``, ``view``.
 
 Errors are one line on stderr and an exit code (2: invalid input), never a traceback; so is
 Ctrl-C ("aros: interrupted", 130), which leaves no partial output files behind.
@@ -110,6 +110,26 @@ def _parse_size(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _show_progress(args: argparse.Namespace) -> bool:
+    """Progress bars go to a terminal only, and not under ``--quiet``."""
+    return sys.stderr.isatty() and not getattr(args, "quiet", False)
+
+
+def _movement_bar(scenario, show: bool):
+    """A tqdm bar over the scenario's movements and the ``Executor.run`` callback that
+    advances it (each movement is planned, then simulated)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(scenario.movements), desc="plan + simulate", unit="movement",
+               disable=not show)
+
+    def movement_done(result) -> None:
+        bar.set_postfix_str(f"{result.name[:24]}: {'ok' if result.success else 'FAILED'}")
+        bar.update(1)
+
+    return bar, movement_done
+
+
 def _run_scenario(scenario, args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -128,7 +148,9 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else Path("out") / scenario.name
     executor = Executor(scenario)
-    result = executor.run()
+    bar, movement_done = _movement_bar(scenario, _show_progress(args))
+    with bar:
+        result = executor.run(progress=movement_done)
     print(_format_tables(result))
     print()
     print(_format_summary(result))
@@ -139,7 +161,7 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
         render=render,
         camera=args.camera,
         size=args.size,
-        progress=sys.stderr.isatty(),
+        progress=_show_progress(args),
     )
     print(f"wrote {out}/")
     return EXIT_OK if result.success else EXIT_FAILED
@@ -165,7 +187,7 @@ def _sweep(args: argparse.Namespace) -> int:
     use_ray = args.ray is not None
     doc = run_sweep(args.n, seed=args.seed, workers=args.workers,
                     ray_address=args.ray or None, use_ray=use_ray,
-                    progress=sys.stderr.isatty())
+                    progress=_show_progress(args))
     out = Path(args.out) if args.out else Path("out") / "sweep"
     write_sweep(out, doc)
     s = doc["summary"]
@@ -184,7 +206,7 @@ def _bench(args: argparse.Namespace) -> int:
         print(f"... {step}", file=sys.stderr, flush=True)
 
     doc = run_bench(repeats=args.repeats, with_sequence=not args.quick,
-                    render=not args.no_render, progress=progress)
+                    render=not args.no_render, progress=None if args.quiet else progress)
     rows = [f"{'problem':8s} {'ours ms':>9s} {'p90':>8s} {'paper ms':>9s} {'p90':>8s} "
             f"{'ratio':>6s}  status ours / paper"]
     for key, e in doc["planner"].items():
@@ -219,6 +241,23 @@ def _bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _view(args: argparse.Namespace) -> int:
+    from aros_sim.view import serve
+
+    serve(args.run_dir, host=args.host, port=args.port, open_browser=args.open)
+    return EXIT_OK
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a TCP port 0-65535, got {text!r}")
+    return value
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -229,21 +268,23 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _add_quiet(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress bars (they are shown on a terminal only anyway)")
+
+
 def _add_run_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", metavar="DIR", help="output folder (default ./out/<scenario-name>/)")
-    p.add_argument("--no-render", action="store_true", help="skip panels, video and plots")
-    p.add_argument(
-        "--camera",
-        default="front",
-        help="camera for panels and video (default front; see aros info)",
-    )
-    p.add_argument(
-        "--size",
-        type=_parse_size,
-        default=(640, 480),
-        metavar="WxH",
-        help="frame size of panels and video (default 640x480)",
-    )
+    p.add_argument("--out", metavar="DIR",
+                   help="output folder (default: ./out/<scenario name>/; replaced as a whole)")
+    p.add_argument("--no-render", action="store_true",
+                   help="skip the panel sheet, the video and the plots (default: render them)")
+    p.add_argument("--camera", default="front",
+                   help="camera of the panels and the video (default: %(default)s; "
+                        "the scene's cameras: aros info)")
+    p.add_argument("--size", type=_parse_size, default=(640, 480), metavar="WxH",
+                   help="frame size of the panels and the video in pixels, even sides "
+                        "(default: 640x480)")
+    _add_quiet(p)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -258,39 +299,84 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="aros",
         description="ARoS in MuJoCo: human-like movements planned with IPOPT, checked in physics.",
+        epilog="Run 'aros COMMAND --help' for a command's options. Exit codes: 0 success, "
+               "1 a movement or the sweep failed, 2 invalid input, 130 interrupted (Ctrl-C).",
     )
-    parser.add_argument("--version", action="version", version=f"aros-sim {__version__}")
+    parser.add_argument("--version", action="version", version=f"aros-sim {__version__}",
+                        help="print the version and exit")
     parser.add_argument("-v", "--verbose", action="count", default=0,
-                        help="more log output (-v info, -vv debug)")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    p = sub.add_parser("info", help="print the model's joints, actuators, limits and the "
-                                    "rendering backend found")
+                        help="more log output: -v info, -vv debug (default: warnings only)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser,
+                                help="what to do (each has its own --help)")
+    p = sub.add_parser("info", help="print the model's joints, actuators, limits, cameras and "
+                                    "which rendering backends work",
+                       description="Print the model's joints, actuators, limits, cameras and "
+                                   "which off-screen rendering backends work.")
     p.set_defaults(func=_info)
-    p = sub.add_parser("demo", help="plan, simulate and judge the embedded toy-vehicle sequence")
+    p = sub.add_parser("demo", help="plan, simulate and judge the embedded toy-vehicle sequence",
+                       description="Plan, simulate and judge the embedded toy-vehicle sequence "
+                                   "(the paper's Figure 1); write its output folder.")
     _add_run_options(p)
     p.set_defaults(func=_demo)
-    p = sub.add_parser("run", help="plan, simulate and judge a scenario file (TOML)")
-    p.add_argument("scenario", metavar="SCENARIO.toml")
+    p = sub.add_parser("run", help="plan, simulate and judge a scenario file (TOML)",
+                       description="Plan, simulate and judge a scenario file; write its output "
+                                   "folder (result.json, trajectory.npz, scene.xml, panels, "
+                                   "video, plots).")
+    p.add_argument("scenario", metavar="SCENARIO.toml",
+                   help="the scenario file (the format: README, 'Scenarios')")
     _add_run_options(p)
     p.set_defaults(func=_run)
     p = sub.add_parser("sweep", help="randomised scenes planned, executed and judged in "
-                                     "parallel")
-    p.add_argument("--n", type=_positive_int, required=True, help="number of scenes")
-    p.add_argument("--seed", type=int, default=0, help="sweep seed (default 0)")
+                                     "parallel",
+                       description="Randomised scenes planned, executed and judged; write "
+                                   "sweep.json and sweep.png. Exit code 0 when at least 95 %% "
+                                   "of the reachable scenes succeed and none collided after a "
+                                   "verified plan.")
+    p.add_argument("--n", type=_positive_int, required=True, help="number of scenes (required)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="sweep seed: the same seed gives the same scenes (default: %(default)s)")
     p.add_argument("--workers", type=_positive_int, default=1,
-                   help="local worker processes (default 1)")
+                   help="local worker processes (default: %(default)s)")
     p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
-                   help="run on Ray (a local instance, or the cluster at ADDRESS)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default ./out/sweep/)")
+                   help="run the scenes as Ray tasks: on a local Ray instance, or on the "
+                        "cluster at ADDRESS (default: local processes, see --workers)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: ./out/sweep/)")
+    _add_quiet(p)
     p.set_defaults(func=_sweep)
     p = sub.add_parser("bench", help="planner (ours vs paper), sequence, physics, rendering and "
-                                     "environment speed, side by side")
-    p.add_argument("--json", metavar="FILE", help="also write the numbers as JSON")
-    p.add_argument("--repeats", type=_positive_int, default=3, help="planner solves per "
-                   "setting (default 3)")
-    p.add_argument("--quick", action="store_true", help="skip the whole-sequence run")
-    p.add_argument("--no-render", action="store_true", help="skip the rendering benchmark")
+                                     "environment speed, side by side",
+                       description="Measure the planner (our settings vs the paper's) on "
+                                   "P1-P4, the whole sequence, the physics, rendering and the "
+                                   "ReachGrasp environment; print them against the targets.")
+    p.add_argument("--json", metavar="FILE",
+                   help="also write the numbers as JSON (docs/results.md is made from it by "
+                        "scripts/make_results.py; default: print only)")
+    p.add_argument("--repeats", type=_positive_int, default=3,
+                   help="planner solves per problem and setting (default: %(default)s)")
+    p.add_argument("--quick", action="store_true",
+                   help="skip the whole-sequence run (default: include it)")
+    p.add_argument("--no-render", action="store_true",
+                   help="skip the rendering benchmark (default: include it)")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no '... step' progress lines on stderr")
     p.set_defaults(func=_bench)
+    p = sub.add_parser("view", help="replay a run folder in the browser (MuJoCo Studio's web "
+                                    "viewer)",
+                       description="Replay RUN_DIR's scene.xml + trajectory.npz in the browser "
+                                   "through MuJoCo Studio's web viewer: run / pause, speed, "
+                                   "the timeline scrubber, cameras. The viewer has no "
+                                   "authentication: it listens on the loopback interface "
+                                   "unless --host says otherwise. Ctrl-C stops it.")
+    p.add_argument("run_dir", metavar="RUN_DIR",
+                   help="an output folder of aros demo / aros run (scene.xml + trajectory.npz)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to listen on; 0.0.0.0 or :: for every interface "
+                        "(default: %(default)s)")
+    p.add_argument("--port", type=_port, default=8080,
+                   help="TCP port; 0 takes the first free one from 8080 (default: %(default)s)")
+    p.add_argument("--open", action="store_true",
+                   help="open a browser tab on the viewer (default: print its address only)")
+    p.set_defaults(func=_view)
     return parser
 
 
