@@ -116,16 +116,21 @@ def _show_progress(args: argparse.Namespace) -> bool:
 
 
 def _movement_bar(scenario, show: bool):
-    """A tqdm bar over the scenario's movements and the ``Executor.run`` callback that
-    advances it (each movement is planned, then simulated)."""
+    """A tqdm bar over the scenario's movements (each planned, then simulated), showing the
+    one in progress, and the ``Executor.run`` callback that advances it."""
     from tqdm import tqdm
 
-    bar = tqdm(total=len(scenario.movements), desc="plan + simulate", unit="movement",
-               disable=not show)
+    todo = [m.name for m in scenario.movements]
+    failed = 0
+    bar = tqdm(total=len(todo), desc="plan + simulate", unit="movement", disable=not show,
+               postfix=todo[0] if todo else None)
 
     def movement_done(result) -> None:
-        bar.set_postfix_str(f"{result.name[:24]}: {'ok' if result.success else 'FAILED'}")
+        nonlocal failed
+        failed += not result.success
         bar.update(1)
+        now = todo[bar.n] if bar.n < len(todo) else "done"
+        bar.set_postfix_str(f"{now}, {failed} failed" if failed else now)
 
     return bar, movement_done
 
