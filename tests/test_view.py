@@ -5,7 +5,8 @@ the whole command is served in a subprocess and loaded in headless Chromium (slo
 is on the browser's own rendering. Chromium's software WebGL 2 (SwiftShader, through ANGLE:
 ``--use-angle=swiftshader --enable-unsafe-swiftshader``) draws Studio's scene here, so the test
 looks at screenshots: the web client logs that the model loaded, the 3D view is not blank,
-and it changes between two times while the replay plays.
+it changes between two times while the replay plays, and it stands still after Space (Studio's
+Run / Pause key) was pressed in the page.
 """
 
 from __future__ import annotations
@@ -34,23 +35,26 @@ from aros_sim.scenario import default_scenario
 from aros_sim.view import Recording, TrajectoryReplay
 from aros_sim.world import compile_world
 
-SWEEP_S = 60.0  # the fixture run's length [s]: long enough that two screenshots never repeat
+LENGTH_S = 60.0  # the fixture run's length [s]
 RATE_HZ = 50.0
+TEETH = {"right_j1": 6, "right_j4": 7}  # sawtooth sweeps per run, each 1.2 rad up from home
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory) -> Path:
     """A run folder as ``aros run`` writes it (``scene.xml`` from the scenario's spec), with a
-    synthetic trajectory: the right shoulder and elbow swing slowly from home, 50 Hz."""
+    synthetic trajectory at 50 Hz: the right shoulder and elbow sweep from home in sawtooth
+    waves of 6 and 7 teeth, so no two times less than the run's length apart (the replay
+    loops) show the same posture, and the arm is never still."""
     spec, model = compile_world(default_scenario())
     out = tmp_path_factory.mktemp("run")
     (out / "scene.xml").write_text(spec.to_xml())
     data = mujoco.MjData(model)
     reset_home(model, data)
-    t = np.arange(0.0, SWEEP_S, 1.0 / RATE_HZ)
+    t = np.arange(0.0, LENGTH_S, 1.0 / RATE_HZ)
     qpos = np.tile(data.qpos, (len(t), 1))
-    for joint, amplitude in (("right_j1", 1.2), ("right_j4", 0.8)):
-        qpos[:, model.joint(joint).qposadr[0]] += amplitude * np.sin(np.pi * t / SWEEP_S)
+    for joint, teeth in TEETH.items():
+        qpos[:, model.joint(joint).qposadr[0]] += 1.2 * ((t * teeth / LENGTH_S) % 1.0)
     save_npz(out / "trajectory.npz", {"time": t, "qpos": qpos})
     return out
 
@@ -242,6 +246,11 @@ class _DevTools:
             time.sleep(0.5)
             self.call("Runtime.evaluate", expression="1")  # collects the console so far
 
+    def press(self, key: str, code: str, key_code: int) -> None:
+        for kind in ("keyDown", "keyUp"):
+            self.call("Input.dispatchKeyEvent", type=kind, key=key, code=code,
+                      windowsVirtualKeyCode=key_code, nativeVirtualKeyCode=key_code)
+
     def screenshot(self) -> np.ndarray:
         import imageio.v3 as iio
 
@@ -282,6 +291,13 @@ def test_view_replays_in_headless_chromium(run_dir, tmp_path):
             first = _viewport(browser.screenshot())
             time.sleep(2.0)
             second = _viewport(browser.screenshot())
+            # Space is Studio's Run / Pause key: the browser sends it to the App, the App a
+            # StepControlSnapshot to the replay, which stops.
+            browser.press(" ", "Space", 32)
+            time.sleep(1.0)
+            paused = [_viewport(browser.screenshot())]
+            time.sleep(2.0)
+            paused.append(_viewport(browser.screenshot()))
         # Not blank: the floor, the table and the robot give a wide spread of colours (the
         # empty page is one colour, std 0; Studio's UI alone leaves the view's middle empty).
         assert first.std() > 20 and second.std() > 20, (first.std(), second.std())
@@ -289,6 +305,9 @@ def test_view_replays_in_headless_chromium(run_dir, tmp_path):
         # 1x; PNG is lossless, so a still view differs by 0). At least 0.5 % of the pixels.
         changed = (np.abs(first - second).sum(axis=-1) > 30).mean()
         assert changed > 0.005, changed
+        # Paused, it stands still (what differs by then is rasteriser noise, ~1e-4).
+        still = (np.abs(paused[0] - paused[1]).sum(axis=-1) > 30).mean()
+        assert still < 0.001, still
     finally:
         if server.poll() is None:
             server.send_signal(signal.SIGINT)  # Ctrl-C, as a user stops it
