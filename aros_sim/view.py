@@ -100,6 +100,8 @@ def _recording(scene: Path, traj: Path, model: mujoco.MjModel,
         qvel = None  # optional: shown only when it fits
     if not (np.all(np.isfinite(t)) and np.all(np.diff(t) >= 0)):
         raise ViewError(f"{traj}: time must be finite and non-decreasing")
+    if not np.all(np.isfinite(qpos)):
+        raise ViewError(f"{traj}: qpos has NaN or infinite values")
     return Recording(scene, t, qpos, qvel)
 
 

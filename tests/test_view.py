@@ -75,6 +75,11 @@ def _bad_run(tmp_path: Path, run_dir: Path, case: str) -> Path:
         np.savez(bad / "trajectory.npz", time=np.arange(3.0), qpos=np.zeros((3, 5)))
     if case == "no_qpos":
         np.savez(bad / "trajectory.npz", time=np.arange(3.0))
+    if case == "nan_qpos":
+        with np.load(run_dir / "trajectory.npz") as npz:
+            qpos = npz["qpos"][:3].copy()
+        qpos[1, 0] = np.nan
+        np.savez(bad / "trajectory.npz", time=np.arange(3.0), qpos=qpos)
     return bad
 
 
@@ -84,6 +89,7 @@ def _bad_run(tmp_path: Path, run_dir: Path, case: str) -> Path:
     ("no_trajectory", "has no trajectory.npz"),
     ("wrong_width", "qpos has shape (3, 5), expected (3,"),
     ("no_qpos", "no qpos array"),
+    ("nan_qpos", "qpos has NaN or infinite values"),
 ])
 def test_bad_run_dir_is_one_line_and_exit_2(tmp_path, run_dir, capsys, case, words):
     assert cli.main(["view", str(_bad_run(tmp_path, run_dir, case)), "--port", "0"]) == 2
