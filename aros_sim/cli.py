@@ -127,7 +127,7 @@ def _movement_bar(scenario, show: bool):
 
     def movement_done(result) -> None:
         nonlocal failed
-        failed += not result.success
+        failed += not result.success and not getattr(result, "skipped", False)
         bar.update(1)
         now = todo[bar.n] if bar.n < len(todo) else "done"
         bar.set_postfix_str(f"{now}, {failed} failed" if failed else now)

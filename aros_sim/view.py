@@ -43,12 +43,16 @@ class ViewError(ArosError):
 
 @dataclass(frozen=True)
 class Recording:
-    """A run's recorded motion: ``qpos`` (and ``qvel`` when recorded) at ``time`` [s]."""
+    """A run's recorded motion: ``qpos`` at ``time`` [s], and where recorded ``qvel`` and the
+    mocap bodies' poses (the partner's hand), ``mocap_pos`` ``(n, nmocap, 3)`` and
+    ``mocap_quat`` ``(n, nmocap, 4)``."""
 
     scene_xml: Path
     time: np.ndarray
     qpos: np.ndarray
-    qvel: np.ndarray | None
+    qvel: np.ndarray | None = None
+    mocap_pos: np.ndarray | None = None
+    mocap_quat: np.ndarray | None = None
 
     @property
     def frames(self) -> int:
@@ -78,7 +82,7 @@ def load_run(run_dir: str | Path) -> tuple[mujoco.MjModel, Recording]:
     try:
         with np.load(traj, allow_pickle=False) as npz:
             arrays = {k: np.asarray(npz[k], dtype=float) for k in npz.files
-                      if k in ("time", "qpos", "qvel")}
+                      if k in ("time", "qpos", "qvel", "mocap_pos", "mocap_quat")}
     except (OSError, ValueError, zipfile.BadZipFile) as exc:
         raise ViewError(f"{traj}: not a readable .npz file ({exc})") from None
     return model, _recording(scene, traj, model, arrays)
@@ -90,19 +94,21 @@ def _recording(scene: Path, traj: Path, model: mujoco.MjModel,
     if missing:
         raise ViewError(f"{traj}: no {' or '.join(missing)} array "
                         "(expected time, qpos and optionally qvel)")
-    t, qpos, qvel = arrays["time"], arrays["qpos"], arrays.get("qvel")
+    t, qpos = arrays["time"], arrays["qpos"]
     if t.ndim != 1 or len(t) == 0:
         raise ViewError(f"{traj}: time must be a non-empty 1-D array, got shape {t.shape}")
     if qpos.shape != (len(t), model.nq):
         raise ViewError(f"{traj}: qpos has shape {qpos.shape}, expected ({len(t)}, {model.nq}): "
                         f"{len(t)} frames of scene.xml's nq = {model.nq}")
-    if qvel is not None and qvel.shape != (len(t), model.nv):
-        qvel = None  # optional: shown only when it fits
     if not (np.all(np.isfinite(t)) and np.all(np.diff(t) >= 0)):
         raise ViewError(f"{traj}: time must be finite and non-decreasing")
     if not np.all(np.isfinite(qpos)):
         raise ViewError(f"{traj}: qpos has NaN or infinite values")
-    return Recording(scene, t, qpos, qvel)
+    optional = {"qvel": (len(t), model.nv), "mocap_pos": (len(t), model.nmocap, 3),
+                "mocap_quat": (len(t), model.nmocap, 4)}
+    fits = {k: arrays[k] for k, shape in optional.items()  # shown only where they fit
+            if k in arrays and arrays[k].shape == shape and np.all(np.isfinite(arrays[k]))}
+    return Recording(scene, t, qpos, **fits)
 
 
 class TrajectoryReplay(plugin.SimPlugin):
@@ -145,12 +151,13 @@ class TrajectoryReplay(plugin.SimPlugin):
         self._wall = now
 
     def show(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        """Write the current frame into ``data`` (positions, velocities, time)."""
-        rec = self.recording
-        data.qpos[:] = rec.qpos[self.frame]
-        if rec.qvel is not None:
-            data.qvel[:] = rec.qvel[self.frame]
-        data.time = rec.time[self.frame]
+        """Write the current frame into ``data`` (positions, velocities, mocap poses, time)."""
+        rec, k = self.recording, self.frame
+        data.qpos[:] = rec.qpos[k]
+        for name in ("qvel", "mocap_pos", "mocap_quat"):
+            if (values := getattr(rec, name)) is not None:
+                getattr(data, name)[:] = values[k]
+        data.time = rec.time[k]
         mujoco.mj_forward(model, data)
 
     @messages.handler

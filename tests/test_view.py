@@ -32,7 +32,7 @@ from aros_sim import cli
 from aros_sim.model import reset_home
 from aros_sim.outputs import save_npz
 from aros_sim.scenario import default_scenario
-from aros_sim.view import Recording, TrajectoryReplay
+from aros_sim.view import Recording, TrajectoryReplay, load_run
 from aros_sim.world import compile_world
 
 LENGTH_S = 60.0  # the fixture run's length [s]
@@ -97,6 +97,23 @@ def test_bad_run_dir_is_one_line_and_exit_2(tmp_path, run_dir, capsys, case, wor
     assert err.count("\n") == 1 and err.startswith("aros: error: ") and words in err
 
 
+def test_load_run_takes_the_optional_arrays_that_fit(run_dir, tmp_path):
+    """qvel and the mocap poses (the partner's hand) are replayed when their shapes fit the
+    scene, and left out (not an error) when they do not."""
+    model, rec = load_run(run_dir)
+    assert rec.qvel is None and rec.mocap_pos is None and rec.frames == LENGTH_S * RATE_HZ
+    shutil.copy(run_dir / "scene.xml", tmp_path)
+    n = 4
+    with np.load(run_dir / "trajectory.npz") as npz:
+        qpos = npz["qpos"][:n]
+    np.savez(tmp_path / "trajectory.npz", time=np.arange(n) * 0.1, qpos=qpos,
+             qvel=np.zeros((n, model.nv)), mocap_pos=np.ones((n, model.nmocap, 3)),
+             mocap_quat=np.ones((n, model.nmocap + 1, 4)))
+    _, rec = load_run(tmp_path)
+    assert model.nmocap >= 1 and rec.qvel.shape == (n, model.nv)
+    assert rec.mocap_pos.shape == (n, model.nmocap, 3) and rec.mocap_quat is None
+
+
 def test_bad_port_is_one_line_and_exit_2(run_dir, capsys):
     with pytest.raises(SystemExit) as exc:
         cli.main(["view", str(run_dir), "--port", "70000"])
@@ -122,11 +139,14 @@ def replay():
     from mujoco.studio import launch_thread, viewer_handle
 
     model = mujoco.MjModel.from_xml_string(
-        "<mujoco><worldbody><body><joint name='j' type='hinge'/>"
-        "<geom size='0.1'/></body></worldbody></mujoco>")
-    t = np.arange(200) / 100.0  # 200 frames at 100 Hz, qpos = 10 * t
+        "<mujoco><worldbody><body><joint name='j' type='hinge'/><geom size='0.1'/></body>"
+        "<body name='hand' mocap='true'><geom size='0.05' contype='0' conaffinity='0'/>"
+        "</body></worldbody></mujoco>")
+    t = np.arange(200) / 100.0  # 200 frames at 100 Hz, qpos = 10 * t, the hand at x = t
+    hand = np.zeros((200, 1, 3))
+    hand[:, 0, 0] = t
     clock = _Clock()
-    plugin = TrajectoryReplay(Recording(Path("scene.xml"), t, 10 * t[:, None], None),
+    plugin = TrajectoryReplay(Recording(Path("scene.xml"), t, 10 * t[:, None], mocap_pos=hand),
                               clock=clock, frame_s=0.0)
     viewer_end, sim_end = launch_thread.make_thread_endpoints()
     handle = viewer_handle.ViewerHandle(sim_end, sim_plugins=[plugin])
@@ -143,7 +163,7 @@ def test_replay_plays_at_real_time_times_the_speed(replay):
     clock.now += 0.505  # the clock falls between frames: no rounding question
     handle.sync()
     assert plugin.frame == 50 and handle.data.qpos[0] == pytest.approx(5.0)
-    assert handle.data.time == pytest.approx(0.5)
+    assert handle.data.time == pytest.approx(0.5) and handle.data.mocap_pos[0, 0] == 0.5
     # The App's speed control (Studio's: 100 % of real time down to 0.1 %).
     viewer_end.send_to_sim(messages.StepControlSnapshot(speed=50.0))
     handle.sync()
