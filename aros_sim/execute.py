@@ -69,10 +69,13 @@ LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
 GRASP_MIN_CONTACTS = 3
 MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
 MAX_PLACE_M, MAX_PLACE_RAD = 0.01, math.radians(10.0)
-# A piece stood up for a regrasp need only stand, near its spot: it is taken again from where
-# it is (its grasp is planned from the state then), so a few millimetres of slip in the hand
-# and a settling roll onto a flat of its rim are allowed [m].
-STAND_DRIFT_M, STAND_PLACE_M = 0.010, 0.03
+# A piece stood up for a regrasp need only stand (its axis within MAX_PLACE_RAD of level),
+# near its spot: it is taken again from where it is (the next grasp is planned from the
+# state then), so its slip in the pinch while it turns (reported) and a settling roll onto
+# a flat of its rim are allowed, within this of the spot [m].
+STAND_PLACE_M = 0.03
+# Standing a piece up turns it a quarter turn in a pinch of its rim: slowly [s].
+STAND_S = 4.0
 UP = np.array([0.0, 0.0, 1.0])
 # A piece stood on its rim: its centre this high over the table (its corners' radius) [m].
 STAND_RADIUS = {"wheel": WHEEL_RADIUS / math.cos(math.pi / 12), "nut": NUT_CIRCUMRADIUS}
@@ -636,7 +639,8 @@ class Executor:
                 continue
             pick = replace(mv, name=f"{mv.name} (regrasp: pick up)", panels=())
             stand = MovementSpec("transport", side, mv.object, pos=tuple(spot[0]),
-                                 name=f"{mv.name} (regrasp: stand up)")
+                                 name=f"{mv.name} (regrasp: stand up)",
+                                 duration_s=max(STAND_S, self.scenario.settings.duration_s))
             self._seats[stand.name] = spot
             grasp, doc = self._choose_grasp(pick, side, then=stand)
             self._search_cpu += doc["cpu_s"]
@@ -764,8 +768,7 @@ class Executor:
             res.grasp_drift_m, res.grasp_drift_deg = drift_m, math.degrees(drift_rad)
             res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
             res.grasp_success = bool(
-                drift_m <= (STAND_DRIFT_M if mv.name in self._seats else MAX_DRIFT_M)
-                and drift_rad <= MAX_DRIFT_RAD
+                (mv.name in self._seats or drift_m <= MAX_DRIFT_M and drift_rad <= MAX_DRIFT_RAD)
                 and res.grasp_contacts >= GRASP_MIN_CONTACTS
             )
             # Open each finger as far as its surroundings allow (a wide opening can swing a

@@ -220,6 +220,9 @@ def _unit(v: np.ndarray) -> np.ndarray:
 # How far below the rim's top a standing wheel is pinched [m]: its fingertips 40 mm above the
 # hub, so the fingers on its outer face stay clear of the axle end that comes through it.
 WHEEL_PINCH_DEPTH = 0.030
+# A standing nut's (its rim is 43 mm from its axis): fingertips 28 mm above its axis, clear
+# of the 12 mm axle through it [m].
+NUT_PINCH_DEPTH = 0.015
 # Turns of a standing piece's rim pinch about the piece's axis [rad].
 GRASP_TILTS = (math.radians(35.0),)
 # Grips of a column away from its middle, along its axis [m].
@@ -264,7 +267,8 @@ def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list
         for tilt in (0.0, *GRASP_TILTS, *(-t for t in GRASP_TILTS)):
             turn = _tilted(axis, tilt)
             up = turn @ _unit(UP - (UP @ axis) * axis)
-            centre = pos + (r_out - WHEEL_PINCH_DEPTH) * up
+            depth = WHEEL_PINCH_DEPTH if kind == "wheel" else NUT_PINCH_DEPTH
+            centre = pos + (r_out - depth) * up
             name = "rim pinch" if tilt == 0.0 else f"rim pinch {math.degrees(tilt):+.0f} deg"
             frames += [GraspFrame(centre, -up, s * _unit(axis), half_t, name) for s in (1.0, -1.0)]
         return frames
