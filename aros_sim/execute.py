@@ -76,6 +76,9 @@ MAX_PLACE_M, MAX_PLACE_RAD = 0.01, math.radians(10.0)
 STAND_PLACE_M = 0.03
 # Standing a piece up turns it a quarter turn in a pinch of its rim: slowly [s].
 STAND_S = 4.0
+# A spot is taken only if the stood-up piece's insertion has this much room to spare: it
+# will stand a little off its spot, and is taken again from where it stands [m].
+STAND_SLACK = 0.003
 UP = np.array([0.0, 0.0, 1.0])
 # A piece stood on its rim: its centre this high over the table (its corners' radius) [m].
 STAND_RADIUS = {"wheel": WHEEL_RADIUS / math.cos(math.pi / 12), "nut": NUT_CIRCUMRADIUS}
@@ -271,6 +274,7 @@ class Executor:
         self._then: dict[str, MovementSpec] = {}  # added grasp -> the placement it serves
         self._seats: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # added placement -> pose
         self._search_cpu = 0.0  # CPU of the grasp choices a regrasp's search tried [s]
+        self._index: int | None = None  # the scenario movement Executor.run is running
         self.sim_wall = 0.0
         self._scratch = mujoco.MjData(self.model)
         self._fingers = {s: self._finger_table(s) for s in names.SIDES}
@@ -476,12 +480,13 @@ class Executor:
         mv, choice = self._resolve_arm(mv)
         side = mv.arm
         search_cpu = 0.0  # grasp choices tried on the way (a regrasp's spots)
-        if mv.type == "reach_to_grasp" and choice is None:
-            choice = self._choose_grasp(mv, side)
+        if mv.type == "reach_to_grasp":
+            choice = choice or self._choose_grasp(mv, side)
             if choice[0] is None and choice[1].get("placement"):
                 search_cpu = choice[1]["cpu_s"]
-                if self._regrasp(mv, side):
-                    search_cpu += self._search_cpu
+                stood = self._regrasp(mv, side)
+                search_cpu += self._search_cpu
+                if stood:
                     choice = self._choose_grasp(mv, side)  # the piece stands now
         self.monitor.begin(mv.name)
         res = MovementResult(mv.name, mv.type, side, mv.object, self.data.time, self.data.time,
@@ -522,11 +527,20 @@ class Executor:
             data = self.planner.without(self.data, exclude)
         handover = self._handover_object(mv)
         if handover is not None:
-            spec, grip = handover
-            place = mv.pos if mv.pos is not None else HANDOVER_PLACE[side]
+            spec, grip, grasp_mv = handover
+            place = np.asarray(mv.pos if mv.pos is not None else HANDOVER_PLACE[side], float)
+            grasps = None
+            if grasp_mv is not None and self.scenario.settings.grasp_choice:
+                # grasp-ready for the grasp the reach will take, chosen with its placement
+                # in view as if the object were at the hand-over place already
+                rot = self.data.xmat[self.human_holds].reshape(3, 3).copy()
+                there = self.planner.moved(self.data, {self.human_holds: (place, rot)})
+                chosen, res.grasp_choice = self._choose_grasp(grasp_mv, side, there)
+                res.plan_cpu_s += res.grasp_choice["cpu_s"]
+                grasps = None if chosen is None else [chosen]
             plan = self.planner.handover_request(side, data, q0, hand0, self.human_holds,
                                                  spec.kind, grip, place, obstacles,
-                                                 spec.size, T=mv.duration_s)
+                                                 spec.size, T=mv.duration_s, grasps=grasps)
         elif mv.type == "request":
             plan = self.planner.request(side, data, q0, hand0, obstacles, T=mv.duration_s)
         elif mv.type == "return_home":
@@ -535,15 +549,21 @@ class Executor:
         elif mv.type == "reach_to_grasp":
             spec = self.scenario.object(mv.object)
             grasp, choice = choice or self._choose_grasp(mv, side)
-            res.grasp_choice = choice
             res.plan_cpu_s += choice["cpu_s"] + search_cpu
-            if grasp is None:
-                res.message = "no grasp candidate serves both the grasp and the placement"
-                return self._finish(res, [])
-            res.grip = grasp.grip
-            plan = self.planner.reach_to_grasp(side, data, q0, hand0, obj, spec.kind,
-                                               grasp.grip, obstacles, spec.size,
-                                               T=mv.duration_s, grasps=[grasp])
+            if choice.get("off"):  # grasp choice off: the first feasible candidate
+                res.grip = mv.grip or "precision"
+                plan = self.planner.reach_to_grasp(side, data, q0, hand0, obj, spec.kind,
+                                                   res.grip, obstacles, spec.size,
+                                                   T=mv.duration_s)
+            else:
+                res.grasp_choice = choice
+                if grasp is None:
+                    res.message = "no grasp candidate serves both the grasp and the placement"
+                    return self._finish(res, [])
+                res.grip = grasp.grip
+                plan = self.planner.reach_to_grasp(side, data, q0, hand0, obj, spec.kind,
+                                                   grasp.grip, obstacles, spec.size,
+                                                   T=mv.duration_s, grasps=[grasp])
         else:
             seat_pos, seat_rot = self._seat_pose(mv, obj)
             plan = self.planner.transport(side, data, q0, hand0, obj,
@@ -573,7 +593,11 @@ class Executor:
         options = {side: self._choose_grasp(mv, side) for side in names.SIDES}
         costs = {side: min((c["cost"] for c in choice["candidates"] if c["feasible"]),
                            default=np.inf) for side, (_, choice) in options.items()}
-        side = min(costs, key=costs.get)
+        obj = self.model.body(mv.object).id
+        # the cheaper arm; if neither has a grasp, the nearer one (to stand the piece up)
+        side = min(costs, key=lambda s: (costs[s], float(np.linalg.norm(
+            self.data.xpos[obj] - self.data.site_xpos[self.model.site(
+                names.arm_sites(s)[0]).id]))))
         grasp, choice = options[side]
         choice["arm_costs"] = {s: c if np.isfinite(c) else None for s, c in costs.items()}
         return replace(mv, arm=side), (grasp, choice)
@@ -584,14 +608,17 @@ class Executor:
         if mv.name in self._then:
             return self._then[mv.name]
         movements = self.scenario.movements
-        later = movements[movements.index(mv) + 1:] if mv in movements else ()
+        if self._index is not None and movements[self._index].name == mv.name:
+            later = movements[self._index + 1:]  # the scenario's movement being run
+        else:
+            later = movements[movements.index(mv) + 1:] if mv in movements else ()
         nxt = next((m for m in later if m.object == mv.object), None)
         if nxt is not None and nxt.type == "transport" and nxt.arm in (side, AUTO):
             return nxt
         return None
 
     def _choose_grasp(self, mv: MovementSpec, side: str, data: mujoco.MjData | None = None,
-                      then: MovementSpec | None = None) -> tuple:
+                      then: MovementSpec | None = None, slack: float = 0.0) -> tuple:
         """The grasp of ``mv`` chosen with the placement that follows in view (see
         :meth:`MotionPlanner.choose_grasp`): ``then`` or the scenario's next transport of
         the object, if any; only the scenario's grip, if it names one. ``data``: the scene
@@ -599,6 +626,9 @@ class Executor:
         data = self.data if data is None else data
         obj = self.model.body(mv.object).id
         spec = self.scenario.object(mv.object)
+        if not self.scenario.settings.grasp_choice:  # the first feasible candidate, later
+            return None, {"chosen": None, "tried": 0, "candidates": [], "cpu_s": 0.0,
+                          "placement": None, "off": True}
         nxt = then or self._next_transport(mv, side)
         seat = None if nxt is None else (*self._seat_pose(nxt, obj), nxt.slot is None)
         q0, _, _ = self.measured_state(side)
@@ -606,7 +636,8 @@ class Executor:
         obstacles = self.planner.obstacles(data, side, self._exclude(side, obj, held))
         grips = GRIPS if mv.grip is None else (mv.grip,)
         grasp, doc = self.planner.choose_grasp(side, data, q0, self.hand_state(side), obj,
-                                               spec.kind, grips, obstacles, spec.size, seat)
+                                               spec.kind, grips, obstacles, spec.size, seat,
+                                               slack)
         doc["placement"] = None if nxt is None else (nxt.slot or "free")
         return grasp, doc
 
@@ -630,10 +661,11 @@ class Executor:
             b for b in range(self.model.nbody) if self.model.body(b).name.startswith("human")}
         thickness = WHEEL_THICKNESS if kind == "wheel" else NUT_THICKNESS
         self._search_cpu = 0.0
+        shoulder = self.data.site_xpos[self.model.site(names.arm_sites(side)[0]).id]
         for spot in stand_spots(self.model, self.data, obj, STAND_RADIUS[kind],
-                                0.5 * thickness, skip):
+                                0.5 * thickness, skip, shoulder):
             standing = self.planner.moved(self.data, {obj: spot})
-            grasp, doc = self._choose_grasp(mv, side, standing, nxt)
+            grasp, doc = self._choose_grasp(mv, side, standing, nxt, slack=STAND_SLACK)
             self._search_cpu += doc["cpu_s"]
             if grasp is None:
                 continue
@@ -655,10 +687,12 @@ class Executor:
             return True
         return False
 
-    def _handover_object(self, mv: MovementSpec) -> tuple[ObjectSpec, str] | None:
-        """For a request while the partner holds an object: that object and the grip the
-        arm's next grasp of it will use (the scenario's, else precision); the request is
-        then a hand-over's (see :meth:`MotionPlanner.handover_request`). Else None."""
+    def _handover_object(self, mv: MovementSpec
+                         ) -> tuple[ObjectSpec, str, MovementSpec | None] | None:
+        """For a request while the partner holds an object: that object, the grip the arm's
+        next grasp of it will use (the scenario's, else precision) and that grasp (None if
+        the scenario has none); the request is then a hand-over's (see
+        :meth:`MotionPlanner.handover_request`). Else None."""
         if mv.type != "request" or self.human_holds is None:
             return None
         held = self.model.body(self.human_holds).name
@@ -667,7 +701,7 @@ class Executor:
         grasp = next((m for m in later if m.arm == mv.arm and m.type == "reach_to_grasp"
                       and m.object == held), None)
         grip = None if grasp is None else grasp.grip
-        return self.scenario.object(held), grip or "precision"
+        return self.scenario.object(held), grip or "precision", grasp
 
     def _partner_path(self, handover: tuple[np.ndarray, np.ndarray, float], n_steps: int
                       ) -> tuple[np.ndarray, np.ndarray]:
@@ -995,7 +1029,8 @@ class Executor:
         ``keep_going`` the rest run anyway, each planned from the state then."""
         results = []
         failed = None
-        for mv in self.scenario.movements:
+        for k, mv in enumerate(self.scenario.movements):
+            self._index = k
             if failed is not None and not keep_going:
                 r = MovementResult(mv.name, mv.type, mv.arm, mv.object, self.data.time,
                                    self.data.time, skipped=True,
@@ -1010,6 +1045,7 @@ class Executor:
             results.append(r)
             if progress is not None:
                 progress(r)
+        self._index = None
         plan_cpu = sum(r.plan_cpu_s for r in results)
         return RunResult(
             scenario=self.scenario.name,

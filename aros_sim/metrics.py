@@ -219,6 +219,8 @@ def attach_human_likeness(movements: Sequence[dict], recording: Mapping[str, np.
     if not len(time):
         return
     for m in movements:
+        if m["arm"] not in sides:  # skipped before its arm was chosen: nothing ran
+            continue
         column = list(sides).index(m["arm"])
         joint_speed = qvel[:, np.asarray(arm_dofs[m["arm"]])]
         targets = [m, *(m.get("phases") or ())]

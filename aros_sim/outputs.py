@@ -122,7 +122,7 @@ def _render(tmp: Path, executor, result, rec: dict, camera: str, size, progress:
         mocap_quat=rec.get("mocap_quat"),
     )
     joint_names = {side: names.arm_joints(side) for side in names.SIDES}
-    used = sorted({m.arm for m in result.movements}) or ["right"]
+    used = sorted({m.arm for m in result.movements if m.arm in names.SIDES}) or ["right"]
     palm = {side: rec["palm"][:, names.SIDES.index(side)] for side in used}
     err = {side: rec["tracking_error"] for side in used[:1]}
     import mujoco

@@ -202,8 +202,10 @@ class GraspFrame:
         closing: Palm y axis, the direction fingers 1/2 and 3 close along (unit), or None
             when any direction perpendicular to ``approach`` will do.
         radius: Half the object's width along ``closing`` [m].
-        name: The grasp's family and variant, for the report (``top pinch``, ``tilted top
-            pinch 35 deg``, ``rim pinch``, ``side grip +0.10 m``, ...).
+        name: The grasp's family and variant, for the report (``top pinch``, ``rim pinch
+            +35 deg``, ``side grip +0.10 m``, ...).
+        grips: The grip types the planner tries with it when the scenario names none (a
+            thin wheel or nut is pinched, never wrapped).
     """
 
     centre: np.ndarray
@@ -211,6 +213,7 @@ class GraspFrame:
     closing: np.ndarray | None
     radius: float
     name: str = "top pinch"
+    grips: tuple[str, ...] = ("precision", "full")
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -223,6 +226,7 @@ WHEEL_PINCH_DEPTH = 0.030
 # A standing nut's (its rim is 43 mm from its axis): fingertips 28 mm above its axis, clear
 # of the 12 mm axle through it [m].
 NUT_PINCH_DEPTH = 0.015
+PINCH = ("precision",)  # the grip of a thin piece (a wheel, a nut)
 # Turns of a standing piece's rim pinch about the piece's axis [rad].
 GRASP_TILTS = (math.radians(35.0),)
 # Grips of a column away from its middle, along its axis [m].
@@ -256,12 +260,12 @@ def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list
         half_t = 0.5 * (WHEEL_THICKNESS if kind == "wheel" else NUT_THICKNESS)
         if vertical:  # lying flat: close on the rim across a diameter
             if kind == "wheel":
-                return [GraspFrame(pos.copy(), down, None, r_out)]
+                return [GraspFrame(pos.copy(), down, None, r_out, grips=PINCH)]
             # a nut across two flats (their normals are the ring's boxes at k * 60 deg)
             flats = [rot @ np.array([math.cos(a), math.sin(a), 0.0])
                      for a in np.radians([0.0, 60.0, 120.0])]
-            return [GraspFrame(pos.copy(), down, s * _unit(n - (n @ UP) * UP), r_out)
-                    for n in flats for s in (1.0, -1.0)]
+            return [GraspFrame(pos.copy(), down, s * _unit(n - (n @ UP) * UP), r_out,
+                               grips=PINCH) for n in flats for s in (1.0, -1.0)]
         # standing (held upright): pinch the two faces near the top of the rim
         frames = []
         for tilt in (0.0, *GRASP_TILTS, *(-t for t in GRASP_TILTS)):
@@ -270,7 +274,8 @@ def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list
             depth = WHEEL_PINCH_DEPTH if kind == "wheel" else NUT_PINCH_DEPTH
             centre = pos + (r_out - depth) * up
             name = "rim pinch" if tilt == 0.0 else f"rim pinch {math.degrees(tilt):+.0f} deg"
-            frames += [GraspFrame(centre, -up, s * _unit(axis), half_t, name) for s in (1.0, -1.0)]
+            frames += [GraspFrame(centre, -up, s * _unit(axis), half_t, name, PINCH)
+                       for s in (1.0, -1.0)]
         return frames
     if kind == "column":
         if vertical:
@@ -438,7 +443,9 @@ class MotionPlanner:
         """(name, grasp) for every grasp frame of the object and every grip in ``grips``."""
         grasps = []
         offset = self.finger_offset(side)
-        for fr in grasp_frames(kind, pos, rot, size):
+        for k, fr in enumerate(grasp_frames(kind, pos, rot, size), 1):
+            # the frame's own grips when the scenario names none, else the named one
+            use = grips if len(grips) == 1 else tuple(g for g in grips if g in fr.grips)
             _, x_axis = palm_axes(fr)
             radius = fr.radius
             if fr.closing is not None and radius < offset:
@@ -446,19 +453,21 @@ class MotionPlanner:
                 # direction): on a slab thinner than that, their tips touch its face at
                 # this distance from the axis.
                 radius = math.hypot(offset, radius)
-            label = f"{fr.name} #{len(grasps) // len(grips) + 1}"
-            grasps += [(f"{label} ({grip})", Grasp(fr.centre, fr.approach, radius, grip, x_axis))
-                       for grip in grips]
+            grasps += [(f"{fr.name} #{k} ({grip})",
+                        Grasp(fr.centre, fr.approach, radius, grip, x_axis)) for grip in use]
         return grasps
 
     def choose_grasp(self, side, data, q0, hand0, obj: int, kind: str, grips: tuple[str, ...],
-                     obstacles, size=None, seat=None) -> tuple[Grasp | None, dict]:
+                     obstacles, size=None, seat=None,
+                     slack: float = 0.0) -> tuple[Grasp | None, dict]:
         """End-state comfort (Rosenbaum): the grasp chosen with the placement in view.
 
         Every candidate (every grasp frame of the object, every grip in ``grips``) is scored
         by its reach's final posture (Pa) and, when the object goes to ``seat`` (position
         [m], rotation) next, by the transport's Pa1 (insertion) and Pa2 (approach) with the
-        object held in that grip, all feasible; the score is the sum of their objectives,
+        object held in that grip, all feasible (the seated posture ``slack`` [m] clearer
+        than the verification asks, for an object that will not be exactly where it is
+        assumed); the score is the sum of their objectives,
         and the cheapest candidate is taken. Returns it (None if none is feasible) and the
         report: ``chosen``, ``tried`` and ``candidates`` (name, grip, objectives, cost).
         """
@@ -495,7 +504,7 @@ class MotionPlanner:
                 continue
             if seat is not None:
                 extra, why, used = self._placement_cost(side, data, obj, kind, palm, closure,
-                                                        ra, others, seat)
+                                                        ra, others, seat, slack)
                 cpu += used
                 row["cpu_s"] += used
                 row.update(extra)
@@ -511,7 +520,8 @@ class MotionPlanner:
         return (None if best is None else best[2]), doc
 
     def _placement_cost(self, side: str, data, obj: int, kind: str, palm: PalmTarget,
-                        closure, ra, obstacles, seat) -> tuple[dict, str, float]:
+                        closure, ra, obstacles, seat, slack: float = 0.0
+                        ) -> tuple[dict, str, float]:
         """The transport's final postures with ``obj`` held as the grasp ``palm`` (answered
         by ``ra``) holds it: their objectives (``obj_insert``, ``obj_approach``), why they
         are infeasible (empty if they are not) and their CPU time [s]."""
@@ -529,11 +539,12 @@ class MotionPlanner:
         # The seated posture in MuJoCo, the object carried in this grip (its seating
         # contacts intended): the spheres of Pa1 can pass where a finger meets the base.
         qi = np.concatenate([r1.x, grip_hand])
-        ok, _, msg = self.verify_phases(side, self.posed(data, side, qg),
-                                        [planner.phase("seated", qi, qi, None, 1.0)], held=obj,
-                                        n_t=1)
-        if not ok:
-            return {}, f"insertion posture: {msg}", r1.stats.cpu_s
+        ok, clearance, msg = self.verify_phases(side, self.posed(data, side, qg),
+                                                [planner.phase("seated", qi, qi, None, 1.0)],
+                                                held=obj, n_t=1)
+        if not ok or clearance < self.settings.verify_margin + slack:
+            return {}, f"insertion posture: {msg or f'clearance {clearance:.4f} m'}", \
+                r1.stats.cpu_s
         r2 = planner.final_posture(np.concatenate([r1.x, grip_hand]), approach_t, obstacles,
                                    hand=grip_hand, name="Pa2", start=r1,
                                    delta=planner.settings.place_delta,
@@ -568,13 +579,15 @@ class MotionPlanner:
         return _result(self._direct(plan))
 
     def handover_request(self, side, data, q0, hand0, obj: int, kind: str, grip: str,
-                         place: np.ndarray, obstacles, size=None, T=None) -> PlanResult:
+                         place: np.ndarray, obstacles, size=None, T=None,
+                         grasps=None) -> PlanResult:
         """The request gesture of a hand-over (panel A): the open hand held out at the
         hand-over place, grasp-ready for the grip the next reach-to-grasp will use, and the
         pose the partner brings the object to, which follows from that posture.
 
         The final posture is a Pa (the grasp's tolerance) for the grasp of ``obj`` centred
-        at ``place`` [m] (its orientation as the partner holds it now), with the palm held
+        at ``place`` [m] (its orientation as the partner holds it now; ``grasps``: the
+        candidates, e.g. the one chosen with the placement in view), with the palm held
         ``HANDOVER_OFFSET`` back along the approach; the first candidate grasp with a
         posture whose open hand clears the object at its hand-over pose is taken. The
         object's hand-over pose (``PlanResult.handover``) is that grasp's object pose
@@ -589,7 +602,7 @@ class MotionPlanner:
         target = object_obstacle(self.model, data, obj, kind)
         others = [o for o in obstacles if o.name != target.name]
         out = PlanResult(success=False, message="hand-over: no grasp-ready posture")
-        for g in self._grasps(side, kind, place, rot, grip, size):
+        for g in grasps or self._grasps(side, kind, place, rot, grip, size):
             closure = planner.closure.solve(g.radius, g.grip)
             if not closure.converged:
                 continue

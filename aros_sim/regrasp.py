@@ -23,8 +23,12 @@ UP = np.array([0.0, 0.0, 1.0])
 MIN_SURFACE = 0.10  # a level box face at least this long each way can take a piece [m]
 EDGE_INSET = 0.012  # the piece's face this far inside the edge [m]
 CLEAR = 0.015  # the standing piece this far from everything but its support [m]
-ALONG = (-0.6, -0.3, 0.0, 0.3, 0.6)  # spots along each edge, in half lengths
-MAX_SPOTS = 10
+STEP = 0.10  # spots along each edge, this far apart [m]
+# A spot the hand can work at: this far from the shoulder (ARoS's palm reaches ~1.04 m, and
+# it stands beside the piece, not over it; nearer than the lower bound the elbow has no
+# room) [m].
+REACH = (0.45, 0.85)
+MAX_SPOTS = 12
 
 
 def level_surfaces(model: mujoco.MjModel, data: mujoco.MjData,
@@ -44,12 +48,14 @@ def level_surfaces(model: mujoco.MjModel, data: mujoco.MjData,
 
 
 def stand_spots(model: mujoco.MjModel, data: mujoco.MjData, obj: int, radius: float,
-                half_thickness: float, skip: set[int]) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+                half_thickness: float, skip: set[int], shoulder: np.ndarray
+                ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Poses (centre [m], rotation with z the piece's axis and x down) for standing ``obj``
     (a disc of ``radius`` [m] to its corners and ``half_thickness`` [m]) on its rim just
-    inside an edge of a level surface, its axis pointing out over the edge; the nearest
-    to where the piece is first, only those clear of everything else. ``skip``: bodies
-    that are no surfaces (the robot, the partner)."""
+    inside an edge of a level surface, its axis pointing out over the edge; within
+    ``REACH`` of the arm's ``shoulder`` [m], the nearest to where the piece is first, only
+    those clear of everything else. ``skip``: bodies that are no surfaces (the robot, the
+    partner)."""
     scratch = mujoco.MjData(model)
     scratch.qpos[:] = data.qpos
     adr = model.jnt_qposadr[model.body_jntadr[obj]]
@@ -64,9 +70,11 @@ def stand_spots(model: mujoco.MjModel, data: mujoco.MjData, obj: int, radius: fl
                 out = sign * rot[:, k]
                 along = rot[:, 1 - k]
                 edge = top + (size[k] - half_thickness - EDGE_INSET) * out
-                for s in ALONG:
-                    centre = edge + s * size[1 - k] * along + (radius + 0.002) * UP
-                    spots.append((float(np.linalg.norm(centre - here)), g, centre, out))
+                half = size[1 - k] - radius
+                for s in np.arange(-half, half + 1e-9, STEP):
+                    centre = edge + s * along + (radius + 0.002) * UP
+                    if REACH[0] <= np.linalg.norm(centre - shoulder) <= REACH[1]:
+                        spots.append((float(np.linalg.norm(centre - here)), g, centre, out))
     spots.sort(key=lambda row: row[0])
     scene = [g for g in range(model.ngeom)
              if int(model.geom_bodyid[g]) not in skip | {obj}

@@ -12,6 +12,7 @@ A scenario is a TOML file::
     settle_s = 0.4                       # settling time after each movement [s]
     bounce = true                        # false: direct movements only (fault injection)
     squeeze_deg = 9.0                    # grip squeeze past the contact angle [deg]
+    grasp_choice = true                  # false: the first feasible grasp, no regrasp
 
     [[objects]]
     name = "wheel1"
@@ -71,6 +72,9 @@ class Settings:
     settle_s: float = 0.4
     bounce: bool = True
     squeeze_deg: float = 9.0
+    # false: a grasp takes the first feasible candidate, with no placement in view and no
+    # regrasp (fault injection, and the paper's fixed grips)
+    grasp_choice: bool = True
 
 
 @dataclass(frozen=True)
@@ -188,7 +192,7 @@ def _settings(table: Any) -> Settings:
         where = f"settings.{key}"
         if key == "solver":
             out[key] = _choice(value, SOLVERS, where)
-        elif key == "bounce":
+        elif key in ("bounce", "grasp_choice"):
             out[key] = _bool(value, where)
         elif key == "n_t":
             if isinstance(value, bool) or not isinstance(value, int) or not 2 <= value <= 100:

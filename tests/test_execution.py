@@ -217,11 +217,14 @@ def _check_handover(moves: list[dict], rec) -> None:
 
 
 def test_a_failed_transport_leaves_the_arm_holding_and_skips_the_rest(tmp_path: Path) -> None:
-    """Planted: a placement out of the arm's reach (issue 18). The transport cannot be
-    planned, so nothing moves after the grasp: the return home is skipped (not run with the
-    nut still in the hand), exit code 1, no collision, and the nut is still held."""
+    """Planted: a placement out of the arm's reach (issue 18), the grasp taken blind to it.
+    The transport cannot be planned, so nothing moves after the grasp: the return home is
+    skipped (not run with the nut still in the hand), exit code 1, no collision, and the nut
+    is still held."""
+    # Grasp choice off: with it on, the grasp sees the placement ahead and is refused.
     text = NUT_RUN.format(squeeze=7.0).replace("pos = [-0.56, 0.45, 0.924]",
                                                "pos = [-1.00, -0.90, 0.924]")
+    text = text.replace("[settings]\n", "[settings]\ngrasp_choice = false\n")
     r, out = _run(tmp_path, text, "unreachable")
     assert r.returncode == 1, r.stdout[-2000:] + r.stderr[-2000:]
     res = json.loads((out / "result.json").read_text())
@@ -240,3 +243,49 @@ def test_a_failed_transport_leaves_the_arm_holding_and_skips_the_rest(tmp_path: 
                 if nut in (model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2])}
     assert len(touching & hand) >= 3, touching  # still in the hand, by friction
     assert data.xpos[nut][2] > 0.93  # lifted off the table, not dropped
+
+
+LYING_WHEEL = """
+name = "lying_wheel"
+[settings]
+grasp_choice = {choice}
+
+[[objects]]
+name = "wheel1"
+kind = "wheel"
+pos = [-0.62, 0.50, 0.92]
+
+[[movements]]
+type = "reach_to_grasp"
+arm = "right"
+object = "wheel1"
+
+[[movements]]
+type = "transport"
+arm = "right"
+object = "wheel1"
+slot = "wheel1_slot"
+duration_s = 3.0
+"""
+
+
+def test_a_lying_wheel_goes_on_its_axle_only_with_grasp_choice(tmp_path: Path) -> None:
+    """Planted (issue 18): a wheel lying on the table onto the far axle. With grasp choice off
+    (the first feasible top pinch, the palm on the wheel's axis) the transport has no plan;
+    with it on, the plan stands the wheel up at an edge and takes it again by its rim, and
+    the wheel ends on its axle. (Not from everywhere yet: from (-0.60, 0.40) the stood-up
+    wheel is taken again from a posture whose seated roll brings a finger within 1-2 mm of
+    the base plate, and the plan stops, safely, after the stand-up.)"""
+    r, out = _run(tmp_path, LYING_WHEEL.format(choice="false"), "blind")
+    assert r.returncode == 1, r.stdout[-2000:]
+    grasp, carry = json.loads((out / "result.json").read_text())["movements"]
+    assert grasp["success"] and not carry["plan_success"]
+    r, out = _run(tmp_path, LYING_WHEEL.format(choice="true"), "chosen")
+    assert r.returncode == 0, r.stdout[-3000:]
+    res = json.loads((out / "result.json").read_text())
+    moves = res["movements"]
+    assert [m["regrasp"] for m in moves] == [True, True, False, False]
+    assert moves[1]["type"] == "transport" and moves[1]["slot"] is None  # stood up
+    assert "rim pinch" in moves[2]["grasp_choice"]["chosen"]
+    assert moves[3]["slot"] == "wheel1_slot" and moves[3]["placement_error_m"] <= 0.01
+    assert not res["collisions"]

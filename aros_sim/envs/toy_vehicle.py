@@ -18,10 +18,11 @@ import numpy as np
 from gymnasium import spaces
 
 from aros_sim import model as aros_model
+from aros_sim import names
 from aros_sim.envs.display import EnvDisplay, warn_no_render_mode
 from aros_sim.envs.reach_grasp import has_display
 from aros_sim.errors import EnvError
-from aros_sim.scenario import MovementSpec, Scenario, default_scenario, load_scenario
+from aros_sim.scenario import AUTO, MovementSpec, Scenario, default_scenario, load_scenario
 from aros_sim.verdicts import axis_angle_between
 
 log = logging.getLogger(__name__)
@@ -76,8 +77,9 @@ def task_primitives(scenario: Scenario) -> tuple[TaskPrimitive, ...]:
         out.append(TaskPrimitive(grasp.name, grasp))
         transport = replace(mv, name=f"transport_{mv.object}", panels=())
         out.append(TaskPrimitive(transport.name, transport))
-        if mv.arm not in arms:
-            arms.append(mv.arm)
+        for side in names.SIDES if mv.arm == AUTO else (mv.arm,):  # auto: either may work
+            if side not in arms:
+                arms.append(side)
     if len(out) == 1:
         raise EnvError(f"scenario '{scenario.name}' has no transport movement: nothing to insert")
     for side in arms:
@@ -181,7 +183,8 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.objects = tuple(
             p.movement.object for p in self.primitives if p.movement.type == "transport"
         )
-        self.sides = tuple(dict.fromkeys(p.movement.arm for p in self.primitives))
+        self.sides = tuple(dict.fromkeys(p.movement.arm for p in self.primitives
+                                         if p.movement.arm != AUTO))
         self.insertion_reward = insertion_reward
         self.failure_penalty = failure_penalty
         self.collision_penalty = collision_penalty
