@@ -602,6 +602,12 @@ class Executor:
         choice["arm_costs"] = {s: c if np.isfinite(c) else None for s, c in costs.items()}
         return replace(mv, arm=side), (grasp, choice)
 
+    def expect(self, grasp: MovementSpec, then: MovementSpec) -> None:
+        """Say that the transport ``then`` will follow the reach-to-grasp ``grasp`` (for
+        movements run one by one, outside the scenario's order): the grasp is then chosen
+        with that placement in view."""
+        self._then[grasp.name] = then
+
     def _next_transport(self, mv: MovementSpec, side: str) -> MovementSpec | None:
         """The transport of ``mv``'s object by ``side`` that comes next, if the next movement
         of that object is one."""

@@ -33,8 +33,16 @@ from aros_sim import names
 from aros_sim.errors import ArosError, ScenarioError
 from aros_sim.metrics import MEASURES, attach_human_likeness
 from aros_sim.model import ArmIndex
+from aros_sim.objects import COLUMN_RADIUS
 from aros_sim.outputs import json_safe
-from aros_sim.scenario import MovementSpec, ObjectSpec, ObstacleSpec, Scenario, Settings
+from aros_sim.scenario import (
+    AUTO,
+    MovementSpec,
+    ObjectSpec,
+    ObstacleSpec,
+    Scenario,
+    Settings,
+)
 
 LOG = logging.getLogger(__name__)
 
@@ -49,6 +57,12 @@ REQUEST_ROOM = 0.15
 # The partner starts this far beyond the hand-over place, on its side of the table [m].
 PARTNER_START = np.array([-0.35, 0.0, -0.05])
 HANDOVER_SLOT = "wheel1_slot"  # where a wheel taken from the partner goes
+# Slot insertions: a third of the scenes, a piece lying beside the base on either side.
+INSERTION_SHARE = 1.0 / 3.0
+INSERTION_SLOTS = {"wheel": ("wheel1_slot", "wheel2_slot"), "nut": ("nut1_slot", "nut2_slot"),
+                   "column": ("red_column_slot", "green_column_slot", "magenta_column_slot")}
+INSERT_X, INSERT_Y = (-0.72, -0.45), (0.38, 0.62)  # the right side; mirrored for the left
+INSERT_CARRY_S = 3.0  # the embedded sequence's carries
 HANDOVER_CARRY_S = 3.0  # its carry (as in the embedded sequence's P3) [s]
 
 
@@ -68,8 +82,41 @@ def _target(rng: np.random.Generator) -> ObjectSpec:
     return ObjectSpec("target", "cylinder", (x, y, TABLE_TOP + h / 2), size=(d, h), mass=0.2)
 
 
+def insertion_scenario(seed: int, index: int, rng: np.random.Generator) -> Scenario:
+    """A slot insertion: a wheel, nut or column lying anywhere on the table beside the base
+    (on either arm's side), into a random slot of its kind, the arm and the grip chosen by
+    the planner (``arm = "auto"``, no grip), then home."""
+    kind = str(rng.choice(list(INSERTION_SLOTS)))
+    y = INSERT_Y if rng.uniform() < 0.5 else tuple(-v for v in reversed(INSERT_Y))
+    x, y = rng.uniform(*INSERT_X), rng.uniform(*y)
+    if kind == "column":  # lying on its side, its axis level, any way round
+        target = ObjectSpec("target", kind, (x, y, TABLE_TOP + COLUMN_RADIUS + 0.002),
+                            (90.0, 0.0, float(rng.uniform(0, 180))))
+    else:
+        target = ObjectSpec("target", kind, (x, y, TABLE_TOP + 0.02))
+    slot = str(rng.choice(INSERTION_SLOTS[kind]))
+    movements = (
+        MovementSpec("reach_to_grasp", AUTO, "target", None, name="grasp"),
+        MovementSpec("transport", AUTO, "target", slot=slot, duration_s=INSERT_CARRY_S,
+                     name="insert"),
+        MovementSpec("return_home", AUTO, name="home"),
+    )
+    return Scenario(f"sweep_{seed}_{index}", Settings(), (target,), (), movements)
+
+
 def random_scenario(seed: int, index: int) -> Scenario:
-    """Scene ``index`` of the sweep with ``seed``."""
+    """Scene ``index`` of the sweep with ``seed``: a slot insertion one time in
+    ``1 / INSERTION_SHARE`` (drawn from a stream of its own, so the other scenes are those of
+    earlier sweeps), else a pick-and-place or a hand-over."""
+    own = np.random.default_rng([seed, index, 1])
+    if own.uniform() < INSERTION_SHARE:
+        return insertion_scenario(seed, index, own)
+    return pick_and_place_scenario(seed, index)
+
+
+def pick_and_place_scenario(seed: int, index: int) -> Scenario:
+    """The pick-and-place (or hand-over) scene ``index`` of ``seed``: the scenes of sweeps
+    before slot insertions were drawn, under the same numbers."""
     rng = np.random.default_rng([seed, index])
     handover = rng.uniform() < 0.25
     handover_at = None
@@ -126,12 +173,13 @@ def random_scenario(seed: int, index: int) -> Scenario:
     return Scenario(f"sweep_{seed}_{index}", Settings(), (target,), tuple(obstacles), movements)
 
 
-def run_one(seed: int, index: int) -> dict:
-    """Plan, execute and judge one scene; never raises for a bad scene (it is reported)."""
+def run_one(seed: int, index: int, scenario: Scenario | None = None) -> dict:
+    """Plan, execute and judge one scene (``scenario``, default scene ``index`` of
+    ``seed``); never raises for a bad scene (it is reported)."""
     from aros_sim.execute import Executor
 
     t0 = time.perf_counter()
-    scenario = random_scenario(seed, index)
+    scenario = random_scenario(seed, index) if scenario is None else scenario
     out: dict = {"index": index, "seed": seed, "movements": [], "error": None}
     try:
         ex = Executor(scenario)
@@ -142,7 +190,8 @@ def run_one(seed: int, index: int) -> dict:
     measured = [m.to_dict() for m in result.movements]
     attach_human_likeness(measured, result.recording.arrays(),
                           {s: ArmIndex.build(ex.model, s).dof for s in names.SIDES}, names.SIDES)
-    for m, hl in zip(result.movements, (d["human_likeness"] for d in measured), strict=True):
+    for m, hl in zip(result.movements, (d.get("human_likeness") for d in measured),
+                     strict=True):  # none for a movement that never ran
         finals = [s for s in m.subproblems if s["name"].startswith("Pa")]
         out["movements"].append({
             "name": m.name, "type": m.type, "success": m.success,
@@ -152,9 +201,13 @@ def run_one(seed: int, index: int) -> dict:
                                   and m.min_clearance_m >= 0),
             "collisions": len(m.collisions), "grasp_success": m.grasp_success,
             "placement_error_m": m.placement_error_m, "plan_cpu_s": m.plan_cpu_s,
-            "normalized_jerk": hl["normalized_jerk"], "velocity_peaks": hl["movement_units"],
+            "normalized_jerk": hl and hl["normalized_jerk"],
+            "velocity_peaks": hl and hl["movement_units"],
             "human_likeness": hl, "message": m.message,
         })
+    out["insertion"] = any(mv.slot is not None and mv.object is not None
+                           and not scenario.object(mv.object).held_by_human
+                           for mv in scenario.movements if mv.type == "transport")
     out["success"] = result.success
     # Reachable: no movement's plan failed. The run stops at its first failed movement; if
     # that one was planned (and then failed in physics: a slip, a collision, a placement
@@ -185,6 +238,7 @@ def summarise(runs: list[dict]) -> dict:
     types = sorted({m["type"] for m in moves})
     plan_ms = np.array([1000 * m["plan_cpu_s"] for m in moves if m["plan_cpu_s"] > 0])
     reachable = [r for r in runs if r.get("reachable")]
+    insertions = [r for r in runs if r.get("insertion")]
     disagreements = sum(1 for m in moves if m["verified_free"] and m["collisions"] > 0)
     nj = [m["normalized_jerk"] for m in moves
           if m["success"] and m["normalized_jerk"] is not None
@@ -195,6 +249,10 @@ def summarise(runs: list[dict]) -> dict:
         "success_rate_pct": _pct([bool(r.get("success")) for r in runs]),
         "reachable_runs": len(reachable),
         "reachable_success_rate_pct": _pct([bool(r["success"]) for r in reachable]),
+        "insertion_scenes": len(insertions),
+        "insertion_reachable": len([r for r in insertions if r.get("reachable")]),
+        "insertion_success_rate_pct": _pct([bool(r["success"]) for r in insertions
+                                            if r.get("reachable")]),
         "success_rate_by_type_pct": {t: _pct([m["success"] for m in moves if m["type"] == t])
                                      for t in types},
         "collision_rate_pct": _pct([m["collisions"] > 0 for m in moves]),

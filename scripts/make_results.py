@@ -175,8 +175,34 @@ def sweep_section(sweep: _Doc) -> list[str]:
     return rows
 
 
+def human_likeness_section(demo: _Doc) -> list[str]:
+    """The demo's movements and their insertions, measured on the simulated motion."""
+    rows = ["| movement | arm | ok | units | norm. jerk | path m | straight m | peak / mean "
+            "| max joint rad/s |", "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for m in demo["movements"]:
+        hl = m.get("human_likeness")
+        if hl is None:
+            continue
+        rows.append(f"| {m['name']} | {m['arm']} | {'yes' if m['success'] else 'no'} "
+                    f"| {hl['movement_units']} | {_fmt(hl['normalized_jerk'])} "
+                    f"| {_fmt(hl['path_length_m'], 3)} | {_fmt(hl['straight_distance_m'], 3)} "
+                    f"| {_fmt(hl['peak_to_mean_speed'], 2)} "
+                    f"| {_fmt(hl['max_joint_speed_rad_s'], 2)} |")
+        for ph in m.get("phases", []):
+            if "insert" in ph["name"] and "human_likeness" in ph:
+                h = ph["human_likeness"]
+                rows.append(f"| ... its `{ph['name']}` phase | | | {h['movement_units']} "
+                            f"| {_fmt(h['normalized_jerk'])} | {_fmt(h['path_length_m'], 3)} "
+                            f"| {_fmt(h['straight_distance_m'], 3)} "
+                            f"| {_fmt(h['peak_to_mean_speed'], 2)} "
+                            f"| {_fmt(h['max_joint_speed_rad_s'], 2)} |")
+    return [*rows, "", "A minimum-jerk straight reach: 1 unit, normalised jerk 18.97, peak / "
+            "mean 1.875. Definitions: `aros_sim/metrics.py` (a window runs from the "
+            "movement's start to the end of its planned motion)."]
+
+
 def render_page(bench: _Doc, sweep: _Doc, bench_command: str, sweep_command: str,
-                now: dt.datetime) -> str:
+                now: dt.datetime, demo: _Doc | None = None, demo_command: str = "") -> str:
     """The whole page; raises :class:`ResultsError` on a missing key before anything is
     written."""
     day = "%Y-%m-%d %H:%M UTC"
@@ -197,6 +223,10 @@ def render_page(bench: _Doc, sweep: _Doc, bench_command: str, sweep_command: str
              "## Randomised scenes", "",
              f"`{sweep_command}`, written {sweep.written.strftime(day)}", "",
              *sweep_section(sweep), ""]
+    if demo is not None:
+        lines += ["## Human-likeness of the embedded sequence", "",
+                  f"`{demo_command}`, written {demo.written.strftime(day)}", "",
+                  *human_likeness_section(demo), ""]
     return "\n".join(lines)
 
 
@@ -206,13 +236,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--bench-command", required=True, help="the command that wrote --bench")
     p.add_argument("--sweep", type=Path, required=True, help="aros sweep's sweep.json")
     p.add_argument("--sweep-command", required=True, help="the command that wrote --sweep")
+    p.add_argument("--demo", type=Path, help="a run's result.json (aros demo), optional")
+    p.add_argument("--demo-command", default="", help="the command that wrote --demo")
     p.add_argument("--out", type=Path, default=Path("docs/results.md"),
                    help="the page to write (default: %(default)s)")
     args = p.parse_args(argv)
     try:
         page = render_page(_Doc(args.bench, "aros bench --json FILE"),
                            _Doc(args.sweep, "aros sweep (its sweep.json)"),
-                           args.bench_command, args.sweep_command, dt.datetime.now(dt.UTC))
+                           args.bench_command, args.sweep_command, dt.datetime.now(dt.UTC),
+                           None if args.demo is None else _Doc(args.demo, "aros demo"),
+                           args.demo_command)
     except ResultsError as exc:
         print(f"make_results: error: {exc}", file=sys.stderr)
         return 2

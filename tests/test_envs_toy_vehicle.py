@@ -30,7 +30,9 @@ def test_primitives_of_the_default_scenario() -> None:
         "return_home_left",
     ]
     by_name = {p.name: p.movement for p in prims}
-    assert by_name["grasp_blue_column"].grip == "full"  # the scenario's grip, not a default
+    # the scenario's grip, not a default: it names none, so the planner chooses
+    assert by_name["grasp_blue_column"].grip is None
+    assert by_name["grasp_nut2"].squeeze_deg == 7.0
     assert by_name["transport_nut2"].slot == "nut2_slot"
     # each object keeps its own arm, squeeze and duration; each working arm goes home
     assert by_name["grasp_nut2"].arm == by_name["transport_nut2"].arm == "left"

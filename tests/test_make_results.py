@@ -113,3 +113,27 @@ def test_not_json_is_one_line_exit_2(make_results, tmp_path, capsys):
     rc, out = _run(make_results, tmp_path, BENCH, "{not json")
     assert rc == 2 and not out.exists()
     assert "sweep.json: not JSON" in capsys.readouterr().err
+
+
+def test_demo_result_adds_its_human_likeness_table(make_results, tmp_path):
+    hl = {"movement_units": 1, "normalized_jerk": 19.5, "path_length_m": 0.12,
+          "straight_distance_m": 0.1, "peak_to_mean_speed": 1.9, "max_joint_speed_rad_s": 0.2}
+    demo = {"movements": [
+        {"name": "P2 grasp wheel", "arm": "right", "success": True, "human_likeness": hl,
+         "phases": [{"name": "reach", "human_likeness": hl}]},
+        {"name": "P3 insert wheel", "arm": "right", "success": True, "human_likeness": hl,
+         "phases": [{"name": "insert", "human_likeness": {**hl, "normalized_jerk": 21.0}}]},
+        {"name": "skipped one", "arm": "auto", "success": False}]}
+    (tmp_path / "demo.json").write_text(json.dumps(demo))
+    (tmp_path / "bench.json").write_text(json.dumps(BENCH))
+    (tmp_path / "sweep.json").write_text(json.dumps(SWEEP))
+    out = tmp_path / "results.md"
+    rc = make_results.main(["--bench", str(tmp_path / "bench.json"), "--bench-command", "b",
+                            "--sweep", str(tmp_path / "sweep.json"), "--sweep-command", "s",
+                            "--demo", str(tmp_path / "demo.json"), "--demo-command",
+                            "aros demo --no-render --out D", "--out", str(out)])
+    page = out.read_text()
+    assert rc == 0 and "## Human-likeness of the embedded sequence" in page
+    assert "| P2 grasp wheel | right | yes | 1 | 19.5 | 0.120 |" in page
+    assert "its `insert` phase" in page and "21.0" in page
+    assert "skipped one" not in page and "its `reach` phase" not in page

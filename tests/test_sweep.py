@@ -24,6 +24,10 @@ def test_scenes_are_deterministic_and_valid() -> None:
         aros_model.reset_home(model, data)
         check_placement(model, data, s)  # nothing starts inside anything
     assert {"wheel", "box"} <= kinds
+    inserts = [random_scenario(1, i) for i in range(30)]
+    inserts = [s for s in inserts if s.movements[1].slot and not s.objects[0].held_by_human]
+    assert len(inserts) >= 6  # slot insertions: about a third of the scenes
+    assert all(s.movements[0].arm == "auto" and s.movements[0].grip is None for s in inserts)
 
 
 def test_summary_counts_disagreements() -> None:
@@ -71,7 +75,8 @@ def test_write_sweep_writes_both_files(tmp_path) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize(("seed", "index"), [(1, 37), (1, 40), (1, 11), (0, 9)])
 def test_scenes_that_once_failed_now_succeed(seed: int, index: int) -> None:
-    """Regressions from sweeps, each planned, executed and judged in physics:
+    """Regressions from sweeps (their pick-and-place scenes, as numbered before slot
+    insertions were drawn too), each planned, executed and judged in physics:
 
     - 1/40: a 5 cm box. The hand's tilt (within the orientation tolerance) about the palm
       put the fingertips 6 mm off the box, and the reach's last 8 % swept a fingertip
@@ -84,7 +89,7 @@ def test_scenes_that_once_failed_now_succeed(seed: int, index: int) -> None:
     - 0/9: a wheel put down beside the base plate; the unverified withdrawal took a
       finger into the plate's edge (physics found it, the plan's check had not looked).
     """
-    out = sweep.run_one(seed, index)
+    out = sweep.run_one(seed, index, sweep.pick_and_place_scenario(seed, index))
     assert out["reachable"], out
     assert out["success"], out["movements"]
     assert all(m["collisions"] == 0 for m in out["movements"])

@@ -245,6 +245,10 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
         primitive = self.primitives[index]
         self._step_count += 1
         movement = replace(primitive.movement, name=f"{self._step_count}:{primitive.name}")
+        if movement.type == "reach_to_grasp":  # chosen with the object's transport in view
+            transport = next(p.movement for p in self.primitives if p.movement.type ==
+                             "transport" and p.movement.object == movement.object)
+            self.executor.expect(movement, transport)
         result = self.executor.run_movement(movement)
         self.last_result = result
         obs, status = self._observe()
