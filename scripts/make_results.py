@@ -159,9 +159,14 @@ def sweep_section(sweep: _Doc) -> list[str]:
                      f"rate by {100 / max(n, 1):.0f} points.")
     rows += ["", "| measure | value |", "| --- | ---: |",
              f"| success (all scenes) | {_fmt(s['success_rate_pct'], unit=' %')} |",
-             f"| reachable scenes (every Pa solved) | {s['reachable_runs']} of {n} |",
+             f"| reachable scenes (no movement's plan failed) | {s['reachable_runs']} of {n} |",
              f"| success of the reachable scenes | "
              f"{_fmt(s['reachable_success_rate_pct'], unit=' %')} |"]
+    if "insertion_scenes" in s.data:  # sweeps since slot insertions were drawn
+        rows += [f"| slot insertions: scenes, reachable | {s['insertion_scenes']}, "
+                 f"{s['insertion_reachable']} |",
+                 f"| success of the reachable insertions | "
+                 f"{_fmt(s['insertion_success_rate_pct'], unit=' %')} |"]
     rows += [f"| success of {kind} movements | {_fmt(pct, unit=' %')} |"
              for kind, pct in s["success_rate_by_type_pct"].items()]
     rows += [f"| movements with a collision | {_fmt(s['collision_rate_pct'], unit=' %')} |",
