@@ -73,7 +73,8 @@ def test_page_has_date_machine_commands_and_numbers(make_results, tmp_path):
                  "`aros sweep --n 4 --seed 7`", "| P2a | 2.5 | 3.0 | 30.0 | 40.0 | 12.0x | 0 / 16",
                  "smallest ratio 12.0x on P2a", "7.2 s wall", "9 of 10 movements",
                  "fast 61.0, pretty 12.0", "2500 steps/s",
-                 "| reachable scenes (no movement's plan failed) | 3 of 4 |", "55 / 90 / 300 ms", "A small sweep"):
+                 "| reachable scenes (no movement's plan failed) | 3 of 4 |",
+                 "55 / 90 / 300 ms", "A small sweep"):
         assert text in page, text
     # The headline counts the reachable successes from the runs (2 of 3), not from a rate.
     assert "sweep: 2 of 3 reachable scenes succeed, 0 collided after a verified plan" in page
