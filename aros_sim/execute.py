@@ -32,6 +32,7 @@ from aros_sim.objects import (
 from aros_sim.planning import (
     HANDOVER_PLACE,
     OPEN_FINGER,
+    UP,
     MotionPlanner,
     PlanResult,
     body_geoms,
@@ -79,7 +80,6 @@ STAND_S = 4.0
 # A spot is taken only if the stood-up piece's insertion has this much room to spare: it
 # will stand a little off its spot, and is taken again from where it stands [m].
 STAND_SLACK = 0.003
-UP = np.array([0.0, 0.0, 1.0])
 # A piece stood on its rim: its centre this high over the table (its corners' radius) [m].
 STAND_RADIUS = {"wheel": WHEEL_RADIUS / math.cos(math.pi / 12), "nut": NUT_CIRCUMRADIUS}
 

@@ -16,10 +16,9 @@ from collections.abc import Iterator
 import mujoco
 import numpy as np
 
-from aros_sim.planning import body_geoms
+from aros_sim.planning import UP, body_geoms
 from aros_sim.verdicts import geom_gap
 
-UP = np.array([0.0, 0.0, 1.0])
 MIN_SURFACE = 0.10  # a level box face at least this long each way can take a piece [m]
 EDGE_INSET = 0.012  # the piece's face this far inside the edge [m]
 CLEAR = 0.015  # the standing piece this far from everything but its support [m]
