@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 
 import mujoco
 import numpy as np
@@ -22,30 +22,24 @@ import numpy as np
 from aros_sim import model as aros_model
 from aros_sim import names
 from aros_sim.control import ArmController, PDGains
+from aros_sim.movements import MOVEMENTS, choice
+from aros_sim.movements.reach_to_grasp import GRASP_MIN_CONTACTS, MAX_DRIFT_M, MAX_DRIFT_RAD
+from aros_sim.movements.transport import MAX_PLACE_M, MAX_PLACE_RAD
 from aros_sim.objects import (
-    NUT_CIRCUMRADIUS,
-    NUT_THICKNESS,
-    WHEEL_RADIUS,
-    WHEEL_THICKNESS,
     euler_deg_to_quat,
 )
 from aros_sim.planning import (
-    HANDOVER_PLACE,
     OPEN_FINGER,
-    UP,
     MotionPlanner,
     PlanResult,
     body_geoms,
     handover_path,
 )
-from aros_sim.regrasp import stand_spots
-from aros_sim.scenario import AUTO, GRIPS, MovementSpec, ObjectSpec, Scenario
+from aros_sim.scenario import MovementSpec, ObjectSpec, Scenario
 from aros_sim.verdicts import (
     ContactMonitor,
     axis_angle_between,
     geom_gap,
-    hand_contacts,
-    relative_pose,
     rotation_angle,
 )
 from aros_sim.world import check_placement, compile_world
@@ -54,34 +48,20 @@ from planners.trajectory import Eq1Trajectory
 
 LOG = logging.getLogger(__name__)
 
-CLOSE_S = 0.5  # finger closing time [s]
-GRIP_SETTLE_S = 0.15  # after closing, before the grip is measured [s]
-RELEASE_S = 0.4  # finger opening time at a slot [s]
 RELEASE_OPEN = 0.35  # the most a finger opens from where it stopped to release [rad]
 RELEASE_CLEARANCE = 0.002  # a releasing finger keeps this far from the scene [m]
-HANDOVER_S = 0.4  # the human lets go, then the wheel's weight goes to the hand [s]
-PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
-RETRACT_S = 1.0  # backing off from a placed object [s]
-CORRECT_S = 0.5  # re-aligning a held object with its insertion line at the approach [s]
-RELEASED_GAP = 0.01  # a placed object this close to the hand stays out of the next plan [m]
-WITHDRAW_M = 0.10  # how far the open hand backs off a placed object [m]
 SUPPORT_GAP = 0.003  # a surface this close under a grasped object is its support [m]
-LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
-GRASP_MIN_CONTACTS = 3
-MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
-MAX_PLACE_M, MAX_PLACE_RAD = 0.01, math.radians(10.0)
 # A piece stood up for a regrasp need only stand (its axis within MAX_PLACE_RAD of level),
 # near its spot: it is taken again from where it is (the next grasp is planned from the
 # state then), so its slip in the pinch while it turns (reported) and a settling roll onto
 # a flat of its rim are allowed, within this of the spot [m].
 STAND_PLACE_M = 0.03
-# Standing a piece up turns it a quarter turn in a pinch of its rim: slowly [s].
-STAND_S = 4.0
-# A spot is taken only if the stood-up piece's insertion has this much room to spare: it
-# will stand a little off its spot, and is taken again from where it stands [m].
-STAND_SLACK = 0.003
-# A piece stood on its rim: its centre this high over the table (its corners' radius) [m].
-STAND_RADIUS = {"wheel": WHEEL_RADIUS / math.cos(math.pi / 12), "nut": NUT_CIRCUMRADIUS}
+# Phases that are not the movement's own motion (panels mark the ends of the others).
+PLAN_SAMPLES = 41  # samples per tracked phase in plan.npz
+NOT_MOTION = {"lift", "close", "squeeze", "hold grip", "release", "settle"}
+# The verdicts' bounds (where the movements judge them), for readers of this module.
+__all__ = ["GRASP_MIN_CONTACTS", "MAX_DRIFT_M", "MAX_DRIFT_RAD", "MAX_PLACE_M",
+           "MAX_PLACE_RAD", "Executor", "MovementResult", "Recording", "RunResult"]
 
 
 @dataclass
@@ -258,7 +238,6 @@ class Executor:
             palm_sites=(self.arms["right"].palm_site, self.arms["left"].palm_site)
         )
         self.held: dict[str, int] = {}  # side -> object body held
-        self.grip_angle: dict[str, float] = {}
         self.released: dict[str, int] = {}  # side -> object just placed (hand may touch it)
         self.human_weld = mujoco.mj_name2id(
             self.model, mujoco.mjtObj.mjOBJ_EQUALITY, names.HUMAN_HOLD
@@ -270,11 +249,12 @@ class Executor:
         self.panels: list[tuple[float, str, str]] = []
         self.last_arm = names.SIDES[0]  # the arm of the last movement run
         self.phase_log: list[dict] = []
+        self.plan_samples: list[tuple[str, float, Phase]] = []  # (arm, start [s], plan) run
         self.inserted: list[MovementResult] = []  # movements a plan added (a regrasp)
-        self._then: dict[str, MovementSpec] = {}  # added grasp -> the placement it serves
-        self._seats: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # added placement -> pose
-        self._search_cpu = 0.0  # CPU of the grasp choices a regrasp's search tried [s]
-        self._index: int | None = None  # the scenario movement Executor.run is running
+        self.then: dict[str, MovementSpec] = {}  # added grasp -> the placement it serves
+        self.spots: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # added placement -> pose
+        self.index: int | None = None  # the scenario movement Executor.run is running
+        self.robot_bodies = set(aros_model.robot_body_ids(self.model).tolist())
         self.sim_wall = 0.0
         self._scratch = mujoco.MjData(self.model)
         self._fingers = {s: self._finger_table(s) for s in names.SIDES}
@@ -351,15 +331,34 @@ class Executor:
                 self.data.mocap_quat[mocap] = partner[1][i]
             errs.append(self._step(side, s.q[i, :n], s.qd[i, :n], s.qdd[i, :n]))
         self.hold_ref[side] = s.q[-1, :n].copy()
-        self._log_phase(phase.name, t_start, replanned=replanned)
+        self._log_phase(phase.name, t_start, replanned=replanned, planned=(side, phase))
         return errs
 
     def _log_phase(self, name: str, t_start: float, replanned: bool = False,
-                   verified: bool = True) -> None:
-        """Record a phase that has just run (``result.json``'s ``phases``)."""
-        self.phase_log.append({"name": name, "t_start": float(t_start),
-                               "t_end": float(self.data.time), "replanned": replanned,
-                               "verified": verified})
+                   verified: bool = True, planned: tuple[str, Phase] | None = None) -> None:
+        """Record a phase that has just run (``result.json``'s ``phases``); ``planned``: the
+        arm and the plan it tracked, whose samples go to ``plan.npz`` (:meth:`plan_arrays`)
+        and the entry's ``plan`` is their index there."""
+        entry = {"name": name, "t_start": float(t_start), "t_end": float(self.data.time),
+                 "replanned": replanned, "verified": verified}
+        if planned is not None:
+            entry["plan"] = len(self.plan_samples)
+            self.plan_samples.append((planned[0], float(t_start), planned[1]))
+        self.phase_log.append(entry)
+
+    def plan_arrays(self, n: int = PLAN_SAMPLES) -> dict[str, np.ndarray]:
+        """``plan.npz``: for every tracked phase ``k`` (a phase's ``plan`` in ``result.json``),
+        ``k_time`` (``n`` simulation times over the phase [s]), ``k_qpos`` (the plan's arm
+        joint positions then [rad]) and ``k_qposadr`` (their addresses in ``qpos``): the
+        motion each phase was planned to be, to hold ``trajectory.npz`` against."""
+        out = {}
+        for k, (side, t_start, phase) in enumerate(self.plan_samples):
+            ts = np.linspace(0.0, phase.T, n)
+            arm = self.arms[side]
+            out[f"{k}_time"] = t_start + ts
+            out[f"{k}_qpos"] = phase.sample(ts).q[:, :len(arm.qpos)]
+            out[f"{k}_qposadr"] = np.asarray(arm.qpos)
+        return out
 
     def _hand_columns(self, phase: Phase) -> list[int]:
         """Columns of a phase's samples that feed the servos: spread, f1, f2, f3 proximal."""
@@ -417,20 +416,21 @@ class Executor:
                         float(m.eq_data[coupling, 1]), geoms))
         return out
 
-    def _release_angles(self, side: str, obj: int) -> np.ndarray:
+    def release_angles(self, side: str, obj: int, data: mujoco.MjData) -> np.ndarray:
         """Proximal commands that let go of ``obj``: each finger opens from where it stopped
         by the largest step (up to ``RELEASE_OPEN``) whose swing keeps the finger
         ``RELEASE_CLEARANCE`` from everything but the object (or no closer than it is now).
-        A finger with no room is relaxed in place: no squeeze, no swing."""
+        A finger with no room is relaxed in place: no squeeze, no swing. ``data``: the
+        state to release in (now, or the state a plan leaves behind)."""
         m = self.model
         scratch = self._scratch
-        scratch.qpos[:] = self.data.qpos
-        scratch.mocap_pos[:] = self.data.mocap_pos
-        scratch.mocap_quat[:] = self.data.mocap_quat
+        scratch.qpos[:] = data.qpos
+        scratch.mocap_pos[:] = data.mocap_pos
+        scratch.mocap_quat[:] = data.mocap_quat
         robot = self.monitor.is_robot
         scene = [g for g in range(m.ngeom) if not robot[g] and m.geom_bodyid[g] != obj
                  and (m.geom_contype[g] or m.geom_conaffinity[g])]
-        now = self._finger_angles(side)
+        now = self._finger_angles(side, data)
         steps = np.linspace(0.0, RELEASE_OPEN, 8)
         out = now.copy()
         for k, (prox, dist, ratio, geoms) in enumerate(self._fingers[side]):
@@ -449,10 +449,11 @@ class Executor:
             out[k] = max(now[k] - steps[room], OPEN_FINGER)
         return out
 
-    def _finger_angles(self, side: str) -> np.ndarray:
+    def _finger_angles(self, side: str, data: mujoco.MjData | None = None) -> np.ndarray:
         """Measured proximal angles of the three fingers [rad] (where an object stopped them)."""
         joints = self.model.actuator_trnid[self.arms[side].hand_act[1:], 0]
-        return self.data.qpos[self.model.jnt_qposadr[joints]].copy()
+        data = self.data if data is None else data
+        return data.qpos[self.model.jnt_qposadr[joints]].copy()
 
     def hand_state(self, side: str) -> tuple[float, float]:
         """The hand's (spread, finger) for planning [rad]: the servo commands, or while an
@@ -469,232 +470,39 @@ class Executor:
     # ------------------------------------------------------------------ movements
 
     def run_movement(self, mv: MovementSpec) -> MovementResult:
-        """Plan ``mv`` from the state now, verify it, run it, judge it. Movements the plan
-        needed first (a regrasp) are run too and kept in :attr:`inserted`."""
+        """Plan ``mv`` whole from the state now (every phase it will run, verified), then run
+        it and judge it (see :mod:`aros_sim.movements`). Movements the plan needed first (a
+        regrasp) are run too and kept in :attr:`inserted`."""
         outer, self.phase_log = self.phase_log, []
         res = self._run_movement(mv)
         res.phases, self.phase_log = self.phase_log, outer
         return res
 
     def _run_movement(self, mv: MovementSpec) -> MovementResult:
-        mv, choice = self._resolve_arm(mv)
-        side = mv.arm
-        search_cpu = 0.0  # grasp choices tried on the way (a regrasp's spots)
+        mv, chosen = choice.resolve_arm(self, mv)
         if mv.type == "reach_to_grasp":
-            choice = choice or self._choose_grasp(mv, side)
-            if choice[0] is None and choice[1].get("placement"):
-                search_cpu = choice[1]["cpu_s"]
-                stood = self._regrasp(mv, side)
-                search_cpu += self._search_cpu
-                if stood:
-                    choice = self._choose_grasp(mv, side)  # the piece stands now
+            chosen = choice.grasp_for(self, mv, chosen)
+        module = MOVEMENTS[mv.type]
         self.monitor.begin(mv.name)
-        res = MovementResult(mv.name, mv.type, side, mv.object, self.data.time, self.data.time,
-                             slot=mv.slot if mv.type == "transport" else None,
-                             regrasp=mv.name in self._seats or mv.name in self._then)
-        self.last_arm = side
-        obj = self.model.body(mv.object).id if mv.object else None
-        q0, v0, a0 = self.measured_state(side)
-        hand0 = self.hand_state(side)
-        held = self.held.get(side)
-        if mv.type in ("reach_to_grasp",) and held is not None:
-            res.message = f"the {side} hand already holds '{self.model.body(held).name}'"
+        res = MovementResult(mv.name, mv.type, mv.arm, mv.object, self.data.time,
+                             self.data.time, slot=mv.slot if mv.type == "transport" else None,
+                             regrasp=mv.name in self.spots or mv.name in self.then)
+        self.last_arm = mv.arm
+        planned = module.plan(self, mv, res, chosen)
+        if planned is None:
             return self._finish(res, [])
-        if mv.type == "transport" and held != obj:
-            res.message = f"the {side} hand does not hold '{mv.object}' (grasp it first)"
-            return self._finish(res, [])
-        exclude = self._exclude(side, obj, held)
-        obstacles = self.planner.obstacles(self.data, side, exclude)
-        data = self.data
-        pre_errs: list[float] = []
-        support: set[int] = set()
-        if mv.type == "transport":
-            support = self._resting_geoms(obj)
-        if mv.type == "transport" and support:
-            # Lift the object off its support first: a short direct movement straight up.
-            lift = self.planner.lift(side, data, q0, hand0, obstacles, LIFT_M, LIFT_S)
-            res.subproblems += lift.subproblems
-            res.plan_cpu_s += lift.cpu_s
-            if not lift.success:
-                res.message = lift.message or "no posture to lift the object"
-                return self._finish(res, [])
-            self.monitor.carry(obj, support)
-            pre_errs = self._track_phase(side, lift.phases[0])
-            self.monitor.release(obj)
-            q0, v0, a0 = self.measured_state(side)
-            obstacles = self.planner.obstacles(self.data, side, exclude)
-        if mv.type in ("request", "return_home"):
-            data = self.planner.without(self.data, exclude)
-        handover = self._handover_object(mv)
-        if handover is not None:
-            spec, grip, grasp_mv = handover
-            place = np.asarray(mv.pos if mv.pos is not None else HANDOVER_PLACE[side], float)
-            grasps = None
-            if grasp_mv is not None and self.scenario.settings.grasp_choice:
-                # grasp-ready for the grasp the reach will take, chosen with its placement
-                # in view as if the object were at the hand-over place already
-                rot = self.data.xmat[self.human_holds].reshape(3, 3).copy()
-                there = self.planner.moved(self.data, {self.human_holds: (place, rot)})
-                chosen, res.grasp_choice = self._choose_grasp(grasp_mv, side, there)
-                res.plan_cpu_s += res.grasp_choice["cpu_s"]
-                grasps = None if chosen is None else [chosen]
-            plan = self.planner.handover_request(side, data, q0, hand0, self.human_holds,
-                                                 spec.kind, grip, place, obstacles,
-                                                 spec.size, T=mv.duration_s, grasps=grasps)
-        elif mv.type == "request":
-            plan = self.planner.request(side, data, q0, hand0, obstacles, T=mv.duration_s)
-        elif mv.type == "return_home":
-            plan = self.planner.return_home(side, data, q0, hand0, self.home[side], obstacles,
-                                            T=mv.duration_s)
-        elif mv.type == "reach_to_grasp":
-            spec = self.scenario.object(mv.object)
-            grasp, choice = choice or self._choose_grasp(mv, side)
-            res.plan_cpu_s += choice["cpu_s"] + search_cpu
-            if choice.get("off"):  # grasp choice off: the first feasible candidate
-                res.grip = mv.grip or "precision"
-                plan = self.planner.reach_to_grasp(side, data, q0, hand0, obj, spec.kind,
-                                                   res.grip, obstacles, spec.size,
-                                                   T=mv.duration_s)
-            else:
-                res.grasp_choice = choice
-                if grasp is None:
-                    res.message = "no grasp candidate serves both the grasp and the placement"
-                    return self._finish(res, [])
-                res.grip = grasp.grip
-                plan = self.planner.reach_to_grasp(side, data, q0, hand0, obj, spec.kind,
-                                                   grasp.grip, obstacles, spec.size,
-                                                   T=mv.duration_s, grasps=[grasp])
-        else:
-            seat_pos, seat_rot = self._seat_pose(mv, obj)
-            plan = self.planner.transport(side, data, q0, hand0, obj,
-                                          self.object_kinds[obj], seat_pos, seat_rot,
-                                          obstacles, T=mv.duration_s, free=mv.slot is None)
-        res.subproblems += plan.subproblems
-        res.plan_cpu_s += plan.cpu_s
-        res.plan_success = plan.success
-        res.min_clearance_m = plan.min_clearance_m
-        if not plan.success:
-            res.message = plan.message or "planning failed"
-            return self._finish(res, [])
-        return self._execute(mv, res, plan, side, obj, pre_errs, support)
-
-    def _resolve_arm(self, mv: MovementSpec) -> tuple[MovementSpec, tuple | None]:
-        """``mv`` with a concrete arm: for ``arm = "auto"`` a grasp takes the arm whose best
-        grasp and placement are cheapest (returned with its choice), a transport the arm
-        that holds the object, a return home the arm that moved last."""
-        if mv.arm != AUTO:
-            return mv, None
-        if mv.type == "transport":
-            obj = self.model.body(mv.object).id
-            side = next((s for s, b in self.held.items() if b == obj), names.SIDES[0])
-            return replace(mv, arm=side), None
-        if mv.type == "return_home":
-            return replace(mv, arm=self.last_arm), None
-        options = {side: self._choose_grasp(mv, side) for side in names.SIDES}
-        costs = {side: min((c["cost"] for c in choice["candidates"] if c["feasible"]),
-                           default=np.inf) for side, (_, choice) in options.items()}
-        obj = self.model.body(mv.object).id
-        # the cheaper arm; if neither has a grasp, the nearer one (to stand the piece up)
-        side = min(costs, key=lambda s: (costs[s], float(np.linalg.norm(
-            self.data.xpos[obj] - self.data.site_xpos[self.model.site(
-                names.arm_sites(s)[0]).id]))))
-        grasp, choice = options[side]
-        choice["arm_costs"] = {s: c if np.isfinite(c) else None for s, c in costs.items()}
-        return replace(mv, arm=side), (grasp, choice)
+        if mv.arm in self.released and mv.type != "transport":
+            self.monitor.allow(self.released[mv.arm], self.hand_index(mv.arm))
+        return module.execute(self, planned, res)
 
     def expect(self, grasp: MovementSpec, then: MovementSpec) -> None:
         """Say that the transport ``then`` will follow the reach-to-grasp ``grasp`` (for
         movements run one by one, outside the scenario's order): the grasp is then chosen
         with that placement in view."""
-        self._then[grasp.name] = then
+        self.then[grasp.name] = then
 
-    def _next_transport(self, mv: MovementSpec, side: str) -> MovementSpec | None:
-        """The transport of ``mv``'s object by ``side`` that comes next, if the next movement
-        of that object is one."""
-        if mv.name in self._then:
-            return self._then[mv.name]
-        movements = self.scenario.movements
-        if self._index is not None and movements[self._index].name == mv.name:
-            later = movements[self._index + 1:]  # the scenario's movement being run
-        else:
-            later = movements[movements.index(mv) + 1:] if mv in movements else ()
-        nxt = next((m for m in later if m.object == mv.object), None)
-        if nxt is not None and nxt.type == "transport" and nxt.arm in (side, AUTO):
-            return nxt
-        return None
-
-    def _choose_grasp(self, mv: MovementSpec, side: str, data: mujoco.MjData | None = None,
-                      then: MovementSpec | None = None, slack: float = 0.0) -> tuple:
-        """The grasp of ``mv`` chosen with the placement that follows in view (see
-        :meth:`MotionPlanner.choose_grasp`): ``then`` or the scenario's next transport of
-        the object, if any; only the scenario's grip, if it names one. ``data``: the scene
-        as it will be (default: now). The report says whether a placement was in view."""
-        data = self.data if data is None else data
-        obj = self.model.body(mv.object).id
-        spec = self.scenario.object(mv.object)
-        if not self.scenario.settings.grasp_choice:  # the first feasible candidate, later
-            return None, {"chosen": None, "tried": 0, "candidates": [], "cpu_s": 0.0,
-                          "placement": None, "off": True}
-        nxt = then or self._next_transport(mv, side)
-        seat = None if nxt is None else (*self._seat_pose(nxt, obj), nxt.slot is None)
-        q0, _, _ = self.measured_state(side)
-        held = self.held.get(side)
-        obstacles = self.planner.obstacles(data, side, self._exclude(side, obj, held))
-        grips = GRIPS if mv.grip is None else (mv.grip,)
-        grasp, doc = self.planner.choose_grasp(side, data, q0, self.hand_state(side), obj,
-                                               spec.kind, grips, obstacles, spec.size, seat,
-                                               slack)
-        doc["placement"] = None if nxt is None else (nxt.slot or "free")
-        return grasp, doc
-
-    def _regrasp(self, mv: MovementSpec, side: str) -> bool:
-        """What a person does when no grasp of a piece serves both its pick-up and its
-        insertion: stand it up and take it again. For a wheel or nut lying flat, a spot
-        (:func:`aros_sim.regrasp.stand_spots`, at the edge of the table or the base plate)
-        where, stood on its rim, some grasp serves the insertion and some grasp of the lying
-        piece serves standing it there; the piece is picked up for that, stood up there
-        (two movements, planned, verified and judged like any other, kept in
-        :attr:`inserted`), and ``mv`` then takes it again. False if no spot will do, or
-        the two movements failed."""
-        obj = self.model.body(mv.object).id
-        kind = self.object_kinds[obj]
-        nxt = self._next_transport(mv, side)
-        if kind not in ("wheel", "nut") or nxt is None or nxt.slot is None:
-            return False
-        if abs(self.data.xmat[obj].reshape(3, 3)[:, 2] @ UP) < 0.9:
-            return False  # it is not lying flat
-        skip = set(aros_model.robot_body_ids(self.model).tolist()) | {
-            b for b in range(self.model.nbody) if self.model.body(b).name.startswith("human")}
-        thickness = WHEEL_THICKNESS if kind == "wheel" else NUT_THICKNESS
-        self._search_cpu = 0.0
-        shoulder = self.data.site_xpos[self.model.site(names.arm_sites(side)[0]).id]
-        for spot in stand_spots(self.model, self.data, obj, STAND_RADIUS[kind],
-                                0.5 * thickness, skip, shoulder):
-            standing = self.planner.moved(self.data, {obj: spot})
-            grasp, doc = self._choose_grasp(mv, side, standing, nxt, slack=STAND_SLACK)
-            self._search_cpu += doc["cpu_s"]
-            if grasp is None:
-                continue
-            pick = replace(mv, name=f"{mv.name} (regrasp: pick up)", panels=())
-            stand = MovementSpec("transport", side, mv.object, pos=tuple(spot[0]),
-                                 name=f"{mv.name} (regrasp: stand up)",
-                                 duration_s=max(STAND_S, self.scenario.settings.duration_s))
-            self._seats[stand.name] = spot
-            grasp, doc = self._choose_grasp(pick, side, then=stand)
-            self._search_cpu += doc["cpu_s"]
-            if grasp is None:
-                continue
-            self._then[pick.name] = stand
-            for step in (pick, stand):
-                r = self.run_movement(step)
-                self.inserted.append(r)
-                if not r.success:
-                    return False
-            return True
-        return False
-
-    def _handover_object(self, mv: MovementSpec
-                         ) -> tuple[ObjectSpec, str, MovementSpec | None] | None:
+    def handover_object(self, mv: MovementSpec
+                        ) -> tuple[ObjectSpec, str, MovementSpec | None] | None:
         """For a request while the partner holds an object: that object, the grip the arm's
         next grasp of it will use (the scenario's, else precision) and that grasp (None if
         the scenario has none); the request is then a hand-over's (see
@@ -735,138 +543,36 @@ class Executor:
             mujoco.mju_mat2Quat(hand_quat[i], (r @ rel_rot).ravel())
         return hand_pos, hand_quat
 
-    def _execute(
-        self, mv: MovementSpec, res: MovementResult, plan: PlanResult, side: str,
-        obj: int | None, pre_errs: list[float] | None = None, support: set[int] | None = None,
-    ) -> MovementResult:
-        arm = self.arms[side]
-        hand_idx = names.SIDES.index(side)
-        errs_move: list[float] = list(pre_errs or [])
-        errs_settle: list[float] = []
-        phase_ends: list[float] = []
-        if side in self.released and mv.type != "transport":
-            self.monitor.allow(self.released[side], hand_idx)
-        if mv.type == "reach_to_grasp":
-            self.monitor.allow(obj, hand_idx)
-        if mv.type == "transport":
-            self.monitor.carry(obj, self._seat_geoms(mv) | (support or set()))
-        start_rel = None
-        if mv.type == "transport":
-            start_rel = relative_pose(self.data, arm.palm_site, obj)
-        drift_m = drift_rad = 0.0
-        _, v0, a0 = self.measured_state(side)
-        phases = list(plan.phases)
-        replanned = 0  # phases from this index on were planned again at run time
-        k = 0
-        while k < len(phases):
-            errs_move += self._track_phase(side, phases[k], v0 if k == 0 else None,
-                                           a0 if k == 0 else None,
-                                           handover=plan.handover if k == 0 else None,
-                                           replanned=0 < replanned <= k)
-            phase_ends.append(self.data.time)
-            if start_rel is not None and k < len(phases) - 1:
-                # carrying (the last phase seats the object: its contacts are intended)
-                p, r = relative_pose(self.data, arm.palm_site, obj)
-                drift_m = max(drift_m, float(np.linalg.norm(p - start_rel[0])))
-                drift_rad = max(drift_rad, self._turn(obj, start_rel[1], r))
-            if k == 0 and mv.type == "transport" and len(phases) > 1:
-                again = self._replan_insertion(mv, res, side, obj, phases[1:])
-                if again is not None:
-                    phases[1:], replanned = again, 1
-            k += 1
-        res.t_motion_end = self.data.time
-        if mv.type == "reach_to_grasp":
-            closed = self.hand_cmd[side].copy()
-            closed[1:] = self._grip_command(plan, mv)
-            errs_settle += self._hold(side, "close", CLOSE_S, closed)
-            errs_settle += self._hold(side, "squeeze", GRIP_SETTLE_S)  # the squeeze settles
-            res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
-            rel0 = relative_pose(self.data, arm.palm_site, obj)
-            if self.human_holds == obj and self.human_weld >= 0:
-                self.data.eq_active[self.human_weld] = 0  # the human lets go
-                self.human_holds = None
-                self._wake(obj)
-            errs_settle += self._hold(side, "hold grip", HANDOVER_S)
-            rel1 = relative_pose(self.data, arm.palm_site, obj)
-            drift_m = float(np.linalg.norm(rel1[0] - rel0[0]))
-            drift_rad = self._turn(obj, rel0[1], rel1[1])
-            res.grasp_drift_m, res.grasp_drift_deg = drift_m, math.degrees(drift_rad)
-            contacts_now = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
-            res.grasp_success = bool(
-                res.grasp_contacts >= GRASP_MIN_CONTACTS
-                and contacts_now >= GRASP_MIN_CONTACTS
-                and drift_m <= MAX_DRIFT_M
-                and drift_rad <= MAX_DRIFT_RAD
-            )
-            if res.grasp_success:
-                self.held[side] = obj
-                self.grip_angle[side] = plan.grip_angle
-                self.released.pop(side, None)
-            else:  # the hand is still around the object: leaving may touch it
-                self.released[side] = obj
-        elif mv.type == "transport":
-            res.grasp_drift_m, res.grasp_drift_deg = drift_m, math.degrees(drift_rad)
-            res.grasp_contacts = hand_contacts(self.model, self.data, self.hand_geoms[side], obj)
-            res.grasp_success = bool(
-                (mv.name in self._seats or drift_m <= MAX_DRIFT_M and drift_rad <= MAX_DRIFT_RAD)
-                and res.grasp_contacts >= GRASP_MIN_CONTACTS
-            )
-            # Open each finger as far as its surroundings allow (a wide opening can swing a
-            # fingertip into the base or the table), then withdraw the hand the way it came,
-            # along its approach axis.
-            opened = self.hand_cmd[side].copy()
-            opened[1:] = self._release_angles(side, obj)
-            self.monitor.release(obj)
-            self.monitor.allow(obj, hand_idx)
-            errs_settle += self._hold(side, "release", RELEASE_S, opened)
-            self.held.pop(side, None)
-            errs_settle += self._withdraw(res, side, obj, plan, opened)
-            errs_settle += self._hold(side, "settle", PLACE_SETTLE_S)
-            if self._hand_gap(side, obj) < RELEASED_GAP:
-                # still around it: the next movement may touch it, and plans without it
-                self.released[side] = obj
-            else:  # clear of it: from now on an obstacle like any other
-                self.released.pop(side, None)
-            seat_pos, seat_rot = self._seat_pose(mv, obj)
-            pos, rot = self.body_pose(obj)
-            res.placement_error_m = float(np.linalg.norm(pos - seat_pos))
-            res.placement_error_deg = math.degrees(axis_angle_between(rot[:, 2], seat_rot[:, 2]))
-        if mv.type != "transport":
-            errs_settle += self._hold(side, "settle", self.scenario.settings.settle_s)
+    def partner_lets_go(self, obj: int) -> None:
+        """The partner lets go of ``obj`` if it holds it (the robot's grip has closed)."""
+        if self.human_holds == obj and self.human_weld >= 0:
+            self.data.eq_active[self.human_weld] = 0
+            self.human_holds = None
+            self._wake(obj)
+
+    def hand_index(self, side: str) -> int:
+        """The contact monitor's index of the ``side`` hand."""
+        return names.SIDES.index(side)
+
+    @staticmethod
+    def planned_clearance(res: MovementResult, clearance: float | None) -> None:
+        """A step planned and verified apart (a lift, a withdraw, a re-planned insertion)
+        counts into the movement's planned clearance."""
+        if clearance is not None:
+            res.min_clearance_m = (clearance if res.min_clearance_m is None
+                                   else min(res.min_clearance_m, clearance))
+
+    def judge(self, p, res: MovementResult, errs_move: list[float],
+              errs_settle: list[float]) -> MovementResult:
+        """The verdict of a movement that ran: tracking, panels, contacts (see
+        :meth:`_finish`)."""
         res.max_tracking_error_deg = math.degrees(max(errs_move, default=0.0))
         res.rms_tracking_error_deg = math.degrees(
-            float(np.sqrt(np.mean(np.square(errs_move)))) if errs_move else 0.0
-        )
+            float(np.sqrt(np.mean(np.square(errs_move)))) if errs_move else 0.0)
         res.settled_tracking_error_deg = math.degrees(errs_settle[-1] if errs_settle else 0.0)
-        self._panels(mv, res.t_start, phase_ends, self.data.time)
+        ends = [e["t_end"] for e in self.phase_log if e["name"] not in NOT_MOTION]
+        self._panels(p.mv, res.t_start, ends, self.data.time)
         return self._finish(res, errs_move)
-
-    def _replan_insertion(self, mv: MovementSpec, res: MovementResult, side: str, obj: int,
-                          planned: list[Phase]) -> list[Phase] | None:
-        """At the approach pose, the insertion planned again for where the object sits in
-        the hand now (see :meth:`MotionPlanner.insertion`) and verified like the plan
-        (the held object carried, its seating contacts intended); None (keep the planned,
-        verified insertion) if that fails."""
-        q0, _, _ = self.measured_state(side)
-        exclude = self._exclude(side, obj)
-        seat_pos, seat_rot = self._seat_pose(mv, obj)
-        again = self.planner.insertion(side, self.data, q0, self.hand_state(side), obj,
-                                       self.object_kinds[obj], seat_pos, seat_rot,
-                                       self.planner.obstacles(self.data, side, exclude),
-                                       CORRECT_S, sum(p.T for p in planned),
-                                       free=mv.slot is None)
-        res.subproblems += again.subproblems
-        res.plan_cpu_s += again.cpu_s
-        if not again.success:
-            LOG.info("%s: keeping the planned insertion (%s)", mv.name, again.message)
-            return None
-        ok, clearance, msg = self.planner.verify_phases(
-            side, self.planner.without(self.data, exclude - {obj}), again.phases, held=obj)
-        if not ok:
-            LOG.info("%s: keeping the planned insertion (re-planned one: %s)", mv.name, msg)
-            return None
-        self._withdraw_clearance(res, clearance)
-        return again.phases
 
     def _exclude(self, side: str, *bodies: int | None) -> set[int]:
         """Bodies the ``side`` arm's next plan leaves out: the given ones (the object to
@@ -876,55 +582,13 @@ class Executor:
             out.add(self.released[side])
         return out
 
-    def _hand_gap(self, side: str, obj: int) -> float:
+    def hand_gap(self, side: str, obj: int) -> float:
         """Smallest distance between the ``side`` hand's collision geoms and ``obj`` [m]."""
         mujoco.mj_kinematics(self.model, self.data)
         return geom_gap(self.model, self.data, self.hand_geoms[side],
                         body_geoms(self.model, obj))
 
-    def _withdraw(self, res: MovementResult, side: str, obj: int, plan: PlanResult,
-                  opened: np.ndarray) -> list[float]:
-        """Back the open hand off a placed object along the palm's approach axis (a Pa
-        posture, a direct movement); if no such posture exists, back off along the
-        insertion line to the transport's approach posture."""
-        arm = self.arms[side]
-        q0, _, _ = self.measured_state(side)
-        hand = (float(opened[0]), float(np.mean(opened[1:])))
-        obstacles = self.planner.obstacles(self.data, side, self._exclude(side, obj))
-        back = None
-        for distance in (WITHDRAW_M, 0.5 * WITHDRAW_M):
-            back = self.planner.withdraw(side, self.data, q0, hand, obstacles, distance,
-                                         RETRACT_S, placed=obj)
-            res.subproblems += back.subproblems
-            res.plan_cpu_s += back.cpu_s
-            if back.success:
-                break
-        # The fingers stay where the release left each of them: a finger that had no room
-        # to open (next to the base plate, say) must not swing open to the plan's mean.
-        if back.success:
-            self._withdraw_clearance(res, back.min_clearance_m)
-            return self._track_phase(side, back.phases[0], keep_hand=True)
-        approach = plan.phases[0].thetaf.copy()
-        now = np.concatenate([self.data.qpos[arm.qpos], approach[len(arm.qpos):]])
-        finger = self.planner.arm(side).variables.index("finger")
-        approach[finger] = now[finger] = hand[1]
-        retract = self.planner.arm(side).phase("retract", now, approach, None, RETRACT_S)
-        ok, clearance, msg = self.planner.verify_phases(
-            side, self.planner.without(self.data, {obj}), [retract])
-        if not ok:  # the hand stays where it is, open, at the placed object: safe
-            res.message = (f"no verified way back from the placed object ({back.message}; "
-                           f"{msg})")
-            return []
-        self._withdraw_clearance(res, clearance)
-        return self._track_phase(side, retract, keep_hand=True)
-
-    @staticmethod
-    def _withdraw_clearance(res: MovementResult, clearance: float | None) -> None:
-        """The movement's planned clearance covers the way back from a placed object too."""
-        if clearance is not None and res.min_clearance_m is not None:
-            res.min_clearance_m = min(res.min_clearance_m, clearance)
-
-    def _turn(self, obj: int, r0: np.ndarray, r1: np.ndarray) -> float:
+    def turn(self, obj: int, r0: np.ndarray, r1: np.ndarray) -> float:
         """How far an object turned in the hand [rad]: for objects symmetric about their z
         axis (wheels, nuts, columns, cylinders) the angle of that axis, else the rotation."""
         kind = self.object_kinds.get(obj)
@@ -932,7 +596,7 @@ class Executor:
             return axis_angle_between(r0[:, 2], r1[:, 2]) if kind != "sphere" else 0.0
         return rotation_angle(r0.T @ r1)
 
-    def _grip_command(self, plan: PlanResult, mv: MovementSpec) -> np.ndarray:
+    def grip_command(self, plan: PlanResult, mv: MovementSpec) -> np.ndarray:
         """Finger commands that close the hand: each finger's contact angle plus the squeeze.
 
         Finger 3 opposes fingers 1 and 2 together, so it gets twice their squeeze: the
@@ -982,8 +646,8 @@ class Executor:
     def _seat_pose(self, mv: MovementSpec, obj: int) -> tuple[np.ndarray, np.ndarray]:
         """Where the object must end up: the slot site's frame (z = object axis), or the
         placement's pose."""
-        if mv.name in self._seats:
-            pos, rot = self._seats[mv.name]
+        if mv.name in self.spots:
+            pos, rot = self.spots[mv.name]
             return pos.copy(), rot.copy()
         if mv.slot is not None:
             sid = self.model.site(mv.slot).id
@@ -1036,7 +700,7 @@ class Executor:
         results = []
         failed = None
         for k, mv in enumerate(self.scenario.movements):
-            self._index = k
+            self.index = k
             if failed is not None and not keep_going:
                 r = MovementResult(mv.name, mv.type, mv.arm, mv.object, self.data.time,
                                    self.data.time, skipped=True,
@@ -1051,7 +715,7 @@ class Executor:
             results.append(r)
             if progress is not None:
                 progress(r)
-        self._index = None
+        self.index = None
         plan_cpu = sum(r.plan_cpu_s for r in results)
         return RunResult(
             scenario=self.scenario.name,

@@ -1,4 +1,5 @@
-"""Writing a run's output folder: ``result.json``, ``trajectory.npz``, ``scene.xml`` and,
+"""Writing a run's output folder: ``result.json``, ``trajectory.npz``, ``plan.npz`` (what
+each tracked phase was planned to be), ``scene.xml`` and,
 unless rendering is off, ``panels.png`` (+ one PNG per panel), ``video.mp4`` and plots
 (``human_likeness.png`` among them).
 
@@ -85,6 +86,7 @@ def write_run(
         save_npz(tmp / "trajectory.npz", {k: rec[k] for k in (
             "time", "qpos", "qvel", "ctrl", "tracking_error", "palm", "mocap_pos",
             "mocap_quat")})
+        save_npz(tmp / "plan.npz", executor.plan_arrays())
         (tmp / "scene.xml").write_text(executor.spec.to_xml())
         if render and len(rec["time"]):
             _render(tmp, executor, result, rec, camera, size, progress)

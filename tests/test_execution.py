@@ -181,6 +181,29 @@ def test_the_embedded_sequence_completes(tmp_path: Path) -> None:
     for m in moves:
         if m["type"] == "transport":
             _check_insertion(m, rec)
+    _check_replay(moves, rec, np.load(out / "plan.npz"))
+
+
+def _check_replay(moves: list[dict], rec, plan) -> None:
+    """Issue 18: each phase in result.json is the one that ran. The recorded arm joints, held
+    against the plan of every tracked phase (plan.npz) at its own sample times, agree within
+    the moving tracking bound (1 deg), and every phase of the motion has its plan there."""
+    t = rec["time"]
+    checked = 0
+    for m in moves:
+        for ph in m["phases"]:
+            if ph["name"] in ("close", "squeeze", "hold grip", "release", "settle"):
+                continue  # holds: the arm keeps its last posture
+            k = ph["plan"]
+            times = plan[f"{k}_time"]
+            assert abs(times[0] - ph["t_start"]) < 1e-9, (m["name"], ph)
+            assert abs(times[-1] - ph["t_end"]) < 0.003, (m["name"], ph)
+            rows = np.clip(np.searchsorted(t, times), 0, len(t) - 1)
+            recorded = rec["qpos"][rows][:, plan[f"{k}_qposadr"]]
+            worst = np.degrees(np.abs(recorded - plan[f"{k}_qpos"]).max())
+            assert worst <= 1.0, (m["name"], ph["name"], worst)
+            checked += 1
+    assert checked >= len(moves)
 
 
 def _check_insertion(move: dict, rec) -> None:

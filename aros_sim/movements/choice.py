@@ -1,0 +1,158 @@
+"""End-state comfort: which arm and which grasp, chosen with the placement that follows in
+view, and the regrasp when no grasp serves both.
+
+:func:`choose_grasp` scores every grasp candidate of an object by its reach's Pa and the next
+transport's Pa1 + Pa2 with the object in that grip (see
+:meth:`aros_sim.planning.MotionPlanner.choose_grasp`). :func:`resolve_arm` picks the arm of an
+``arm = "auto"`` movement. :func:`regrasp` stands a lying wheel or nut up where some grasp
+serves its insertion: two movements of their own (pick up, stand up), planned, verified and
+run like any other, before the grasp that needed them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from aros_sim import names
+from aros_sim.objects import NUT_CIRCUMRADIUS, NUT_THICKNESS, WHEEL_RADIUS, WHEEL_THICKNESS
+from aros_sim.planning import UP
+from aros_sim.regrasp import stand_spots
+from aros_sim.scenario import AUTO, GRIPS, MovementSpec
+
+# Standing a piece up turns it a quarter turn in a pinch of its rim: slowly [s].
+STAND_S = 4.0
+# A spot is taken only if the stood-up piece's insertion has this much room to spare: it
+# will stand a little off its spot, and is taken again from where it stands [m].
+STAND_SLACK = 0.003
+# A piece stood on its rim: its centre this high over the table (its corners' radius) [m].
+STAND_RADIUS = {"wheel": WHEEL_RADIUS / math.cos(math.pi / 12), "nut": NUT_CIRCUMRADIUS}
+
+
+def next_transport(ex, mv: MovementSpec, side: str) -> MovementSpec | None:
+    """The transport of ``mv``'s object by ``side`` that comes next, if the next movement of
+    that object is one (or the one :meth:`aros_sim.execute.Executor.expect` named)."""
+    if mv.name in ex.then:
+        return ex.then[mv.name]
+    movements = ex.scenario.movements
+    if ex.index is not None and movements[ex.index].name == mv.name:
+        later = movements[ex.index + 1:]  # the scenario's movement being run
+    else:
+        later = movements[movements.index(mv) + 1:] if mv in movements else ()
+    nxt = next((m for m in later if m.object == mv.object), None)
+    if nxt is not None and nxt.type == "transport" and nxt.arm in (side, AUTO):
+        return nxt
+    return None
+
+
+def choose_grasp(ex, mv: MovementSpec, side: str, data=None, then: MovementSpec | None = None,
+                 slack: float = 0.0) -> tuple:
+    """The grasp of ``mv`` chosen with the placement that follows in view: ``then`` or the
+    scenario's next transport of the object, if any; only the scenario's grip, if it names
+    one. ``data``: the scene as it will be (default: now). Returns (grasp or None, report);
+    the report says whether a placement was in view."""
+    data = ex.data if data is None else data
+    obj = ex.model.body(mv.object).id
+    spec = ex.scenario.object(mv.object)
+    if not ex.scenario.settings.grasp_choice:  # the first feasible candidate, later
+        return None, {"chosen": None, "tried": 0, "candidates": [], "cpu_s": 0.0,
+                      "placement": None, "off": True}
+    nxt = then or next_transport(ex, mv, side)
+    seat = None if nxt is None else (*ex._seat_pose(nxt, obj), nxt.slot is None)
+    q0, _, _ = ex.measured_state(side)
+    obstacles = ex.planner.obstacles(data, side, ex._exclude(side, obj, ex.held.get(side)))
+    grips = GRIPS if mv.grip is None else (mv.grip,)
+    grasp, doc = ex.planner.choose_grasp(side, data, q0, ex.hand_state(side), obj, spec.kind,
+                                         grips, obstacles, spec.size, seat, slack)
+    doc["placement"] = None if nxt is None else (nxt.slot or "free")
+    return grasp, doc
+
+
+def resolve_arm(ex, mv: MovementSpec) -> tuple[MovementSpec, tuple | None]:
+    """``mv`` with a concrete arm: for ``arm = "auto"`` a grasp takes the arm whose best grasp
+    and placement are cheapest (returned with its choice), a transport the arm that holds
+    the object, anything else the arm that moved last."""
+    if mv.arm != AUTO:
+        return mv, None
+    if mv.type == "transport":
+        obj = ex.model.body(mv.object).id
+        side = next((s for s, b in ex.held.items() if b == obj), names.SIDES[0])
+        return replace(mv, arm=side), None
+    if mv.type != "reach_to_grasp":
+        return replace(mv, arm=ex.last_arm), None
+    options = {side: choose_grasp(ex, mv, side) for side in names.SIDES}
+    costs = {side: min((c["cost"] for c in doc["candidates"] if c["feasible"]),
+                       default=np.inf) for side, (_, doc) in options.items()}
+    obj = ex.model.body(mv.object).id
+    # the cheaper arm; if neither has a grasp, the nearer one (to stand the piece up)
+    side = min(costs, key=lambda s: (costs[s], float(np.linalg.norm(
+        ex.data.xpos[obj] - ex.data.site_xpos[ex.model.site(names.arm_sites(s)[0]).id]))))
+    grasp, doc = options[side]
+    doc["arm_costs"] = {s: c if np.isfinite(c) else None for s, c in costs.items()}
+    return replace(mv, arm=side), (grasp, doc)
+
+
+def grasp_for(ex, mv: MovementSpec, chosen: tuple | None) -> tuple:
+    """The grasp ``mv`` (a reach-to-grasp) will take: ``chosen`` (from :func:`resolve_arm`)
+    or a fresh choice; where none serves the placement, the piece is stood up first
+    (:func:`regrasp`) and the choice made again. The report's ``cpu_s`` counts the search."""
+    side = mv.arm
+    grasp, doc = chosen or choose_grasp(ex, mv, side)
+    if grasp is not None or not doc.get("placement"):
+        return grasp, doc
+    search_cpu = doc["cpu_s"]
+    stood, cpu = regrasp(ex, mv, side)
+    search_cpu += cpu
+    if stood:
+        grasp, doc = choose_grasp(ex, mv, side)  # the piece stands now
+    doc["cpu_s"] += search_cpu
+    return grasp, doc
+
+
+def regrasp(ex, mv: MovementSpec, side: str) -> tuple[bool, float]:
+    """What a person does when no grasp of a piece serves both its pick-up and its
+    insertion: stand it up and take it again. For a wheel or nut lying flat, a spot
+    (:func:`aros_sim.regrasp.stand_spots`, at the edge of the table or the base plate) where,
+    stood on its rim, some grasp serves the insertion and some grasp of the lying piece
+    serves standing it there; the piece is picked up for that and stood up there (two
+    movements, planned, verified and judged like any other, kept in the executor's
+    ``inserted``), and ``mv`` then takes it again. Returns (stood up, CPU of the search [s]);
+    False if no spot will do, or the two movements failed."""
+    obj = ex.model.body(mv.object).id
+    kind = ex.object_kinds[obj]
+    nxt = next_transport(ex, mv, side)
+    if kind not in ("wheel", "nut") or nxt is None or nxt.slot is None:
+        return False, 0.0
+    if abs(ex.data.xmat[obj].reshape(3, 3)[:, 2] @ UP) < 0.9:
+        return False, 0.0  # it is not lying flat
+    skip = {*ex.robot_bodies, *(b for b in range(ex.model.nbody)
+                                if ex.model.body(b).name.startswith("human"))}
+    thickness = WHEEL_THICKNESS if kind == "wheel" else NUT_THICKNESS
+    cpu = 0.0
+    shoulder = ex.data.site_xpos[ex.model.site(names.arm_sites(side)[0]).id]
+    for spot in stand_spots(ex.model, ex.data, obj, STAND_RADIUS[kind], 0.5 * thickness, skip,
+                            shoulder):
+        standing = ex.planner.moved(ex.data, {obj: spot})
+        grasp, doc = choose_grasp(ex, mv, side, standing, nxt, slack=STAND_SLACK)
+        cpu += doc["cpu_s"]
+        if grasp is None:
+            continue
+        pick = replace(mv, name=f"{mv.name} (regrasp: pick up)", panels=())
+        stand = MovementSpec("transport", side, mv.object, pos=tuple(spot[0]),
+                             name=f"{mv.name} (regrasp: stand up)",
+                             duration_s=max(STAND_S, ex.scenario.settings.duration_s))
+        ex.spots[stand.name] = spot
+        grasp, doc = choose_grasp(ex, pick, side, then=stand)
+        cpu += doc["cpu_s"]
+        if grasp is None:
+            continue
+        ex.then[pick.name] = stand
+        for step in (pick, stand):
+            r = ex.run_movement(step)
+            ex.inserted.append(r)
+            if not r.success:
+                return False, cpu
+        return True, cpu
+    return False, cpu

@@ -1,0 +1,28 @@
+"""Return home (panel F): Pa + Pb back to the park posture, then a settle."""
+
+from __future__ import annotations
+
+from aros_sim.movements.request import execute  # the same two steps: move, settle
+from aros_sim.movements.steps import Planned, Step, add_cost
+
+__all__ = ["execute", "plan"]
+
+
+def plan(ex, mv, res, chosen=None) -> Planned | None:
+    side = mv.arm
+    q0, _, _ = ex.measured_state(side)
+    hand0 = ex.hand_state(side)
+    exclude = ex._exclude(side, ex.held.get(side))
+    obstacles = ex.planner.obstacles(ex.data, side, exclude)
+    data = ex.planner.without(ex.data, exclude)
+    result = ex.planner.return_home(side, data, q0, hand0, ex.home[side], obstacles,
+                                    T=mv.duration_s)
+    add_cost(res, result)
+    res.plan_success = result.success
+    res.min_clearance_m = result.min_clearance_m
+    if not result.success:
+        res.message = result.message or "planning failed"
+        return None
+    steps = [Step(p.name, p) for p in result.phases]
+    steps.append(Step("settle", seconds=ex.scenario.settings.settle_s))
+    return Planned(mv, side, None, result, steps)
