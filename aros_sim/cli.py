@@ -174,9 +174,13 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from aros_sim.scenario import default_scenario
+    from aros_sim.scenario import embedded_names, embedded_scenario
 
-    return _run_scenario(default_scenario(), args)
+    if args.list:
+        for name, about in embedded_names().items():
+            print(f"{name:14s} {about}")
+        return EXIT_OK
+    return _run_scenario(embedded_scenario(args.name), args)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -326,9 +330,16 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Print the model's joints, actuators, limits, cameras and "
                                    "which off-screen rendering backends work.")
     p.set_defaults(func=_info)
-    p = sub.add_parser("demo", help="plan, simulate and judge the embedded toy-vehicle sequence",
-                       description="Plan, simulate and judge the embedded toy-vehicle sequence "
-                                   "(the paper's Figure 1); write its output folder.")
+    p = sub.add_parser("demo", help="plan, simulate and judge an embedded scenario (default: the "
+                                    "toy-vehicle sequence)",
+                       description="Plan, simulate and judge an embedded scenario: by default "
+                                   "the toy-vehicle sequence of the paper's Figure 1, or "
+                                   "'assembly', the whole toy vehicle; write its output "
+                                   "folder.")
+    p.add_argument("name", nargs="?", default="toy_vehicle", metavar="NAME",
+                   help="the embedded scenario (default: toy_vehicle; --list names them)")
+    p.add_argument("--list", action="store_true",
+                   help="name the embedded scenarios and stop (default: off)")
     _add_run_options(p)
     p.set_defaults(func=_demo)
     p = sub.add_parser("run", help="plan, simulate and judge a scenario file (TOML)",

@@ -28,6 +28,7 @@ from aros_sim.movements.transport import MAX_PLACE_M, MAX_PLACE_RAD
 from aros_sim.objects import (
     euler_deg_to_quat,
 )
+from aros_sim.partner import weld_relpose
 from aros_sim.planning import (
     OPEN_FINGER,
     MotionPlanner,
@@ -42,7 +43,7 @@ from aros_sim.verdicts import (
     geom_gap,
     rotation_angle,
 )
-from aros_sim.world import check_placement, compile_world
+from aros_sim.world import check_placement, compile_world, partner_weld
 from planners.plan import Phase
 from planners.trajectory import Eq1Trajectory
 
@@ -239,10 +240,13 @@ class Executor:
         )
         self.held: dict[str, int] = {}  # side -> object body held
         self.released: dict[str, int] = {}  # side -> object just placed (hand may touch it)
-        self.human_weld = mujoco.mj_name2id(
-            self.model, mujoco.mjtObj.mjOBJ_EQUALITY, names.HUMAN_HOLD
-        )
-        self.human_holds: int | None = None
+        # the welds by which the partner's hand holds objects (see world.partner_weld)
+        self.partner_welds = {
+            self.model.body(o.name).id: mujoco.mj_name2id(
+                self.model, mujoco.mjtObj.mjOBJ_EQUALITY, partner_weld(o))
+            for o in scenario.objects}
+        self.partner_welds = {b: e for b, e in self.partner_welds.items() if e >= 0}
+        self.human_holds: int | None = None  # the object the partner holds now
         for o in scenario.objects:
             if o.held_by_human:
                 self.human_holds = self.model.body(o.name).id
@@ -503,19 +507,43 @@ class Executor:
 
     def handover_object(self, mv: MovementSpec
                         ) -> tuple[ObjectSpec, str, MovementSpec | None] | None:
-        """For a request while the partner holds an object: that object, the grip the arm's
-        next grasp of it will use (the scenario's, else precision) and that grasp (None if
-        the scenario has none); the request is then a hand-over's (see
+        """For a request that names an object, or while the partner holds one: that object,
+        the grip the arm's next grasp of it will use (the scenario's, else precision) and that
+        grasp (None if the scenario has none); the request is then a hand-over's (see
         :meth:`MotionPlanner.handover_request`). Else None."""
-        if mv.type != "request" or self.human_holds is None:
+        if mv.type != "request" or (mv.object is None and self.human_holds is None):
             return None
-        held = self.model.body(self.human_holds).name
+        held = mv.object or self.model.body(self.human_holds).name
         movements = self.scenario.movements
         later = movements[movements.index(mv) + 1:] if mv in movements else ()
         grasp = next((m for m in later if m.arm == mv.arm and m.type == "reach_to_grasp"
                       and m.object == held), None)
         grip = None if grasp is None else grasp.grip
         return self.scenario.object(held), grip or "precision", grasp
+
+    def partner_takes(self, obj: int) -> None:
+        """The partner's hand takes ``obj`` as it is now relative to the hand (its weld)."""
+        hand = self.model.body(names.HUMAN_HAND).id
+        mujoco.mj_kinematics(self.model, self.data)
+        weld = self.partner_welds[obj]
+        self.model.eq_data[weld, :11] = weld_relpose(self.data, hand, obj)
+        self.data.eq_active[weld] = 1
+        self.human_holds = obj
+        self._wake(obj)
+
+    def partner_moves(self, side: str, name: str, path: tuple[np.ndarray, np.ndarray]
+                      ) -> list[float]:
+        """Phase ``name``: the partner's hand moves along ``path`` (positions, quaternions, one
+        per physics step) while the robot holds still; the ``side`` arm's errors."""
+        t_start = self.data.time
+        mocap = self.model.body_mocapid[self.model.body(names.HUMAN_HAND).id]
+        errs = []
+        for pos, quat in zip(*path, strict=True):
+            self.data.mocap_pos[mocap] = pos
+            self.data.mocap_quat[mocap] = quat
+            errs.append(self._step(side))
+        self._log_phase(name, t_start)
+        return errs
 
     def _partner_path(self, handover: tuple[np.ndarray, np.ndarray, float], n_steps: int
                       ) -> tuple[np.ndarray, np.ndarray]:
@@ -545,8 +573,8 @@ class Executor:
 
     def partner_lets_go(self, obj: int) -> None:
         """The partner lets go of ``obj`` if it holds it (the robot's grip has closed)."""
-        if self.human_holds == obj and self.human_weld >= 0:
-            self.data.eq_active[self.human_weld] = 0
+        if self.human_holds == obj and obj in self.partner_welds:
+            self.data.eq_active[self.partner_welds[obj]] = 0
             self.human_holds = None
             self._wake(obj)
 

@@ -359,7 +359,29 @@ def load_scenario(path: str | Path) -> Scenario:
     return parse_scenario(data, path.stem)
 
 
+DEFAULT_DEMO = "toy_vehicle"
+
+
+def embedded_names() -> dict[str, str]:
+    """The embedded scenarios (``aros demo NAME``): name -> the first line of its header."""
+    out = {}
+    for entry in sorted(resources.files("aros_sim.scenarios").iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            first = entry.read_text("utf-8").splitlines()[0] if entry.is_file() else ""
+            out[entry.name[:-len(".toml")]] = first.lstrip("# ").rstrip(":")
+    return out
+
+
+def embedded_scenario(name: str = DEFAULT_DEMO) -> Scenario:
+    """An embedded scenario by name (see :func:`embedded_names`)."""
+    known = embedded_names()
+    if name not in known:
+        raise ScenarioError(f"demo '{name}' is not an embedded scenario; allowed: "
+                            f"{', '.join(known)}")
+    text = resources.files("aros_sim.scenarios").joinpath(f"{name}.toml").read_text("utf-8")
+    return parse_scenario(tomllib.loads(text), name)
+
+
 def default_scenario() -> Scenario:
     """The embedded toy-vehicle sequence (the paper's Figure 1, panels A-L)."""
-    text = resources.files("aros_sim.scenarios").joinpath("toy_vehicle.toml").read_text("utf-8")
-    return parse_scenario(tomllib.loads(text), "toy_vehicle")
+    return embedded_scenario(DEFAULT_DEMO)

@@ -47,12 +47,23 @@ def build_spec(scenario: Scenario) -> mujoco.MjSpec:
     held = [o for o in scenario.objects if o.held_by_human]
     if held:  # the human's hand holds the object from its far side; released by the executor
         spec.body(names.HUMAN_HAND).pos = list(np.asarray(held[0].pos) + [-0.09, 0.0, 0.0])
-        spec.add_equality(
-            name=names.HUMAN_HOLD, type=mujoco.mjtEq.mjEQ_WELD, name1=names.HUMAN_HAND,
-            name2=held[0].name, objtype=mujoco.mjtObj.mjOBJ_BODY, active=True,
-            solref=[0.01, 1.0],
-        )
+    requested = {mv.object for mv in scenario.movements if mv.type == "request" and mv.object}
+    for o in scenario.objects:
+        if o.held_by_human or o.name in requested:
+            # off until the partner takes the piece (its pose in the hand is set then)
+            spec.add_equality(
+                name=partner_weld(o), type=mujoco.mjtEq.mjEQ_WELD, name1=names.HUMAN_HAND,
+                name2=o.name, objtype=mujoco.mjtObj.mjOBJ_BODY, active=o.held_by_human,
+                solref=[0.01, 1.0],
+            )
     return spec
+
+
+def partner_weld(obj) -> str:
+    """The name of the weld by which the partner's hand holds the object ``obj`` (an
+    :class:`~aros_sim.scenario.ObjectSpec`): ``human_hold`` for the one it holds at the start,
+    ``human_hold_<name>`` for one it fetches when a request names it."""
+    return names.HUMAN_HOLD if obj.held_by_human else f"{names.HUMAN_HOLD}_{obj.name}"
 
 
 def compile_world(scenario: Scenario) -> tuple[mujoco.MjSpec, mujoco.MjModel]:

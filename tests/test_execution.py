@@ -265,7 +265,10 @@ def test_a_failed_transport_leaves_the_arm_holding_and_skips_the_rest(tmp_path: 
                 for c in data.contact[: data.ncon]
                 if nut in (model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2])}
     assert len(touching & hand) >= 3, touching  # still in the hand, by friction
-    assert data.xpos[nut][2] > 0.93  # lifted off the table, not dropped
+    # The transport is planned whole (its lift too) before anything moves: it failed, so the
+    # nut is still where the grasp took it, in the hand, not dropped or carried off.
+    assert abs(data.xpos[nut][2] - 0.92) < 0.005, data.xpos[nut]
+    assert carry["t_end"] == carry["t_start"] and not carry["phases"]
 
 
 LYING_WHEEL = """

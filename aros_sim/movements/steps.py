@@ -37,6 +37,10 @@ class Step:
     keep_hand: bool = False  # the fingers keep their commands through the phase
     handover: tuple | None = None  # the partner's pose to bring its object to, and its delay
     replanned: bool = False  # planned again at run time for the state then (and verified)
+    # The partner's hand moves along this path (positions, quaternions per physics step)
+    # while the robot holds still, and then takes the object ``takes`` (if any).
+    partner: tuple[np.ndarray, np.ndarray] | None = None
+    takes: int | None = None
 
 
 @dataclass
@@ -65,7 +69,11 @@ def run(ex, side: str, steps: list[Step], v0=None, a0=None) -> list[float]:
     Returns the arm's tracking errors, one per physics step [rad]."""
     errs: list[float] = []
     for k, step in enumerate(steps):
-        if step.phase is None:
+        if step.partner is not None:
+            errs += ex.partner_moves(side, step.name, step.partner)
+            if step.takes is not None:
+                ex.partner_takes(step.takes)
+        elif step.phase is None:
             errs += ex._hold(side, step.name, step.seconds, step.hand_to)
         else:
             first = k == 0

@@ -1,0 +1,114 @@
+"""The human partner: a hand (a mocap body) that fetches a piece from the table and brings it
+to the robot's open hand, holding it by a weld while it does.
+
+The partner presents a piece the way it will go in: oriented as the slot of the transport
+that follows (a wheel's axis along its axle, a column upright), in front of itself at
+:data:`READY` height, and from there brings it to the hand-over pose during the robot's
+request gesture (:func:`aros_sim.planning.handover_path`). Its paths are checked against the
+scene (the piece must not sweep through anything standing on the table or the base) before
+anything moves; the robot waits meanwhile.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from aros_sim.planning import handover_path
+from aros_sim.verdicts import geom_gap
+
+READY_X, READY_Z = -0.95, 1.25  # where the partner holds a fetched piece, its centre [m]
+REACH_S, CARRY_S = 1.2, 1.8  # the partner's hand to the piece, the piece up to READY [s]
+ARC_M = 0.12  # the partner's paths rise this much above the straight line midway [m]
+HOLD_OFFSET = np.array([-0.09, 0.0, 0.0])  # the partner's hand from the piece's centre [m]
+CLEARANCE_M = 0.005  # a piece the partner carries keeps this far from the scene [m]
+SAMPLES = 60  # path samples checked against the scene
+
+
+@dataclass(frozen=True)
+class Fetch:
+    """The partner's fetch of a piece: its hand's poses, one per physics step, to the piece
+    (``reach``) and with it up to the ready pose (``carry``), and that pose."""
+
+    reach: tuple[np.ndarray, np.ndarray]  # (n, 3) positions [m], (n, 4) quaternions
+    carry: tuple[np.ndarray, np.ndarray]
+    ready: tuple[np.ndarray, np.ndarray]  # the piece's position [m] and rotation at the end
+
+
+def _minjerk(s: np.ndarray) -> np.ndarray:
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s * s)
+
+
+def weld_relpose(data: mujoco.MjData, hand: int, obj: int) -> np.ndarray:
+    """A weld's ``eq_data`` (anchor, relative position, relative quaternion, torque scale)
+    that holds ``obj`` where it is now relative to the ``hand`` body."""
+    inv = np.zeros(4)
+    mujoco.mju_negQuat(inv, data.xquat[hand])
+    rel = np.zeros(3)
+    mujoco.mju_rotVecQuat(rel, data.xpos[obj] - data.xpos[hand], inv)
+    quat = np.zeros(4)
+    mujoco.mju_mulQuat(quat, inv, data.xquat[obj])
+    return np.concatenate([np.zeros(3), rel, quat, [1.0]])
+
+
+def ready_pose(place_y: float, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where the partner holds a piece before handing it over: in front of itself, level with
+    the hand-over place ``place_y``, turned to ``rot`` [m]."""
+    return np.array([READY_X, place_y, READY_Z]), np.asarray(rot, float)
+
+
+def plan_fetch(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: int,
+               ready: tuple[np.ndarray, np.ndarray], skip: set[int]) -> Fetch | str:
+    """The partner's fetch of ``obj`` from where it lies to ``ready``, or why it cannot: the
+    piece, carried on an arc, must keep :data:`CLEARANCE_M` from everything but what it
+    leaves (its support) and the bodies in ``skip`` (the robot, the partner)."""
+    dt = model.opt.timestep
+    mocap = model.body_mocapid[hand]
+    hand_quat = data.mocap_quat[mocap].copy()
+    p_obj, r_obj = data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy()
+    grab = p_obj + HOLD_OFFSET
+    n_reach = max(1, int(round(REACH_S / dt)))
+    s = (np.arange(n_reach) + 1) / n_reach
+    a = _minjerk(s)[:, None]
+    reach_pos = data.mocap_pos[mocap] + a * (grab - data.mocap_pos[mocap])
+    reach_pos[:, 2] += ARC_M * np.sin(np.pi * a[:, 0])
+    reach = (reach_pos, np.tile(hand_quat, (n_reach, 1)))
+    n_carry = max(1, int(round(CARRY_S / dt)))
+    s = (np.arange(n_carry) + 1) / n_carry
+    obj_pos, obj_quat = handover_path(p_obj, r_obj, *ready, s)
+    obj_pos[:, 2] += ARC_M * np.sin(np.pi * _minjerk(s))
+    gap = path_clearance(model, data, obj, obj_pos, obj_quat, skip, leave_support=True)
+    if gap < CLEARANCE_M:
+        return (f"the partner cannot bring '{model.body(obj).name}' up: it would come "
+                f"{gap:.3f} m from the scene")
+    carry = (obj_pos + HOLD_OFFSET, np.tile(hand_quat, (n_carry, 1)))
+    return Fetch(reach, carry, (np.asarray(ready[0], float), np.asarray(ready[1], float)))
+
+
+def path_clearance(model: mujoco.MjModel, data: mujoco.MjData, obj: int, positions: np.ndarray,
+                   quats: np.ndarray, skip: set[int], leave_support: bool = False) -> float:
+    """Smallest distance [m] between ``obj`` moved along (``positions``, ``quats``) and the
+    rest of the scene (without the bodies in ``skip``), over :data:`SAMPLES` samples;
+    ``leave_support``: the geoms it touches at the start are left out (it is lifted off
+    them)."""
+    scratch = mujoco.MjData(model)
+    scratch.qpos[:] = data.qpos
+    scratch.mocap_pos[:] = data.mocap_pos
+    scratch.mocap_quat[:] = data.mocap_quat
+    mujoco.mj_kinematics(model, scratch)
+    own = [g for g in range(model.ngeom) if model.geom_bodyid[g] == obj]
+    scene = [g for g in range(model.ngeom) if model.geom_bodyid[g] != obj
+             and model.geom_bodyid[g] not in skip
+             and (model.geom_contype[g] or model.geom_conaffinity[g])]
+    if leave_support:
+        scene = [g for g in scene if geom_gap(model, scratch, own, [g], 0.01) > 0.005]
+    adr = model.jnt_qposadr[model.body_jntadr[obj]]
+    best = np.inf
+    for k in np.linspace(0, len(positions) - 1, SAMPLES).astype(int):
+        scratch.qpos[adr:adr + 3], scratch.qpos[adr + 3:adr + 7] = positions[k], quats[k]
+        mujoco.mj_kinematics(model, scratch)
+        best = min(best, geom_gap(model, scratch, own, scene))
+    return float(best)
