@@ -20,8 +20,9 @@ from aros_sim.planning import handover_path
 from aros_sim.verdicts import geom_gap
 
 READY_X, READY_Z = -0.95, 1.25  # where the partner holds a fetched piece, its centre [m]
-REACH_S, CARRY_S = 1.2, 1.8  # the partner's hand to the piece, the piece up to READY [s]
-ARC_M = 0.12  # the partner's paths rise this much above the straight line midway [m]
+REACH_S = 1.2  # the partner's hand to the piece [s]
+SPEED, TURN_RATE, LEG_S = 0.4, 2.0, 0.4  # a carried piece: [m/s], [rad/s], shortest leg [s]
+ARC_M = 0.12  # the partner's empty hand rises this much above its straight path [m]
 HOLD_OFFSET = np.array([-0.09, 0.0, 0.0])  # the partner's hand from the piece's centre [m]
 CLEARANCE_M = 0.005  # a piece the partner carries keeps this far from the scene [m]
 SAMPLES = 60  # path samples checked against the scene
@@ -62,9 +63,10 @@ def ready_pose(place_y: float, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 def plan_fetch(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: int,
                ready: tuple[np.ndarray, np.ndarray], skip: set[int]) -> Fetch | str:
-    """The partner's fetch of ``obj`` from where it lies to ``ready``, or why it cannot: the
-    piece, carried on an arc, must keep :data:`CLEARANCE_M` from everything but what it
-    leaves (its support) and the bodies in ``skip`` (the robot, the partner)."""
+    """The partner's fetch of ``obj`` from where it lies to ``ready``, or why it cannot. The
+    piece goes by one of :func:`_routes` (the first whose way is clear): it must keep
+    :data:`CLEARANCE_M` from everything but what it leaves (its support) and the bodies in
+    ``skip`` (the robot, the partner)."""
     dt = model.opt.timestep
     mocap = model.body_mocapid[hand]
     hand_quat = data.mocap_quat[mocap].copy()
@@ -76,16 +78,52 @@ def plan_fetch(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: int,
     reach_pos = data.mocap_pos[mocap] + a * (grab - data.mocap_pos[mocap])
     reach_pos[:, 2] += ARC_M * np.sin(np.pi * a[:, 0])
     reach = (reach_pos, np.tile(hand_quat, (n_reach, 1)))
-    n_carry = max(1, int(round(CARRY_S / dt)))
-    s = (np.arange(n_carry) + 1) / n_carry
-    obj_pos, obj_quat = handover_path(p_obj, r_obj, *ready, s)
-    obj_pos[:, 2] += ARC_M * np.sin(np.pi * _minjerk(s))
-    gap = path_clearance(model, data, obj, obj_pos, obj_quat, skip, leave_support=True)
-    if gap < CLEARANCE_M:
-        return (f"the partner cannot bring '{model.body(obj).name}' up: it would come "
-                f"{gap:.3f} m from the scene")
-    carry = (obj_pos + HOLD_OFFSET, np.tile(hand_quat, (n_carry, 1)))
-    return Fetch(reach, carry, (np.asarray(ready[0], float), np.asarray(ready[1], float)))
+    best = -np.inf
+    for route in _routes(p_obj, r_obj, ready):
+        obj_pos, obj_quat = _along(route, dt)
+        gap = path_clearance(model, data, obj, obj_pos, obj_quat, skip, leave_support=True)
+        if gap >= CLEARANCE_M:
+            carry = (obj_pos + HOLD_OFFSET, np.tile(hand_quat, (len(obj_pos), 1)))
+            return Fetch(reach, carry, (np.asarray(ready[0], float),
+                                        np.asarray(ready[1], float)))
+        best = max(best, gap)
+    return (f"the partner cannot bring '{model.body(obj).name}' up: on every route it would "
+            f"come {best:.3f} m from the scene")
+
+
+def _routes(p: np.ndarray, rot: np.ndarray, ready: tuple[np.ndarray, np.ndarray]
+            ) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+    """Ways (waypoints: position [m], rotation) for a piece from the table to ``ready``. The
+    piece turns only on the partner's side of the table (x = READY_X), clear of the base:
+    slid out low toward the partner first (from under the base plate's edge), or lifted to
+    the ready height first; as a last resort, straight across, turning on the way."""
+    (goal, turn) = ready
+    z = float(goal[2])
+    out_low = np.array([READY_X, p[1], p[2] + 0.05])
+    out_high = np.array([READY_X, p[1], z])
+    return [
+        [(p, rot), (p + [0.0, 0.0, 0.05], rot), (out_low, rot), (out_high, rot),
+         (out_high, turn), (goal, turn)],
+        [(p, rot), (np.array([p[0], p[1], z]), rot), (out_high, rot), (out_high, turn),
+         (goal, turn)],
+        [(p, rot), (np.array([p[0], p[1], z]), rot), (goal, turn)],
+    ]
+
+
+def _along(route: list[tuple[np.ndarray, np.ndarray]], dt: float
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Poses one physics step apart along ``route``: each leg a minimum-jerk movement taking
+    its length over :data:`SPEED` (a turn: its angle over :data:`TURN_RATE`), at least
+    :data:`LEG_S`."""
+    positions, quats = [], []
+    for (p0, r0), (p1, r1) in zip(route[:-1], route[1:], strict=True):
+        angle = np.arccos(np.clip((np.trace(r0.T @ r1) - 1.0) / 2.0, -1.0, 1.0))
+        seconds = max(LEG_S, float(np.linalg.norm(p1 - p0)) / SPEED, angle / TURN_RATE)
+        n = max(1, int(round(seconds / dt)))
+        pos, quat = handover_path(p0, r0, p1, r1, (np.arange(n) + 1) / n)
+        positions.append(pos)
+        quats.append(quat)
+    return np.concatenate(positions), np.concatenate(quats)
 
 
 def path_clearance(model: mujoco.MjModel, data: mujoco.MjData, obj: int, positions: np.ndarray,

@@ -229,3 +229,17 @@ def test_bench_summary_is_stated_as_the_targets_are() -> None:
     assert planner_summary({}) == {"pa_median_ms": None, "pb_median_ms": None,
                                    "min_ratio": None, "min_ratio_problem": None}
     assert TARGETS["pa_median_ms"] == 5.0 and TARGETS["min_ratio"] == 10.0
+
+
+def test_demo_list_names_the_embedded_scenarios(tmp_path: Path) -> None:
+    """`aros demo --list` names every embedded scenario; an unknown one is one line, exit 2,
+    nothing written."""
+    from aros_sim.scenario import embedded_names
+
+    r = aros("demo", "--list")
+    assert r.returncode == 0, r.stderr
+    listed = [line.split()[0] for line in r.stdout.splitlines() if line.strip()]
+    assert listed == list(embedded_names()) and "toy_vehicle" in listed
+    r = aros("demo", "teapot", "--out", str(tmp_path / "out"), cwd=tmp_path)
+    assert r.returncode == 2 and "allowed: " in r.stderr and "toy_vehicle" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not list(tmp_path.iterdir())

@@ -1,0 +1,77 @@
+"""The partner's fetch of a piece from the table: the weld that takes it where it is, and the
+path check that refuses to sweep it through the scene (a planted obstacle)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from aros_sim import model as aros_model
+from aros_sim import names
+from aros_sim.partner import CLEARANCE_M, plan_fetch, ready_pose, weld_relpose
+from aros_sim.scenario import parse_scenario
+from aros_sim.world import compile_world, partner_weld
+
+SCENE = {
+    "objects": [{"name": "red_column", "kind": "column", "pos": [-0.855, 0.645, 0.950],
+                 "euler_deg": [90, 0, 0]}],
+    "movements": [{"type": "request", "arm": "left", "object": "red_column"}],
+}
+UPRIGHT = np.eye(3)
+
+
+def _world(extra: dict | None = None):
+    scenario = parse_scenario({**SCENE, **(extra or {})}, "fetch")
+    _, model = compile_world(scenario)
+    data = mujoco.MjData(model)
+    aros_model.reset_home(model, data)
+    mujoco.mj_forward(model, data)
+    return scenario, model, data
+
+
+def _skip(model: mujoco.MjModel) -> set[int]:
+    return {*aros_model.robot_body_ids(model).tolist(),
+            *(b for b in range(model.nbody) if model.body(b).name.startswith("human"))}
+
+
+def test_a_requested_piece_gets_a_weld_that_takes_it_where_it_is() -> None:
+    """The request names the column: the world has its weld, off; switched on with the pose
+    the piece has in the hand then, it holds the piece there (no jump)."""
+    scenario, model, data = _world()
+    weld = model.equality(partner_weld(scenario.object("red_column"))).id
+    assert data.eq_active[weld] == 0
+    hand, obj = model.body(names.HUMAN_HAND).id, model.body("red_column").id
+    mocap = model.body_mocapid[hand]
+    data.mocap_pos[mocap] = data.xpos[obj] + [-0.09, 0.0, 0.0]
+    mujoco.mj_forward(model, data)
+    model.eq_data[weld, :11] = weld_relpose(data, hand, obj)
+    data.eq_active[weld] = 1
+    start = data.xpos[obj].copy()
+    for _ in range(100):
+        data.mocap_pos[mocap] += [0.0, 0.0, 0.001]  # the hand lifts it by 10 cm
+        mujoco.mj_step(model, data)
+    for _ in range(100):  # the weld's compliance (solref 0.01 s) catches up
+        mujoco.mj_step(model, data)
+    lifted = data.xpos[obj] - start
+    # within 3 mm of the hand's 10 cm: the weld held the pose it took (a weld left at the
+    # compile-time pose would have pulled the piece 0.4 m to the hand's start)
+    assert abs(lifted[2] - 0.10) < 0.003 and np.linalg.norm(lifted[:2]) < 0.003, lifted
+
+
+def test_the_fetch_refuses_a_path_through_an_obstacle() -> None:
+    """Planted: a crate above the column, where the partner would lift it. Without the crate
+    the fetch is planned (its path clear); with it, refused with the clearance named."""
+    _, model, data = _world()
+    hand, obj = model.body(names.HUMAN_HAND).id, model.body("red_column").id
+    ready = ready_pose(-0.25, UPRIGHT)
+    fetch = plan_fetch(model, data, hand, obj, ready, _skip(model))
+    assert not isinstance(fetch, str), fetch
+    np.testing.assert_allclose(fetch.ready[0], ready[0])
+    assert len(fetch.reach[0]) == round(1.2 / model.opt.timestep)
+    crate = {"obstacles": [{"name": "crate", "kind": "box", "pos": [-0.87, 0.50, 1.12],
+                            "size": [0.2, 0.3, 0.04]}]}
+    _, model, data = _world(crate)
+    why = plan_fetch(model, data, hand, obj, ready, _skip(model))
+    assert isinstance(why, str) and "red_column" in why, why
+    gap = float(why.split(" m from")[0].split()[-1])
+    assert gap < CLEARANCE_M
