@@ -28,6 +28,7 @@ from aros_sim.objects import (
 from aros_sim.robot import arm_description
 from aros_sim.verdicts import geom_gap
 from planners.line_motion import line_phase
+from planners.nlp import SubproblemResult
 from planners.obstacles import Obstacle, from_geom
 from planners.plan import MovementPlan, Phase
 from planners.planner import ArmPlanner
@@ -239,6 +240,33 @@ def _tilted(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
 
 
+# A standing nut's flats are pinched from above when the palm comes in within this of
+# straight down [rad]: on a nut standing on a flat, the two flat pairs at 60 deg from its
+# support (approach 30 deg from vertical); on one standing on a corner, the side flats.
+FLAT_PINCH_MAX_TILT = math.radians(65.0)
+
+
+def _flat_pinches(pos: np.ndarray, rot: np.ndarray) -> list[GraspFrame]:
+    """A standing nut pinched across two flats from above: the fingers on flats of its rim,
+    beside it, the palm over its rim, both faces free (so it goes onto an axle behind a
+    seated wheel with nothing between them). The approach lies in the nut's plane, across
+    the flats' normal, from above."""
+    axis, frames = rot[:, 2], []
+    apothem = NUT_CIRCUMRADIUS * math.cos(math.pi / 6)
+    for a in (0.0, 60.0, 120.0):
+        normal = rot @ np.array([math.cos(math.radians(a)), math.sin(math.radians(a)), 0.0])
+        approach = _unit(np.cross(axis, normal))
+        approach = approach if approach @ UP < 0 else -approach
+        tilt = math.acos(min(1.0, -float(approach @ UP)))
+        if tilt > FLAT_PINCH_MAX_TILT:
+            continue
+        sign = math.copysign(1.0, float(np.cross(-UP, approach) @ axis) or 1.0)
+        name = f"flat pinch {math.degrees(sign * tilt):+.0f} deg"
+        frames += [GraspFrame(pos.copy(), approach, s * normal, apothem, name, PINCH)
+                   for s in (1.0, -1.0)]
+    return frames
+
+
 def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list[GraspFrame]:
     """Candidate grasps of an object, the plain top grasps first (palm approaching
     downward), then the other families over the object's symmetry:
@@ -247,7 +275,8 @@ def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list
       a tilted hand meets the table first);
     - standing (held upright): the rim pinch, fingertips on both faces near the top of the
       rim and the palm above the rim, outside the object's footprint along its axis; also
-      with the approach turned by ``GRASP_TILTS`` about the object's axis;
+      with the approach turned by ``GRASP_TILTS`` about the object's axis; a nut also across
+      two flats from above (:func:`_flat_pinches`), its faces free;
     - a column lying: across it, at the middle and ``COLUMN_GRIP_OFFSETS`` along it;
       standing: from above, and from the side at those offsets along it;
     - a box across either horizontal axis; a cylinder or sphere from above.
@@ -267,7 +296,7 @@ def grasp_frames(kind: str, pos: np.ndarray, rot: np.ndarray, size=None) -> list
             return [GraspFrame(pos.copy(), down, s * _unit(n - (n @ UP) * UP), r_out,
                                grips=PINCH) for n in flats for s in (1.0, -1.0)]
         # standing (held upright): pinch the two faces near the top of the rim
-        frames = []
+        frames = _flat_pinches(pos, rot) if kind == "nut" else []
         for tilt in (0.0, *GRASP_TILTS, *(-t for t in GRASP_TILTS)):
             turn = _tilted(axis, tilt)
             up = turn @ _unit(UP - (UP @ axis) * axis)
@@ -377,6 +406,8 @@ class MotionPlanner:
         self.object_kinds = object_kinds
         self._arms: dict[str, ArmPlanner] = {}
         self._request: dict[str, np.ndarray] = {}
+        # Grasp postures (Pa) solved so far, by their exact inputs (see :meth:`_grasp_pa`).
+        self._grasp_pas: dict[bytes, SubproblemResult] = {}
 
     def arm(self, side: str) -> ArmPlanner:
         if side not in self._arms:
@@ -457,6 +488,42 @@ class MotionPlanner:
                         Grasp(fr.centre, fr.approach, radius, grip, x_axis)) for grip in use]
         return grasps
 
+    def _grasp_target(self, side: str, g: Grasp):  # noqa: ANN202
+        """The finger closure of grasp ``g`` (None if the fingers cannot close on it), the
+        palm target that puts its centre between the fingers, and the open hand [rad]."""
+        planner = self.arm(side)
+        closure = planner.closure.solve(g.radius, g.grip)
+        if not closure.converged:
+            return None
+        palm = PalmTarget(g.centre, g.approach, g.x_axis,
+                          point=np.array([0.0, 0.0, closure.standoff]))
+        return closure, palm, planner.open_hand(closure)
+
+    def _grasp_pa(self, side: str, x0: np.ndarray, palm: PalmTarget, hand: np.ndarray,
+                  target: Obstacle, others: list[Obstacle], solve: bool = True
+                  ) -> SubproblemResult | None:
+        """The grasp's final posture (Pa, the grasp's tolerance, the open fingers clear of
+        ``target``), exactly as :meth:`ArmPlanner.reach_to_grasp` solves it, remembered by
+        its inputs: a grasp choice that scores it and the reach that then takes it (or a
+        regrasp's search that scores the same pick-up for several spots) solve it once. A
+        remembered answer comes with its CPU time at 0 (counted where it was solved).
+        ``solve=False``: only a remembered answer (None if there is none)."""
+        parts = [np.asarray(x0, float), palm.position, palm.approach, palm.point,
+                 palm.x_axis if palm.x_axis is not None else [np.nan], np.asarray(hand, float),
+                 *(o.params() for o in (target, *others))]
+        key = side.encode() + "|".join(o.name for o in (target, *others)).encode() + \
+            np.concatenate([np.ravel(v) for v in parts]).tobytes()
+        if key in self._grasp_pas:
+            res = self._grasp_pas[key]
+            return replace(res, stats=replace(res.stats, cpu_s=0.0, wall_s=0.0))
+        if not solve:
+            return None
+        planner = self.arm(side)
+        res = planner.final_posture(x0, palm, others, hand=hand, name="Pa",
+                                    delta=planner.settings.grasp_delta, target_obstacle=target)
+        self._grasp_pas[key] = res
+        return res
+
     def choose_grasp(self, side, data, q0, hand0, obj: int, kind: str, grips: tuple[str, ...],
                      obstacles, size=None, seat=None,
                      slack: float = 0.0) -> tuple[Grasp | None, dict]:
@@ -471,7 +538,6 @@ class MotionPlanner:
         and the cheapest candidate is taken. Returns it (None if none is feasible) and the
         report: ``chosen``, ``tried`` and ``candidates`` (name, grip, objectives, cost).
         """
-        planner = self.arm(side)
         x0 = np.concatenate([q0, hand0])
         pos, rot = data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy()
         target = object_obstacle(self.model, data, obj, kind)
@@ -480,14 +546,12 @@ class MotionPlanner:
         for name, g in self._named_grasps(side, kind, pos, rot, grips, size):
             row = {"name": name, "grip": g.grip, "feasible": False, "cost": None}
             report.append(row)
-            closure = planner.closure.solve(g.radius, g.grip)
-            if not closure.converged:
+            aim = self._grasp_target(side, g)
+            if aim is None:
                 row["why"] = "no finger closure"
                 continue
-            palm = PalmTarget(g.centre, g.approach, g.x_axis,
-                              point=np.array([0.0, 0.0, closure.standoff]))
-            ra = planner.final_posture(x0, palm, others, hand=planner.open_hand(closure),
-                                       name="Pa", delta=planner.settings.grasp_delta)
+            closure, palm, hand = aim
+            ra = self._grasp_pa(side, x0, palm, hand, target, others)
             cpu += ra.stats.cpu_s
             row.update(obj_grasp=ra.stats.obj, cpu_s=ra.stats.cpu_s)
             if not ra.success:
@@ -574,8 +638,14 @@ class MotionPlanner:
         if grasps is None:
             grasps = self._grasps(side, kind, pos, rot, grip, size)
         target = object_obstacle(self.model, data, obj, kind)
-        plan = planner.reach_to_grasp(np.concatenate([q0, hand0]), grasps, target, obstacles,
-                                      data, target_body=self.model.body(obj).name, T=T)
+        x0 = np.concatenate([q0, hand0])
+        aim = self._grasp_target(side, grasps[0]) if grasps else None
+        final = None if aim is None else self._grasp_pa(
+            side, x0, aim[1], aim[2], target, [o for o in obstacles if o.name != target.name],
+            solve=False)  # the grasp choice's answer for the first candidate, if it has one
+        plan = planner.reach_to_grasp(x0, grasps, target, obstacles, data,
+                                      target_body=self.model.body(obj).name, T=T,
+                                      final=final)
         return _result(self._direct(plan))
 
     def handover_request(self, side, data, q0, hand0, obj: int, kind: str, grip: str,

@@ -59,6 +59,7 @@ class ArmModel:
         self.model_upper[~self.limited] = UNLIMITED
         self.var_lower, self.var_upper = self._variable_limits()
         self.anchor, self.reach = self._reach()
+        self.palm_reach = self._palm_reach()
 
     def _reach(self, samples: int = 256) -> tuple[np.ndarray, np.ndarray]:
         """A world point fixed for the arm (its first link site, or without link sites its
@@ -77,6 +78,24 @@ class ArmModel:
         dist = np.max([np.linalg.norm(np.array(cf(qi)) - anchor[:, None], axis=0) for qi in q],
                       axis=0)
         return np.asarray(anchor, dtype=float), 1.05 * dist + 0.02
+
+    def _palm_reach(self, samples: int = 64) -> float:
+        """A bound on the palm's distance from :attr:`anchor` over every posture [m]: the
+        chain anchor, arm joint anchors, palm (triangle inequality). Exact when each of those
+        segments is rigid (a serial chain, one hinge per body: the next anchor is fixed in
+        the body of the joint before); infinite (no bound) when sampled postures show one
+        that is not."""
+        joints = [self.kin.joint_anchor(j) for j in self.arm.arm_joints]
+        fk = self.kin.function([*joints, self.palm])
+        q = np.random.default_rng(1).uniform(*self.sampling_range(), (samples, self.kin.n))
+        lengths = []
+        for qi in q:
+            pts = np.column_stack([self.anchor, np.array(fk(qi)[0])])
+            lengths.append(np.linalg.norm(np.diff(pts, axis=1), axis=0))
+        lengths = np.array(lengths)
+        if np.ptp(lengths, axis=0).max() > 1e-9:
+            return float("inf")
+        return float(lengths[0].sum())
 
     def sampling_range(self, n: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Limits of the first ``n`` model joints (default all) to sample postures in: an

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -32,7 +33,7 @@ from planners.errors import InvalidInputError
 from planners.final_posture import FinalPostureProblem
 from planners.final_screened import ScreenedFinalSolver, SlotFinalProblem
 from planners.kinematics import name_to_id
-from planners.nlp import SubproblemResult, summed
+from planners.nlp import SubproblemResult, SubproblemStats, summed
 from planners.obstacles import Obstacle
 from planners.plan import MovementPlan, Phase
 from planners.settings import PlannerSettings
@@ -45,6 +46,9 @@ LOG = logging.getLogger(__name__)
 #: A joint moving more than this between the approach and insertion postures of a placement
 #: means they are on different branches of the arm's redundancy [rad].
 BRANCH_JUMP = 0.5
+#: A final-posture target this much beyond the palm's reach is refused without a solve [m]
+#: (IPOPT meets its position rows to ~1e-8 m; the margin keeps rounding out of the call).
+REACH_MARGIN = 1e-6
 
 
 class ArmPlanner:
@@ -132,6 +136,9 @@ class ArmPlanner:
         transcription as its fallback; ``start``: warm-start from that nearby answer), in
         paper mode with all the reach-pruned pairs, cold as in the paper."""
         nh = 0 if held is None else len(held) // 4
+        out_of_reach = self._out_of_reach(name, q0, target)
+        if out_of_reach is not None:
+            return out_of_reach
 
         def full(x0: np.ndarray | None = None) -> SubproblemResult:
             return self._final_problem(obstacles, target_obstacle, nh, name).solve(
@@ -143,6 +150,23 @@ class ArmPlanner:
                                           self.arm.pairs(obstacles), target_obstacle,
                                           held=held, delta=delta, fallback=full,
                                           start=start)
+
+    def _out_of_reach(self, name: str, q0: np.ndarray, target: PalmTarget
+                      ) -> SubproblemResult | None:
+        """Pa's answer, without a solve, when its target is provably out of the arm's reach:
+        the palm would be further from the arm's anchor than any posture puts it
+        (:attr:`ArmModel.palm_reach`; the target's point sits ``|point|`` from the palm).
+        None when it may be in reach. An infeasible Pa otherwise costs IPOPT its iteration
+        limit from several seeds (0.5-1 s); this check, microseconds."""
+        gap = (np.linalg.norm(np.asarray(target.position) - self.arm.anchor)
+               - np.linalg.norm(target.point) - self.arm.palm_reach)
+        if not gap > REACH_MARGIN:
+            return None
+        n = self.arm.n_arm
+        stats = SubproblemStats(name, n, 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0,
+                                "Out_Of_Reach", False, float(gap))
+        return SubproblemResult(np.asarray(q0[:n], dtype=float).copy(), np.zeros(0),
+                                np.zeros(n), stats)
 
     def _bounce_problem(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
                         held: int, n_t: int) -> BouncePostureProblem:
@@ -242,10 +266,13 @@ class ArmPlanner:
                       obstacles: Sequence[Obstacle] = (), hand: np.ndarray | None = None,
                       name: str = "Pa", delta: float | None = None,
                       start: SubproblemResult | None = None,
-                      held: np.ndarray | None = None) -> SubproblemResult:
+                      held: np.ndarray | None = None,
+                      target_obstacle: Obstacle | None = None) -> SubproblemResult:
         """Pa alone: the arm posture nearest ``q0`` that puts the palm at ``target``, with the
         hand variables ``hand`` (default those of ``q0``); ``delta``
         overrides the orientation tolerance (e.g. the settings' ``place_delta``).
+        ``target_obstacle``: the object a grasp closes on (the open fingers clear it, as in
+        :meth:`reach_to_grasp`'s Pa; not in ``obstacles``).
 
         ``start``: the answer of a Pa for a nearby target and ``q0`` (e.g. the previous
         waypoint of a chain); fast mode starts IPOPT there, with its multipliers and
@@ -255,8 +282,8 @@ class ArmPlanner:
         q0 = self._check_posture("q0", q0)
         hand = q0[self.arm.n_arm:] if hand is None else np.asarray(hand, dtype=float)
         obstacles = list(obstacles)
-        return self._solve_final(name, q0, target, hand, obstacles, delta=delta, start=start,
-                                 held=held)
+        return self._solve_final(name, q0, target, hand, obstacles, target_obstacle,
+                                 delta=delta, start=start, held=held)
 
     def reach(self, q0: np.ndarray, target: PalmTarget, obstacles: Sequence[Obstacle] = (),
               data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:
@@ -304,7 +331,8 @@ class ArmPlanner:
     def reach_to_grasp(self, q0: np.ndarray, grasps: Grasp | Sequence[Grasp],
                        target: Obstacle, obstacles: Sequence[Obstacle] = (),
                        data: mujoco.MjData | None = None, target_body: str | None = None,
-                       T: float | None = None) -> MovementPlan:
+                       T: float | None = None,
+                       final: SubproblemResult | None = None) -> MovementPlan:
         """Reach-to-grasp: Pa (final posture, hand open to the grasp) then Pb (nj = arm +
         hand).
 
@@ -317,6 +345,9 @@ class ArmPlanner:
             data: Scene state for the verification (None: not verified).
             target_body: The target's body name, for the verification.
             T: Duration [s] (default from the settings).
+            final: Pa's answer for the first grasp, solved already (e.g. by a grasp choice
+                that scored it: :meth:`final_posture` with the same ``q0``, target,
+                obstacles and ``target``): taken as it is, its CPU time not counted again.
         """
         if self.closure is None:
             raise InvalidInputError(f"arm {self.description.name!r} has no hand to grasp with")
@@ -339,8 +370,11 @@ class ArmPlanner:
             # off a small box, and one pinching finger on its edge).
             palm = PalmTarget(g.centre, g.approach, g.x_axis,
                               point=np.array([0.0, 0.0, closure.standoff]))
-            res = self._solve_final("Pa", q0, palm, hand, obstacles, target,
-                                    delta=self.settings.grasp_delta)
+            if final is not None and g is grasps[0]:
+                res = replace(final, stats=replace(final.stats, cpu_s=0.0, wall_s=0.0))
+            else:
+                res = self._solve_final("Pa", q0, palm, hand, obstacles, target,
+                                        delta=self.settings.grasp_delta)
             results.append(res)
             if res.success:
                 best = (res, hand, closure, palm)
