@@ -244,6 +244,10 @@ def _tilted(axis: np.ndarray, angle: float) -> np.ndarray:
 # straight down [rad]: on a nut standing on a flat, the two flat pairs at 60 deg from its
 # support (approach 30 deg from vertical); on one standing on a corner, the side flats.
 FLAT_PINCH_MAX_TILT = math.radians(65.0)
+# ... and this far up its flats from their middles, towards the palm [m]: on a nut standing
+# on a flat, the lower finger then clears the table (at the middles, 2 mm; the flats are
+# 50 mm long, the fingertips stay on them).
+FLAT_PINCH_RISE = 0.012
 
 
 def _flat_pinches(pos: np.ndarray, rot: np.ndarray) -> list[GraspFrame]:
@@ -262,7 +266,8 @@ def _flat_pinches(pos: np.ndarray, rot: np.ndarray) -> list[GraspFrame]:
             continue
         sign = math.copysign(1.0, float(np.cross(-UP, approach) @ axis) or 1.0)
         name = f"flat pinch {math.degrees(sign * tilt):+.0f} deg"
-        frames += [GraspFrame(pos.copy(), approach, s * normal, apothem, name, PINCH)
+        centre = pos - FLAT_PINCH_RISE * approach
+        frames += [GraspFrame(centre, approach, s * normal, apothem, name, PINCH)
                    for s in (1.0, -1.0)]
     return frames
 

@@ -22,8 +22,8 @@ def test_primitives_of_the_default_scenario() -> None:
         "request",
         "grasp_wheel1",
         "transport_wheel1",
-        "grasp_nut2",
-        "transport_nut2",
+        "grasp_nut1",
+        "transport_nut1",
         "grasp_blue_column",
         "transport_blue_column",
         "return_home",
@@ -32,11 +32,11 @@ def test_primitives_of_the_default_scenario() -> None:
     by_name = {p.name: p.movement for p in prims}
     # the scenario's grip, not a default: it names none, so the planner chooses
     assert by_name["grasp_blue_column"].grip is None
-    assert by_name["grasp_nut2"].squeeze_deg == 7.0
-    assert by_name["transport_nut2"].slot == "nut2_slot"
+    assert by_name["grasp_nut1"].squeeze_deg == 7.0
+    assert by_name["transport_nut1"].slot == "nut1_slot"
     # each object keeps its own arm, squeeze and duration; each working arm goes home
-    assert by_name["grasp_nut2"].arm == by_name["transport_nut2"].arm == "left"
-    assert by_name["grasp_nut2"].squeeze_deg == 7.0
+    assert by_name["grasp_nut1"].arm == by_name["transport_nut1"].arm == "right"
+    assert by_name["grasp_nut1"].squeeze_deg == 7.0
     assert by_name["transport_blue_column"].duration_s == 3.0
     assert by_name["return_home"].arm == "right" and by_name["return_home_left"].arm == "left"
     assert by_name["transport_wheel1"].panels == ()
@@ -83,11 +83,11 @@ def test_the_paper_order_assembles_the_vehicle() -> None:
     # the episode ends when the last object is in its slot.
     env = gymnasium.make(TOY_VEHICLE_ID)
     obs, info = env.reset(seed=0)
-    assert info["status"] == {"wheel1": "held_by_human", "nut2": "on_table",
+    assert info["status"] == {"wheel1": "held_by_human", "nut1": "on_table",
                               "blue_column": "on_table"}  # fmt: skip
     assert env.observation_space.contains(obs)
-    order = ["request", "grasp_wheel1", "transport_wheel1", "return_home", "grasp_nut2",
-             "transport_nut2", "return_home_left", "grasp_blue_column",
+    order = ["request", "grasp_wheel1", "transport_wheel1", "return_home", "grasp_nut1",
+             "transport_nut1", "return_home", "grasp_blue_column",
              "transport_blue_column"]  # fmt: skip
     names = env.unwrapped.primitive_names
     total, terminated = 0.0, False
@@ -108,7 +108,7 @@ def test_an_impossible_primitive_is_penalised_without_moving() -> None:
     env = ToyVehicleEnv()
     obs, _ = env.reset(seed=0)
     q = env.executor.data.qpos.copy()
-    obs2, reward, terminated, _, info = env.step(env.primitive_names.index("transport_nut2"))
+    obs2, reward, terminated, _, info = env.step(env.primitive_names.index("transport_nut1"))
     assert reward == -env.failure_penalty and not terminated
     assert "does not hold" in info["movement"]["message"]
     np.testing.assert_array_equal(obs2, obs)
@@ -145,7 +145,7 @@ def test_async_vector_env_with_two_envs() -> None:
         obs, _ = envs.reset(seed=[0, 1])
         assert obs.shape == (2, 30)
         np.testing.assert_array_equal(obs[0], obs[1])  # no jitter: the same scenario
-        transport = ToyVehicleEnv().primitive_names.index("transport_nut2")  # fails at once
+        transport = ToyVehicleEnv().primitive_names.index("transport_nut1")  # fails at once
         obs, reward, terminated, truncated, info = envs.step(np.array([transport, transport]))
         np.testing.assert_allclose(reward, [-0.5, -0.5])
     finally:
