@@ -218,6 +218,8 @@ def _check_insertion(move: dict, rec) -> None:
     u = (b - a) / np.linalg.norm(b - a)
     d = palm - a
     assert np.linalg.norm(d - np.outer(d @ u, u), axis=1).max() < 0.002, move["name"]
+    # one bell-shaped palm-speed profile, measured on the recording (aros_sim.metrics)
+    assert inserts[0]["human_likeness"]["movement_units"] == 1, inserts[0]
 
 
 def _check_handover(moves: list[dict], rec) -> None:
