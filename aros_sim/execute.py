@@ -247,6 +247,8 @@ class Executor:
             for o in scenario.objects}
         self.partner_welds = {b: e for b, e in self.partner_welds.items() if e >= 0}
         self.human_holds: int | None = None  # the object the partner holds now
+        # pieces the partner fetched: where from (position, rotation), its ready position
+        self.partner_fetched: dict[int, tuple[tuple[np.ndarray, np.ndarray], np.ndarray]] = {}
         for o in scenario.objects:
             if o.held_by_human:
                 self.human_holds = self.model.body(o.name).id

@@ -81,7 +81,8 @@ def plan_fetch(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: int,
     best = -np.inf
     for route in _routes(p_obj, r_obj, ready):
         obj_pos, obj_quat = _along(route, dt)
-        gap = path_clearance(model, data, obj, obj_pos, obj_quat, skip, leave_support=True)
+        gap = path_clearance(model, data, obj, obj_pos, obj_quat, skip,
+                             support=(p_obj, data.xquat[obj].copy()))
         if gap >= CLEARANCE_M:
             carry = (obj_pos + HOLD_OFFSET, np.tile(hand_quat, (len(obj_pos), 1)))
             return Fetch(reach, carry, (np.asarray(ready[0], float),
@@ -127,26 +128,52 @@ def _along(route: list[tuple[np.ndarray, np.ndarray]], dt: float
 
 
 def path_clearance(model: mujoco.MjModel, data: mujoco.MjData, obj: int, positions: np.ndarray,
-                   quats: np.ndarray, skip: set[int], leave_support: bool = False) -> float:
+                   quats: np.ndarray, skip: set[int],
+                   support: tuple[np.ndarray, np.ndarray] | None = None) -> float:
     """Smallest distance [m] between ``obj`` moved along (``positions``, ``quats``) and the
     rest of the scene (without the bodies in ``skip``), over :data:`SAMPLES` samples;
-    ``leave_support``: the geoms it touches at the start are left out (it is lifted off
-    them)."""
+    ``support``: a pose (position, quaternion) of the piece whose resting contacts are left
+    out (where it is lifted off, or put down)."""
     scratch = mujoco.MjData(model)
     scratch.qpos[:] = data.qpos
     scratch.mocap_pos[:] = data.mocap_pos
     scratch.mocap_quat[:] = data.mocap_quat
-    mujoco.mj_kinematics(model, scratch)
+    adr = model.jnt_qposadr[model.body_jntadr[obj]]
     own = [g for g in range(model.ngeom) if model.geom_bodyid[g] == obj]
     scene = [g for g in range(model.ngeom) if model.geom_bodyid[g] != obj
              and model.geom_bodyid[g] not in skip
              and (model.geom_contype[g] or model.geom_conaffinity[g])]
-    if leave_support:
+    if support is not None:
+        scratch.qpos[adr:adr + 3], scratch.qpos[adr + 3:adr + 7] = support
+        mujoco.mj_kinematics(model, scratch)
         scene = [g for g in scene if geom_gap(model, scratch, own, [g], 0.01) > 0.005]
-    adr = model.jnt_qposadr[model.body_jntadr[obj]]
     best = np.inf
     for k in np.linspace(0, len(positions) - 1, SAMPLES).astype(int):
         scratch.qpos[adr:adr + 3], scratch.qpos[adr + 3:adr + 7] = positions[k], quats[k]
         mujoco.mj_kinematics(model, scratch)
         best = min(best, geom_gap(model, scratch, own, scene))
     return float(best)
+
+
+def plan_put_back(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: int,
+                  origin: tuple[np.ndarray, np.ndarray], ready: np.ndarray, skip: set[int]
+                  ) -> tuple[np.ndarray, np.ndarray] | str:
+    """The partner's hand poses (one per physics step) that put the piece it holds back where
+    it fetched it from (``origin``: position [m], rotation): back to the ``ready`` position
+    first, then the fetch's routes the other way; or why it cannot."""
+    dt = model.opt.timestep
+    mocap = model.body_mocapid[hand]
+    p_now, r_now = data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy()
+    offset = data.mocap_pos[mocap] - p_now
+    quat0 = np.zeros(4)
+    mujoco.mju_mat2Quat(quat0, np.asarray(origin[1], float).ravel())
+    best = -np.inf
+    for route in _routes(*origin, (np.asarray(ready, float), r_now)):
+        positions, quats = _along([(p_now, r_now), *route[::-1]], dt)
+        gap = path_clearance(model, data, obj, positions, quats, skip,
+                             support=(np.asarray(origin[0], float), quat0))
+        if gap >= CLEARANCE_M:
+            return positions + offset, np.tile(data.mocap_quat[mocap], (len(positions), 1))
+        best = max(best, gap)
+    return (f"the partner cannot put '{model.body(obj).name}' back: on every route it would "
+            f"come {best:.3f} m from the scene")

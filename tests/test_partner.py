@@ -75,3 +75,24 @@ def test_the_fetch_refuses_a_path_through_an_obstacle() -> None:
     assert isinstance(why, str) and "red_column" in why, why
     gap = float(why.split(" m from")[0].split()[-1])
     assert gap < CLEARANCE_M
+
+
+def test_the_partner_can_put_a_fetched_piece_back() -> None:
+    """A piece the partner holds at its ready pose goes back where it was fetched from: the
+    route ends with the piece there (the hand keeps its hold offset), clear of the scene."""
+    from aros_sim.partner import plan_put_back
+
+    _, model, data = _world()
+    hand, obj = model.body(names.HUMAN_HAND).id, model.body("red_column").id
+    origin = (data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy())
+    ready = ready_pose(-0.25, UPRIGHT)
+    adr = model.jnt_qposadr[model.body_jntadr[obj]]
+    data.qpos[adr:adr + 3] = ready[0]
+    data.qpos[adr + 3:adr + 7] = (1.0, 0.0, 0.0, 0.0)
+    mocap = model.body_mocapid[hand]
+    data.mocap_pos[mocap] = ready[0] + [-0.09, 0.0, 0.0]
+    mujoco.mj_forward(model, data)
+    path = plan_put_back(model, data, hand, obj, origin, ready[0], _skip(model))
+    assert not isinstance(path, str), path
+    np.testing.assert_allclose(path[0][-1] - [-0.09, 0.0, 0.0], origin[0], atol=1e-9)
+    np.testing.assert_allclose(path[0][0], data.mocap_pos[mocap], atol=0.01)

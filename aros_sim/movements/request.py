@@ -66,13 +66,20 @@ def _handover(ex, mv, res, obj: int, spec, grip: str, grasp_mv, place: np.ndarra
     (None, None) if the partner cannot fetch the piece (``res.message`` says why)."""
     side = mv.arm
     data, steps = ex.data, []
+    if ex.human_holds not in (None, obj):  # a piece from an earlier request: back with it
+        back = _put_back(ex, res, ex.human_holds)
+        if back is None:
+            return None, None
+        steps, data = back
     if ex.human_holds != obj:
-        fetch = _fetch(ex, mv, res, obj, place, grasp_mv)
+        fetch = _fetch(ex, mv, res, obj, place, grasp_mv, data)
         if fetch is None:
             return None, None
-        steps = [Step("partner reach", partner=fetch.reach, takes=obj),
-                 Step("partner carry", partner=fetch.carry)]
-        data = _after(ex, obj, fetch)
+        steps += [Step("partner reach", partner=fetch.reach, takes=obj),
+                  Step("partner carry", partner=fetch.carry)]
+        ex.partner_fetched[obj] = ((data.xpos[obj].copy(),
+                                    data.xmat[obj].reshape(3, 3).copy()), fetch.ready[0])
+        data = _after(ex, obj, fetch, data)
     obstacles = ex.planner.obstacles(data, side, exclude)
     grasps = None
     if grasp_mv is not None and ex.scenario.settings.grasp_choice:
@@ -92,33 +99,49 @@ def _handover(ex, mv, res, obj: int, spec, grip: str, grasp_mv, place: np.ndarra
     return result, steps
 
 
-def _fetch(ex, mv, res, obj: int, place: np.ndarray, grasp_mv) -> human.Fetch | None:
-    """The partner's fetch of ``obj`` from the table, presented turned as the slot of its
-    next transport (as it lies if it has none); None (``res.message`` says why) if the
-    partner holds something else, a robot hand holds it, or its path is not clear."""
-    name = ex.model.body(obj).name
-    if ex.human_holds is not None:
-        res.message = (f"the partner already holds '{ex.model.body(ex.human_holds).name}'; "
-                       f"it cannot fetch '{name}'")
+def _put_back(ex, res, held: int) -> tuple[list[Step], object] | None:
+    """The partner puts back the piece it fetched for an earlier request that did not take
+    it (a failed grasp): its steps and the state after them; None (``res.message`` says why)
+    if it cannot (or the piece was never on the table)."""
+    name = ex.model.body(held).name
+    if held not in ex.partner_fetched:
+        res.message = f"the partner still holds '{name}', which it did not take from the table"
         return None
+    origin, ready = ex.partner_fetched[held]
+    path = human.plan_put_back(ex.model, ex.data, ex.model.body(names.HUMAN_HAND).id, held,
+                               origin, ready, _partner_bodies(ex))
+    if isinstance(path, str):
+        res.message = path
+        return None
+    data = ex.planner.moved(ex.data, {held: origin})
+    mocap = ex.model.body_mocapid[ex.model.body(names.HUMAN_HAND).id]
+    data.mocap_pos[mocap], data.mocap_quat[mocap] = path[0][-1], path[1][-1]
+    return [Step(f"partner puts {name} back", partner=path, releases=held)], data
+
+
+def _fetch(ex, mv, res, obj: int, place: np.ndarray, grasp_mv, data) -> human.Fetch | None:
+    """The partner's fetch of ``obj`` from the table (in the state ``data``), presented turned
+    as the slot of its next transport (as it lies if it has none); None (``res.message``
+    says why) if a robot hand holds it or no route is clear."""
+    name = ex.model.body(obj).name
     if obj in ex.held.values():
         res.message = f"'{name}' is in a robot hand: the partner cannot hand it over"
         return None
-    rot = ex.data.xmat[obj].reshape(3, 3).copy()
+    rot = data.xmat[obj].reshape(3, 3).copy()
     nxt = None if grasp_mv is None else choice.next_transport(ex, grasp_mv, mv.arm)
     if nxt is not None and nxt.slot is not None:
         rot = ex._seat_pose(nxt, obj)[1]
-    fetch = human.plan_fetch(ex.model, ex.data, ex.model.body(names.HUMAN_HAND).id, obj,
-                             human.ready_pose(float(place[1]), rot), _skip(ex))
+    fetch = human.plan_fetch(ex.model, data, ex.model.body(names.HUMAN_HAND).id, obj,
+                             human.ready_pose(float(place[1]), rot), _partner_bodies(ex))
     if isinstance(fetch, str):
         res.message = fetch
         return None
     return fetch
 
 
-def _after(ex, obj: int, fetch: human.Fetch):
+def _after(ex, obj: int, fetch: human.Fetch, data):
     """The state after the partner's fetch: the piece at the ready pose, the hand with it."""
-    data = ex.planner.moved(ex.data, {obj: fetch.ready})
+    data = ex.planner.moved(data, {obj: fetch.ready})
     mocap = ex.model.body_mocapid[ex.model.body(names.HUMAN_HAND).id]
     data.mocap_pos[mocap], data.mocap_quat[mocap] = fetch.carry[0][-1], fetch.carry[1][-1]
     return data
@@ -131,18 +154,18 @@ def _check_arrival(ex, data, obj: int, result) -> None:
     s = np.linspace(0.0, 1.0, human.SAMPLES)
     path = handover_path(data.xpos[obj], data.xmat[obj].reshape(3, 3), pose_pos, pose_rot, s,
                          delay)
-    gap = human.path_clearance(ex.model, data, obj, *path, _skip(ex))
+    gap = human.path_clearance(ex.model, data, obj, *path,
+                               _partner_bodies(ex) | ex.robot_bodies)
     if gap < human.CLEARANCE_M:
         result.success = False
         result.message = (f"hand-over: '{ex.model.body(obj).name}' would come {gap:.3f} m "
                           f"from the scene on its way to the hand")
 
 
-def _skip(ex) -> set[int]:
-    """Bodies a piece the partner carries may pass: the robot (its plan keeps clear of the
-    piece) and the partner."""
-    return {*ex.robot_bodies, *(b for b in range(ex.model.nbody)
-                                if ex.model.body(b).name.startswith("human"))}
+def _partner_bodies(ex) -> set[int]:
+    """The partner's bodies: a piece it carries may pass them (the robot holds still while
+    the partner fetches; while it arrives at the hand, the plan keeps the arm clear of it)."""
+    return {b for b in range(ex.model.nbody) if ex.model.body(b).name.startswith("human")}
 
 
 def execute(ex, p: Planned, res):

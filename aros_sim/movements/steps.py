@@ -38,9 +38,11 @@ class Step:
     handover: tuple | None = None  # the partner's pose to bring its object to, and its delay
     replanned: bool = False  # planned again at run time for the state then (and verified)
     # The partner's hand moves along this path (positions, quaternions per physics step)
-    # while the robot holds still, and then takes the object ``takes`` (if any).
+    # while the robot holds still, and then takes the object ``takes`` (or lets go of the
+    # object ``releases``), if any.
     partner: tuple[np.ndarray, np.ndarray] | None = None
     takes: int | None = None
+    releases: int | None = None
 
 
 @dataclass
@@ -73,6 +75,8 @@ def run(ex, side: str, steps: list[Step], v0=None, a0=None) -> list[float]:
             errs += ex.partner_moves(side, step.name, step.partner)
             if step.takes is not None:
                 ex.partner_takes(step.takes)
+            if step.releases is not None:
+                ex.partner_lets_go(step.releases)
         elif step.phase is None:
             errs += ex._hold(side, step.name, step.seconds, step.hand_to)
         else:
