@@ -856,13 +856,14 @@ class MotionPlanner:
         return copy
 
     def verify_phases(self, side, data, phases, held: int | None = None,
-                      n_t: int | None = None) -> tuple[bool, float, str]:
+                      n_t: int | None = None, seats: bool = True) -> tuple[bool, float, str]:
         """The dense MuJoCo check of ``phases`` in ``data``: (collision-free, clearance [m],
         a message when not). ``held``: an object the hand carries; the last phase seats it
-        (its contacts there are intended)."""
+        (its contacts there are intended) unless ``seats`` is false (it is only carried)."""
         planner = self.arm(side)
+        window = 0.1 if held is None else (1.0 if seats else 0.0)
         v = planner.verifier.verify(data, phases, n_t or planner.settings.n_t, held_body=held,
-                                    contact_window=1.0 if held is not None else 0.1,
+                                    contact_window=window,
                                     margin=planner.settings.verify_margin)
         msg = "" if v.collision_free else (
             f"verification: clearance {v.min_clearance:.4f} m at {v.where}")

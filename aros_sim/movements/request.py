@@ -17,7 +17,7 @@ import numpy as np
 from aros_sim import names
 from aros_sim import partner as human
 from aros_sim.movements import choice
-from aros_sim.movements.steps import Planned, Step, add_cost, run
+from aros_sim.movements.steps import Planned, Step, add_cost, check_carried, run
 from aros_sim.planning import HANDOVER_PLACE, handover_path
 
 # Heights added to the hand-over place, tried in turn while the piece's way to the hand is
@@ -37,6 +37,7 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
         result = ex.planner.request(side, ex.planner.without(ex.data, exclude), q0, hand0,
                                     obstacles, T=mv.duration_s)
         add_cost(res, result)
+        check_carried(ex, side, result, exclude)
     else:
         spec, grip, grasp_mv = handover
         obj = ex.model.body(spec.name).id

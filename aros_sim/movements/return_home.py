@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from aros_sim.movements.request import execute  # the same two steps: move, settle
-from aros_sim.movements.steps import Planned, Step, add_cost
+from aros_sim.movements.steps import Planned, Step, add_cost, check_carried
 
 __all__ = ["execute", "plan"]
 
@@ -18,6 +18,7 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
     result = ex.planner.return_home(side, data, q0, hand0, ex.home[side], obstacles,
                                     T=mv.duration_s)
     add_cost(res, result)
+    check_carried(ex, side, result, exclude)
     res.plan_success = result.success
     res.min_clearance_m = result.min_clearance_m
     if not result.success:

@@ -113,3 +113,20 @@ def starts_here(ex, side: str, phase: Phase) -> bool:
     """The arm is at ``phase``'s first posture now (within :data:`START_TOLERANCE`)."""
     q = ex.data.qpos[ex.arms[side].qpos]
     return bool(np.abs(q - phase.theta0[:len(q)]).max() <= START_TOLERANCE)
+
+
+def check_carried(ex, side: str, result: PlanResult, exclude: set[int]) -> None:
+    """A movement planned without the object the hand still holds (a return home after a
+    failed transport, run with ``--keep-going``): its phases verified again with the object
+    carried in the hand, clear of everything (nothing is seated); ``result`` fails if not."""
+    held = ex.held.get(side)
+    if held is None or not result.success:
+        return
+    ok, clearance, msg = ex.planner.verify_phases(
+        side, ex.planner.without(ex.data, exclude - {held}), result.phases, held=held,
+        seats=False)
+    if not ok:
+        result.success = False
+        result.message = f"with '{ex.model.body(held).name}' in the hand: {msg}"
+    elif result.min_clearance_m is not None:
+        result.min_clearance_m = min(result.min_clearance_m, clearance)
