@@ -43,6 +43,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from aros_sim import names
 from aros_sim.errors import ArosError
 
 SMOOTHING_S = 0.015  #: sigma of the Gaussian low-pass on the palm path [s]
@@ -204,7 +205,7 @@ def movement_windows(movement: Mapping) -> list[tuple[str, float, float]]:
 
 def attach_human_likeness(movements: Sequence[dict], recording: Mapping[str, np.ndarray],
                           arm_dofs: Mapping[str, np.ndarray],
-                          sides: Sequence[str] = ("right", "left")) -> None:
+                          sides: Sequence[str] = names.SIDES) -> None:
     """Add ``human_likeness`` (a :class:`HumanLikeness` dict) to each movement dict and to
     each dict of its ``phases``, in place.
 

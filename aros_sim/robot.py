@@ -60,10 +60,15 @@ class ArmIndex:
         hand_qpos: qpos addresses of the hand joints (spread x2, prox/dist x3).
         hand_dof: dof addresses of the hand joints.
         arm_act: actuator ids of the arm motors.
-        hand_act: actuator ids of spread, f1, f2, f3.
+        hand_act: actuator ids of the hand's servos: spread, then one flexion per finger
+            (:attr:`spread_act`, :attr:`finger_act`).
+        servo_qpos: qpos addresses of the joints the hand's servos drive (``hand_act``'s order,
+            read from the actuators' transmissions).
+        servo_dof: dof addresses of those joints.
         palm_site: site id of ``<side>_palm``.
         tip_sites: site ids of the three fingertips.
         hand_bodies: body ids of the hand and its finger links.
+        finger_bodies: (fingers, links) body ids of each finger's links, proximal first.
         arm_bodies: body ids of the arm's links.
         lower: lower arm joint limits [rad].
         upper: upper arm joint limits [rad].
@@ -77,13 +82,31 @@ class ArmIndex:
     hand_dof: np.ndarray
     arm_act: np.ndarray
     hand_act: np.ndarray
+    servo_qpos: np.ndarray
+    servo_dof: np.ndarray
     palm_site: int
     tip_sites: np.ndarray
     hand_bodies: np.ndarray
+    finger_bodies: np.ndarray
     arm_bodies: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
     torque_limit: np.ndarray
+
+    @property
+    def n_joints(self) -> int:
+        """Number of arm joints."""
+        return len(self.qpos)
+
+    @property
+    def spread_act(self) -> int:
+        """Actuator id of the spread servo (``names.hand_actuators`` puts it first)."""
+        return int(self.hand_act[0])
+
+    @property
+    def finger_act(self) -> np.ndarray:
+        """Actuator ids of the finger flexion servos, one per finger."""
+        return self.hand_act[1:]
 
     @classmethod
     def build(cls, model: mujoco.MjModel, side: str) -> ArmIndex:
@@ -100,6 +123,9 @@ class ArmIndex:
         hand_root = name_to_id(model, B, names.hand_body(side), "body")
         hand_bodies = [b for b in range(model.nbody) if aros_model._descends(model, b, hand_root)]
         arm_bodies = [name_to_id(model, B, n, "body") for n in names.arm_links(side)]
+        servo_joints = model.actuator_trnid[hand_act, 0]
+        finger_bodies = [[model.jnt_bodyid[name_to_id(model, J, j, "joint")] for j in f[:2]]
+                         for f in names.fingers(side)]
         return cls(
             side=side,
             qpos=np.array([model.jnt_qposadr[j] for j in jids]),
@@ -108,10 +134,13 @@ class ArmIndex:
             hand_dof=np.array([model.jnt_dofadr[j] for j in hids]),
             arm_act=np.array(arm_act),
             hand_act=np.array(hand_act),
+            servo_qpos=model.jnt_qposadr[servo_joints].copy(),
+            servo_dof=model.jnt_dofadr[servo_joints].copy(),
             palm_site=name_to_id(model, S, names.arm_sites(side)[-1], "site"),
             tip_sites=np.array([name_to_id(model, S, n, "site")
                                 for n in names.fingertip_sites(side)]),
             hand_bodies=np.array(hand_bodies),
+            finger_bodies=np.array(finger_bodies, dtype=int),
             arm_bodies=np.array(arm_bodies),
             lower=model.jnt_range[jids, 0].copy(),
             upper=model.jnt_range[jids, 1].copy(),

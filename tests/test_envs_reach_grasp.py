@@ -74,6 +74,23 @@ def test_spaces_and_observation_bounds(env: ReachGraspEnv) -> None:
     np.testing.assert_allclose(world, pos, atol=1e-5)  # float32 rounding of ~1 m values
 
 
+def test_the_action_layout_is_read_from_the_robot_description(env: ReachGraspEnv) -> None:
+    # The action's joints are the arm's (names contract) and those the hand's servos drive;
+    # the observation's angles read exactly those joints, by name.
+    from aros_sim import names
+
+    lay = env.layout
+    assert lay.arm_joints == names.arm_joints("right")
+    assert lay.hand_joints == ("right_f1_spread", "right_f1_prox", "right_f2_prox",
+                               "right_f3_prox")
+    assert lay.n == env.action_space.shape[0] and lay.step.shape == (lay.n,)
+    obs, _ = env.reset(seed=5)
+    qpos = [env.data.joint(j).qpos[0] for j in lay.arm_joints + lay.hand_joints]
+    np.testing.assert_allclose(obs[: lay.n], qpos, atol=1e-6)  # float32 rounding
+    assert set(env.object_geoms()).isdisjoint(env.robot_geoms())
+    assert env.model.geom_bodyid[env.object_geoms()].tolist() == [env.object_body]
+
+
 def test_metadata_render_fps_matches_dt() -> None:
     for frame_skip, fps in ((10, 50), (25, 20)):
         e = ReachGraspEnv(frame_skip=frame_skip)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import math
+import weakref
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -32,14 +33,11 @@ from aros_sim.errors import EnvError
 from aros_sim.scenario import Settings
 
 if TYPE_CHECKING:
-    from aros_sim.envs.reach_grasp import ReachGraspEnv
+    from aros_sim.envs.reach_grasp import ActionLayout, ReachGraspEnv
     from planners import ArmPlanner, MovementPlan, Obstacle
 
 log = logging.getLogger(__name__)
 
-SIDE = "right"
-#: The env's hand action order, as model joints.
-HAND_JOINTS = tuple(f"{SIDE}_{j}" for j in ("f1_spread", "f1_prox", "f2_prox", "f3_prox"))
 UP = np.array([0.0, 0.0, 1.0])
 #: Height of the lift's approach pose above the object's resting pose [m].
 LIFT_APPROACH_CLEARANCE = 0.02
@@ -50,8 +48,8 @@ class ExpertDemo:
     """A planned demonstration for one episode.
 
     Attributes:
-        actions: (n, 11) normalised actions, float32 (empty if ``usable`` is False).
-        references: (n, 11) joint references the actions track [rad].
+        actions: (n, actions) normalised actions, float32 (empty if ``usable`` is False).
+        references: (n, actions) joint references the actions track [rad].
         labels: (n,) the stage of each step: ``reach``, ``close``, ``lift`` or ``hold``.
         usable: every subproblem converged (and, unless accepted without, the plans passed the
             planner's MuJoCo verification).
@@ -74,20 +72,24 @@ class ExpertDemo:
     subproblems: list[dict] = field(default_factory=list)
 
 
+#: Planners per env and settings, dropped with their env.
+_PLANNERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def planner_for(env: ReachGraspEnv, settings: Settings) -> ArmPlanner:
-    """The env's right-arm planner for these settings, built once and kept on the env (its
-    NLP structures are cached inside it, so only the first plan pays for building them)."""
+    """The planner of the env's working arm for these settings, built once per env (its NLP
+    structures are cached inside it, so only the first plan pays for building them)."""
     from aros_sim.robot import arm_description
     from planners import ArmPlanner, PlannerSettings, SolverSettings
 
-    cache = env.__dict__.setdefault("_expert_planners", {})
+    cache = _PLANNERS.setdefault(env, {})
     if settings not in cache:
         mode = "paper" if settings.solver == "paper" else "fast"
         planner_settings = PlannerSettings(
             T=settings.duration_s, tb=settings.tb, n_t=settings.n_t,
             solver=SolverSettings(mode=mode),
         )  # fmt: skip
-        desc = arm_description(env.model, SIDE)
+        desc = arm_description(env.model, env.layout.side)
         cache[settings] = ArmPlanner(env.model, desc, planner_settings)
     return cache[settings]
 
@@ -99,12 +101,13 @@ def episode_obstacles(env: ReachGraspEnv) -> list[Obstacle]:
 
     m, d = env.model, env.data
     mujoco.mj_kinematics(m, d)
-    other = next(s for s in names.SIDES if s != SIDE)
+    other = next(s for s in names.SIDES if s != env.layout.side)
+    skip = set(env.robot_geoms().tolist()) | set(env.object_geoms().tolist())
     out = []
     for g in range(m.ngeom):
         if not (m.geom_contype[g] or m.geom_conaffinity[g]):
             continue
-        if env._geom_robot[g] or env._geom_target[g]:
+        if g in skip:
             continue
         if m.body(m.geom_bodyid[g]).name.startswith(f"{other}_"):
             continue
@@ -151,11 +154,11 @@ class PlannerExpert:
         from planners import Grasp, HeldObject, Placement
 
         env = self.env
-        m, dt = env.model, env.dt
+        m, dt, lay = env.model, env.dt, env.layout
         planner = planner_for(env, self.settings)
         obstacles = episode_obstacles(env)
         d = env.data
-        obj = env._object_body
+        obj = env.object_body
         pos, rot = d.xpos[obj].copy(), d.xmat[obj].reshape(3, 3).copy()
         kind = env.object_shape.kind
         size = _full_size(env)
@@ -166,7 +169,7 @@ class PlannerExpert:
         target = _target_obstacle(env)
 
         q0 = planner.variables_from_qpos(d.qpos)
-        q0[7:] = (env.joint_targets[7], np.mean(env.joint_targets[8:]))  # the servo commands
+        q0[lay.n_arm:] = _hand_variables(env.joint_targets, lay)  # the servo commands
         reach = planner.reach_to_grasp(
             q0, grasps, target, obstacles, d, target_body=m.body(obj).name
         )
@@ -174,13 +177,13 @@ class PlannerExpert:
         cpu = float(sum(s.cpu_s for s in reach.stats))
         ok, verified, message = self._judge(reach)
         if not ok:
-            return self._failed(message, cpu, stats)
+            return self._failed(message, cpu, stats, lay.n)
         refs, labels = [], []
-        self._sample(reach.phases, dt, refs, labels, "reach")
+        self._sample(reach.phases, dt, lay, refs, labels, "reach")
 
         # Close the fingers on the object (contact angle + squeeze), the arm still.
         closed = refs[-1].copy()
-        closed[8:] = reach.grip_angle + math.radians(self.settings.squeeze_deg)
+        closed[lay.fingers] = reach.grip_angle + math.radians(self.settings.squeeze_deg)
         start = refs[-1].copy()
         n_close = max(1, round(self.close_s / dt))
         for k in range(n_close):
@@ -191,15 +194,15 @@ class PlannerExpert:
         # posture) to lift_m above its pose, inserting upwards.
         scratch = mujoco.MjData(m)
         scratch.qpos[:] = d.qpos
-        scratch.qpos[env.arm.qpos] = closed[:7]
+        scratch.qpos[env.arm.qpos] = closed[lay.arm]
         mujoco.mj_kinematics(m, scratch)
-        spread, finger = float(closed[7]), float(np.mean(closed[8:]))
+        spread, finger = _hand_variables(closed, lay)
         spheres = np.array([[0.0, 0.0, 0.0, _bounding_radius(env)]])  # in the object frame
         held = HeldObject.from_data(
-            m, scratch, m.body(obj).name, f"{SIDE}_palm", spheres, finger, spread
+            m, scratch, m.body(obj).name, planner.description.palm_site, spheres, finger, spread
         )
         placement = Placement(pos + self.lift_m * UP, rot, UP, symmetric=kind != "box")
-        q_grasp = np.concatenate([closed[:7], [spread, finger]])
+        q_grasp = np.concatenate([closed[lay.arm], [spread, finger]])
         approach = self.lift_m - LIFT_APPROACH_CLEARANCE
         lift = planner.transport(
             q_grasp, placement, held, obstacles, scratch, approach_distance=approach
@@ -208,10 +211,10 @@ class PlannerExpert:
         cpu += float(sum(s.cpu_s for s in lift.stats))
         ok, lift_verified, lift_message = self._judge(lift)
         if not ok:
-            return self._failed(lift_message, cpu, stats)
+            return self._failed(lift_message, cpu, stats, lay.n)
         verified = verified and lift_verified
         message = "; ".join(msg for msg in (message, lift_message) if msg)
-        self._sample(lift.phases, dt, refs, labels, "lift", hand=closed[7:])
+        self._sample(lift.phases, dt, lay, refs, labels, "lift", hand=closed[lay.hand])
         n_hold = math.ceil((env.hold_time + self.hold_s) / dt)
         refs += [refs[-1].copy() for _ in range(n_hold)]
         labels += ["hold"] * n_hold
@@ -227,8 +230,8 @@ class PlannerExpert:
         and how many of them had to be clipped."""
         env = self.env
         target = env.joint_targets
-        step = env.step_size
-        lower, upper = env._lower, env._upper
+        step = env.layout.step
+        lower, upper = env.layout.lower, env.layout.upper
         actions = np.empty_like(references)
         saturated = 0
         for k, ref in enumerate(references):
@@ -253,27 +256,34 @@ class PlannerExpert:
         return False, False, message
 
     @staticmethod
-    def _sample(phases, dt: float, refs: list, labels: list, label: str, hand=None) -> None:  # noqa: ANN001
+    def _sample(phases, dt: float, lay: ActionLayout, refs: list, labels: list,  # noqa: ANN001
+                label: str, hand: np.ndarray | None = None) -> None:
         for phase in phases:
             n = max(1, round(phase.T / dt))
             s = phase.sample((np.arange(n) + 1) * dt)
             cols = {j: k for k, j in enumerate(phase.joints)}
-            arm = s.q[:, [cols[j] for j in names.arm_joints(SIDE)]]
+            arm = s.q[:, [cols[j] for j in lay.arm_joints]]
             if hand is None:
-                hand_q = s.q[:, [cols[j] for j in HAND_JOINTS]]
+                hand_q = s.q[:, [cols[j] for j in lay.hand_joints]]
             else:
-                hand_q = np.broadcast_to(hand, (n, 4))
+                hand_q = np.broadcast_to(hand, (n, len(hand)))
             refs.extend(np.hstack([arm, hand_q]))
             labels.extend([label] * n)
 
     @staticmethod
-    def _failed(message: str, cpu: float, stats: list[dict]) -> ExpertDemo:
+    def _failed(message: str, cpu: float, stats: list[dict], n_actions: int) -> ExpertDemo:
         log.warning("expert: %s", message)
-        empty = np.zeros((0, 11))
+        empty = np.zeros((0, n_actions))
         return ExpertDemo(
             empty.astype(np.float32), empty, np.array([], dtype=str), False, False, cpu, 0,
             message, stats,
         )  # fmt: skip
+
+
+def _hand_variables(targets: np.ndarray, lay: ActionLayout) -> tuple[float, float]:
+    """The planner's hand variables (spread, finger) of the env's hand targets: the planner's
+    hand model has equal fingers, so finger is their mean [rad]."""
+    return float(targets[lay.spread]), float(np.mean(targets[lay.fingers]))
 
 
 def _stat(s) -> dict:  # noqa: ANN001 - planners.nlp.SubproblemStats
@@ -315,10 +325,10 @@ def _target_obstacle(env: ReachGraspEnv) -> Obstacle:
     from planners import from_geom
 
     m, d = env.model, env.data
-    geoms = np.flatnonzero(env._geom_target)
+    geoms = env.object_geoms()
     if len(geoms) == 1:
         return from_geom(m, d, int(geoms[0]))
-    return object_obstacle(m, d, env._object_body, env.object_shape.kind)
+    return object_obstacle(m, d, env.object_body, env.object_shape.kind)
 
 
 def _minjerk(s: float) -> float:

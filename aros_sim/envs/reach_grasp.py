@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import gymnasium
@@ -44,7 +45,6 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 TABLE_TOP_Z = 0.900
-N_ACTIONS = 11
 #: Bodies whose contact with the working arm ends an episode (besides obstacles).
 FORBIDDEN_BODIES = ("table", "base")
 UPRIGHT_KINDS = (*PRIMITIVE_KINDS, "wheel", "nut")
@@ -55,6 +55,67 @@ MAX_HAND_VELOCITY = 60.0
 MAX_RELATIVE_DISTANCE = 3.0
 # Row-major 3x3 indices of a rotation matrix's first two columns (the 6D orientation).
 _FIRST_TWO_COLUMNS = np.array([0, 3, 6, 1, 4, 7])
+
+
+@dataclass(frozen=True, eq=False)
+class ActionLayout:
+    """What each action (and joint target) index drives, read from the robot description.
+
+    Attributes:
+        side: the working arm.
+        arm_joints: the arm's joints, in the action's order.
+        hand_joints: the joints the hand's servos drive: spread, then one flexion per finger.
+        lower: lower bounds of the joint targets (joint ranges, servo ranges) [rad].
+        upper: upper bounds of the joint targets [rad].
+        step: target increment of a unit action per index [rad].
+    """
+
+    side: str
+    arm_joints: tuple[str, ...]
+    hand_joints: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    step: np.ndarray
+
+    @property
+    def n_arm(self) -> int:
+        return len(self.arm_joints)
+
+    @property
+    def n(self) -> int:
+        """Number of actions."""
+        return len(self.arm_joints) + len(self.hand_joints)
+
+    @property
+    def arm(self) -> slice:
+        return slice(0, self.n_arm)
+
+    @property
+    def hand(self) -> slice:
+        return slice(self.n_arm, self.n)
+
+    @property
+    def spread(self) -> int:
+        return self.n_arm
+
+    @property
+    def fingers(self) -> slice:
+        return slice(self.n_arm + 1, self.n)
+
+
+def observation_slices(layout: ActionLayout, n_fingers: int,
+                       n_obstacles: int) -> dict[str, slice]:
+    """Where each part of the observation lies (the class docstring's table, for ARoS)."""
+    sizes = {
+        "angles": layout.n, "velocities": layout.n, "targets": layout.n,
+        "palm_pos": 3, "palm_rot": 6, "object_pos": 3, "object_rot": 6,
+        "contacts": n_fingers, "obstacles": 3 * n_obstacles,
+    }  # fmt: skip
+    out, start = {}, 0
+    for part, size in sizes.items():
+        out[part] = slice(start, start + size)
+        start += size
+    return out
 
 
 def has_display() -> bool:
@@ -81,6 +142,9 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     | 0-6 | right arm joints j1..j7 | rad (per step: ``max_arm_speed * dt``) |
     | 7 | spread of fingers 1 and 2 | rad (per step: ``max_hand_speed * dt``) |
     | 8-10 | proximal flexion of fingers 1, 2, 3 | rad (per step: ``max_hand_speed * dt``) |
+
+    ``env.unwrapped.layout`` (:class:`ActionLayout`) names the joint behind each index, its
+    bounds and step, as read from the robot description (:mod:`aros_sim.robot`).
 
     ## Observation space
 
@@ -246,22 +310,25 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         if fps != self.metadata["render_fps"]:
             self.metadata = {**self.metadata, "render_fps": fps}
         self.hold_steps = max(1, math.ceil(self.hold_time / self.dt - 1e-9))
-        self._step_size = np.concatenate(
-            [np.full(7, max_arm_speed * self.dt), np.full(4, max_hand_speed * self.dt)]
-        )
-        self.action_space = spaces.Box(-1.0, 1.0, (N_ACTIONS,), np.float32)
-        n_obs = 54 + 3 * self.n_obstacles
+        self.layout = self._action_layout(max_arm_speed, max_hand_speed)
+        self._step_size = self.layout.step
+        n_actions = self.layout.n
+        self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
+        self._slices = observation_slices(self.layout, len(self.arm.finger_bodies),
+                                          self.n_obstacles)
+        n_obs = self._slices["obstacles"].stop
         self._obs_low, self._obs_high = self._observation_bounds(n_obs)
         self.observation_space = spaces.Box(
             self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32
         )
 
-        self._target = np.zeros(N_ACTIONS)
+        n_arm = self.arm.n_joints
+        self._target = np.zeros(n_actions)
         self._obs = np.zeros(n_obs)
-        self._flags = np.zeros(3)
+        self._flags = np.zeros(len(self.arm.finger_bodies))
         self._frac = (np.arange(1, self.frame_skip + 1) / self.frame_skip)[:, None]
-        self._arm_ref = np.zeros((self.frame_skip, 7))
-        self._arm_vel = np.zeros(7)
+        self._arm_ref = np.zeros((self.frame_skip, n_arm))
+        self._arm_vel = np.zeros(n_arm)
         self._object_z0 = 0.0
         self._held_steps = 0
         self._collision = False
@@ -276,7 +343,8 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def _resolve_indices(self) -> None:
         m = self.model
-        self.arm = aros_model.ArmIndex.build(m, "right")
+        side = self.scene_config.side
+        self.arm = aros_model.ArmIndex.build(m, side)
         self.controller = ArmController(m, self.arm)
         if self.scene_config.native_pd is not None:
             self._arm_actadr = m.actuator_actadr[self.arm.arm_act].copy()
@@ -285,21 +353,16 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                     aros_model.name_to_id(
                         m, mujoco.mjtObj.mjOBJ_ACTUATOR, feedforward_actuator(j), "actuator"
                     )
-                    for j in names.arm_joints("right")
+                    for j in names.arm_joints(side)
                 ]
             )
             self._kd = np.asarray(self.scene_config.native_pd.kd, dtype=float)
         home = home_qpos()
-        self._home_arm = np.array([home[j] for j in names.arm_joints("right")])
-        self._home_hand_qpos = np.array([home[j] for j in names.hand_joints("right")])
-        # Hand joints of the action/observation: spread (f1), then f1, f2, f3 proximal.
-        hand_joint_names = ("right_f1_spread", "right_f1_prox", "right_f2_prox", "right_f3_prox")
-        jids = [
-            aros_model.name_to_id(m, mujoco.mjtObj.mjOBJ_JOINT, n, "joint")
-            for n in hand_joint_names
-        ]
-        self._hand_qpos = m.jnt_qposadr[jids]
-        self._hand_dof = m.jnt_dofadr[jids]
+        self._home_arm = np.array([home[j] for j in names.arm_joints(side)])
+        self._home_hand_qpos = np.array([home[j] for j in names.hand_joints(side)])
+        # Hand joints of the action/observation: those the hand's servos drive.
+        self._hand_qpos = self.arm.servo_qpos
+        self._hand_dof = self.arm.servo_dof
         self._obs_qpos = np.concatenate([self.arm.qpos, self._hand_qpos])
         self._obs_dof = np.concatenate([self.arm.dof, self._hand_dof])
         self._hand_lower = m.actuator_ctrlrange[self.arm.hand_act, 0].copy()
@@ -332,26 +395,41 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._geom_forbidden = np.isin(geom_body, list(forbidden))
         self._geom_target = geom_body == self._object_body
         self._geom_finger = np.zeros(m.ngeom, dtype=int)
-        for k in names.FINGERS:
-            for part in ("prox", "dist"):
-                b = aros_model.name_to_id(m, body, f"right_f{k}_{part}", "body")
-                self._geom_finger[geom_body == b] = k
+        for k, links in enumerate(self.arm.finger_bodies, start=1):
+            self._geom_finger[np.isin(geom_body, links)] = k
+
+    def _action_layout(self, max_arm_speed: float, max_hand_speed: float) -> ActionLayout:
+        m, arm = self.model, self.arm
+        n_hand = len(arm.hand_act)
+        return ActionLayout(
+            side=arm.side,
+            arm_joints=names.arm_joints(arm.side),
+            hand_joints=tuple(m.joint(j).name for j in m.actuator_trnid[arm.hand_act, 0]),
+            lower=self._lower.copy(),
+            upper=self._upper.copy(),
+            step=np.concatenate([np.full(arm.n_joints, max_arm_speed * self.dt),
+                                 np.full(n_hand, max_hand_speed * self.dt)]),
+        )
 
     def _observation_bounds(self, n_obs: int) -> tuple[np.ndarray, np.ndarray]:
         """Finite bounds of every observation (values are clipped into them)."""
         low, high = np.empty(n_obs), np.empty(n_obs)
-        lower = np.concatenate([self.arm.lower, self._hand_lower])
-        upper = np.concatenate([self.arm.upper, self._hand_upper])
-        low[0:11], high[0:11] = lower - 0.1, upper + 0.1  # soft limits may be overshot a little
-        low[11:18], high[11:18] = -MAX_ARM_VELOCITY, MAX_ARM_VELOCITY
-        low[18:22], high[18:22] = -MAX_HAND_VELOCITY, MAX_HAND_VELOCITY
-        low[22:33], high[22:33] = lower, upper
-        low[33:36], high[33:36] = (-2.0, -2.0, 0.0), (2.0, 2.0, 3.0)
-        low[36:42], high[36:42] = -1.0, 1.0
-        low[42:45], high[42:45] = -MAX_RELATIVE_DISTANCE, MAX_RELATIVE_DISTANCE
-        low[45:51], high[45:51] = -1.0, 1.0
-        low[51:54], high[51:54] = 0.0, 1.0
-        low[54:], high[54:] = -MAX_RELATIVE_DISTANCE, MAX_RELATIVE_DISTANCE
+        lower, upper, sl = self._lower, self._upper, self._slices
+        velocity = np.where(np.arange(len(lower)) < self.arm.n_joints,
+                            MAX_ARM_VELOCITY, MAX_HAND_VELOCITY)
+        bounds = {
+            "angles": (lower - 0.1, upper + 0.1),  # soft limits may be overshot a little
+            "velocities": (-velocity, velocity),
+            "targets": (lower, upper),
+            "palm_pos": ((-2.0, -2.0, 0.0), (2.0, 2.0, 3.0)),
+            "palm_rot": (-1.0, 1.0),
+            "object_pos": (-MAX_RELATIVE_DISTANCE, MAX_RELATIVE_DISTANCE),
+            "object_rot": (-1.0, 1.0),
+            "contacts": (0.0, 1.0),
+            "obstacles": (-MAX_RELATIVE_DISTANCE, MAX_RELATIVE_DISTANCE),
+        }
+        for part, (lo, hi) in bounds.items():
+            low[sl[part]], high[sl[part]] = lo, hi
         return low, high
 
     # ------------------------------------------------------------------ gymnasium API
@@ -368,7 +446,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             )
         m, d, rng = self.model, self.data, self.np_random
         mujoco.mj_resetData(m, d)
-        noise = self.reset_noise_scale * rng.uniform(-1.0, 1.0, 7)
+        noise = self.reset_noise_scale * rng.uniform(-1.0, 1.0, self.arm.n_joints)
         d.qpos[self.arm.qpos] = np.clip(self._home_arm + noise, self.arm.lower, self.arm.upper)
         d.qpos[self.arm.hand_qpos] = self._home_hand_qpos
 
@@ -387,11 +465,12 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         d.qpos[qa + 3 : qa + 7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
         self._place_obstacles(xy)
 
-        self._target[:7] = d.qpos[self.arm.qpos]
-        self._target[7:] = d.qpos[self._hand_qpos]
+        lay = self.layout
+        self._target[lay.arm] = d.qpos[self.arm.qpos]
+        self._target[lay.hand] = d.qpos[self._hand_qpos]
         if self.controller_kind == "native":
-            d.act[self._arm_actadr] = self._target[:7]
-        set_hand(d, self.arm, self._target[7], self._target[8:])
+            d.act[self._arm_actadr] = self._target[lay.arm]
+        set_hand(d, self.arm, self._target[lay.spread], self._target[lay.fingers])
         mujoco.mj_forward(m, d)
         self._object_z0 = TABLE_TOP_Z + self.object_half_height  # resting height
         self._held_steps = 0
@@ -404,19 +483,20 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = self._check_action(action)
         m, d = self.model, self.data
-        start = self._target[:7].copy()
+        arm_part, hand_part = self.layout.arm, self.layout.hand
+        start = self._target[arm_part].copy()
         target = self._target
         np.clip(target + a * self._step_size, self._lower, self._upper, out=target)
         # Ramp the arm's reference across the control period (velocity feed-forward included)
         # rather than stepping it, so that the PD does not kick at the control rate.
-        delta = target[:7] - start
+        delta = target[arm_part] - start
         np.divide(delta, self.dt, out=self._arm_vel)
-        d.ctrl[self.arm.hand_act] = target[7:]  # as set_hand(): spread, then f1, f2, f3
+        d.ctrl[self.arm.hand_act] = target[hand_part]  # as set_hand(): spread, then fingers
         if self.controller_kind == "native":
             d.ctrl[self.arm.arm_act] = self._arm_vel
             d.ctrl[self._ff_act] = self._kd * self._arm_vel
             mujoco.mj_step(m, d, self.frame_skip)
-            d.act[self._arm_actadr] = target[:7]  # drop the integrator's rounding
+            d.act[self._arm_actadr] = target[arm_part]  # drop the integrator's rounding
         else:
             np.multiply(self._frac, delta, out=self._arm_ref)
             self._arm_ref += start
@@ -438,7 +518,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
         terms = {
             "reward_reach": self.reach_weight * (1.0 - math.tanh(self.reach_scale * distance)),
-            "reward_grasp": self.grasp_weight * float(flags.sum()) / 3.0,
+            "reward_grasp": self.grasp_weight * float(flags.mean()),
             "reward_lift": (
                 self.lift_weight * min(max(lift / self.lift_height, 0.0), 1.0) if grasped else 0.0
             ),
@@ -492,7 +572,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return PlannerExpert(self, **kwargs).plan()
 
     def expert_actions(self, **kwargs: Any) -> np.ndarray:
-        """The planner's demonstration for the current episode as an (n, 11) action array;
+        """The planner's demonstration for the current episode as an (n, actions) array;
         raises :class:`aros_sim.errors.EnvError` if it cannot be planned."""
         from aros_sim.envs.expert import check_demo
 
@@ -505,10 +585,23 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         b = self._object_body
         return self.data.xpos[b].copy(), self.data.xquat[b].copy()
 
+    @property
+    def object_body(self) -> int:
+        """Body id of the object to grasp."""
+        return self._object_body
+
+    def object_geoms(self) -> np.ndarray:
+        """Geom ids of the object to grasp."""
+        return np.flatnonzero(self._geom_target)
+
+    def robot_geoms(self) -> np.ndarray:
+        """Geom ids of the working arm and its hand."""
+        return np.flatnonzero(self._geom_robot)
+
     def _check_action(self, action: np.ndarray) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != (N_ACTIONS,):
-            raise EnvError(f"action must have shape ({N_ACTIONS},), got {a.shape}")
+        if a.shape != (self.layout.n,):
+            raise EnvError(f"action must have shape ({self.layout.n},), got {a.shape}")
         if not np.isfinite(a).all():
             bad = np.flatnonzero(~np.isfinite(a)).tolist()
             raise EnvError(f"action has non-finite values at indices {bad}: {a[bad].tolist()}")
@@ -535,25 +628,25 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def _observe(self) -> np.ndarray:
         """The observation; also classifies this state's contacts (flags and collision)."""
-        d, obs = self.data, self._obs
-        np.take(d.qpos, self._obs_qpos, out=obs[0:11])
-        np.take(d.qvel, self._obs_dof, out=obs[11:22])
-        obs[22:33] = self._target
+        d, obs, sl = self.data, self._obs, self._slices
+        np.take(d.qpos, self._obs_qpos, out=obs[sl["angles"]])
+        np.take(d.qvel, self._obs_dof, out=obs[sl["velocities"]])
+        obs[sl["targets"]] = self._target
         site = self.arm.palm_site
         palm_pos = d.site_xpos[site]
         palm_xmat = d.site_xmat[site]
         palm_rot = palm_xmat.reshape(3, 3)
-        obs[33:36] = palm_pos
-        np.take(palm_xmat, _FIRST_TWO_COLUMNS, out=obs[36:42])
+        obs[sl["palm_pos"]] = palm_pos
+        np.take(palm_xmat, _FIRST_TWO_COLUMNS, out=obs[sl["palm_rot"]])
         b = self._object_body
-        np.matmul(d.xpos[b] - palm_pos, palm_rot, out=obs[42:45])
+        np.matmul(d.xpos[b] - palm_pos, palm_rot, out=obs[sl["object_pos"]])
         rel_rot = palm_rot.T @ d.xmat[b].reshape(3, 3)
-        np.take(rel_rot, _FIRST_TWO_COLUMNS, out=obs[45:51])
+        np.take(rel_rot, _FIRST_TWO_COLUMNS, out=obs[sl["object_rot"]])
         self._classify_contacts()
-        obs[51:54] = self._flags
+        obs[sl["contacts"]] = self._flags
         if self.n_obstacles:
             rel = d.mocap_pos[self._obstacle_mocap] - palm_pos
-            obs[54:] = (rel @ palm_rot).ravel()
+            obs[sl["obstacles"]] = (rel @ palm_rot).ravel()
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         return obs.astype(np.float32)
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import gymnasium
+import mujoco
 import numpy as np
 from gymnasium import spaces
 
@@ -196,7 +197,9 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.dt = 1.0 / self.metadata["render_fps"]
 
         self.action_space = spaces.Discrete(len(self.primitives))
-        self._obs_low, self._obs_high = self._observation_bounds()
+        robot = aros_model.load_robot()
+        self._blocks = self._arm_blocks(robot)
+        self._obs_low, self._obs_high = self._observation_bounds(robot)
         self.observation_space = spaces.Box(
             self._obs_low.astype(np.float32), self._obs_high.astype(np.float32)
         )
@@ -324,17 +327,30 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
             objects.append(o)
         return replace(self.scenario, objects=tuple(objects))
 
-    def _observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        robot = aros_model.load_robot()
-        k, n = len(self.objects), 4 * len(self.objects) + 9 * len(self.sides)
+    def _observation_bounds(self, robot: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+        n = self._blocks[-1][1].stop if self._blocks else 4 * len(self.objects)
         low, high = np.zeros(n), np.ones(n)
-        for j, side in enumerate(self.sides):
+        for side, (joints, hand) in zip(self.sides, self._blocks, strict=True):
             arm = aros_model.ArmIndex.build(robot, side)
-            b = 4 * k + 9 * j
-            low[b : b + 7], high[b : b + 7] = arm.lower - 0.1, arm.upper + 0.1
-            ctrl = robot.actuator_ctrlrange[arm.hand_act]
-            low[b + 7 : b + 9], high[b + 7 : b + 9] = ctrl[0:2, 0], ctrl[0:2, 1]
+            low[joints], high[joints] = arm.lower - 0.1, arm.upper + 0.1
+            # The hand state (spread, finger) is bounded by the spread and first finger servos.
+            ctrl = robot.actuator_ctrlrange[[arm.spread_act, arm.finger_act[0]]]
+            low[hand], high[hand] = ctrl[:, 0], ctrl[:, 1]
         return low, high
+
+    def _arm_blocks(self, robot: mujoco.MjModel) -> list[tuple[slice, slice]]:
+        """Per arm (``sides``' order): where its joint angles and its hand state lie in the
+        observation, sized from the robot description."""
+        from aros_sim.robot import arm
+
+        out, start = [], 4 * len(self.objects)
+        for side in self.sides:
+            desc, index = arm(robot, side)
+            joints = slice(start, start + index.n_joints)
+            hand = slice(joints.stop, joints.stop + desc.hand.n)
+            out.append((joints, hand))
+            start = hand.stop
+        return out
 
     def _status(self) -> list[str]:
         ex = self.executor
@@ -364,14 +380,12 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
     def _observe(self) -> tuple[np.ndarray, list[str]]:
         ex = self.executor
         status = self._status()
-        k = len(self.objects)
         obs = np.zeros(len(self._obs_low))
         for i, s in enumerate(status):
             obs[4 * i + STATUSES.index(s)] = 1.0
-        for j, side in enumerate(self.sides):
-            b = 4 * k + 9 * j
-            obs[b : b + 7] = ex.data.qpos[ex.arms[side].qpos]
-            obs[b + 7], obs[b + 8] = ex.hand_state(side)
+        for side, (joints, hand) in zip(self.sides, self._blocks, strict=True):
+            obs[joints] = ex.data.qpos[ex.arms[side].qpos]
+            obs[hand] = ex.hand_state(side)
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         return obs.astype(np.float32), status
 
