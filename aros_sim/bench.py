@@ -126,10 +126,12 @@ def run_all(sc: Scenario) -> dict[str, MovementPlan]:
 
 
 
-def planner_table(repeats: int = 3) -> dict[str, dict]:
-    """Per subproblem (P1b, P2a, P2b, P3a1, P3a2, P3b, P4b): statistics of both settings."""
+def planner_table(repeats: int = 3, modes: tuple[str, ...] = ("fast", "paper")
+                  ) -> dict[str, dict]:
+    """Per subproblem (P1b, P2a, P2b, P3a1, P3a2, P3b, P4b): statistics of each setting in
+    ``modes`` (both by default; ``("fast",)`` for ours alone)."""
     rows: dict[str, dict[str, list]] = {}
-    for mode in ("fast", "paper"):
+    for mode in modes:
         sc = scenario(PlannerSettings(solver=SolverSettings(mode=mode)))
         for _ in range(repeats):
             for name, plan in run_all(sc).items():

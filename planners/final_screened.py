@@ -135,9 +135,23 @@ class SlotFinalProblem:
         g = ca.vertcat(*rows)
         self.n_g = g.shape[0]
         self.params = P
-        self.nlp = NlpStructure("Pa", x, P.symbol, ca.sum1(lam * (theta0 - x) ** 2), g,
-                                [0, 1, 2], 0, settings.solver, settings.solver.tol_final,
-                                curvature_rows=4)
+        self._statement = (x, P.symbol, ca.sum1(lam * (theta0 - x) ** 2), g)
+        self.nlp = self._transcribe(curvature_rows=4)
+        self._curved: NlpStructure | None = None
+
+    def _transcribe(self, curvature_rows: int | None) -> NlpStructure:
+        solver = self.settings.solver
+        return NlpStructure("Pa", *self._statement, [0, 1, 2], 0, solver, solver.tol_final,
+                            curvature_rows=curvature_rows)
+
+    @property
+    def curved(self) -> NlpStructure:
+        """The same NLP with the obstacle rows' curvature in its Hessian (built on first
+        use): for a Pa whose optimum has an obstacle row active, where Newton steps without
+        that curvature converge only linearly (~2x the iterations seen)."""
+        if self._curved is None:
+            self._curved = self._transcribe(curvature_rows=None)
+        return self._curved
 
     def pack_slots(self, chosen: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]
                    ) -> np.ndarray:
@@ -252,6 +266,7 @@ class ScreenedFinalSolver:
             target rows' multipliers of ``warm``, if given), then the fallback if the checks
             keep failing: the last answer, with the CPU time and iterations of all rounds."""
             x = np.clip(start, lo, hi)
+            contact = False  # an obstacle row is expected active at the answer
             t0, self._build_s = time.process_time(), 0.0
             newton = self.newton.solve(x, newton_p, lo, hi,
                                        None if warm is None else warm.lam_g[:4])
@@ -263,24 +278,32 @@ class ScreenedFinalSolver:
                 else:
                     LOG.debug("%s: the obstacle-free optimum collides; IPOPT from the start",
                               name)
-                    newton, gv = None, values(x)
+                    newton, gv, contact = None, values(x), True
             else:
                 newton, gv = None, values(x)
             sel = [v < SCREEN for v in gv]
             rounds: list[SubproblemResult] = []
             for rnd in range(MAX_ROUNDS):
                 prob, p = self._pack(obs, params, allowed, sel, entries, common)
+                # The obstacle rows' curvature pays where one is active at the answer and
+                # the start is at most SCREEN inside an obstacle; from deeper inside (a
+                # planted test box: 9 cm) its steps are poor, and IPOPT gave up.
+                curved = contact and all(v.min() >= -SCREEN for v in gv if v.size)
+                nlp = prob.curved if curved else prob.nlp
                 lbg = np.concatenate([np.zeros(3), [-np.inf], np.zeros(prob.n_g - 4)])
                 ubg = np.concatenate([np.zeros(4), np.full(prob.n_g - 4, np.inf)])
                 screen_s = time.process_time() - t0 - self._build_s
                 if rnd == 0 and newton is not None:
                     lam_g = np.concatenate([newton.lam_g, np.zeros(prob.n_g - 4)])
-                    res = prob.nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, newton.lam_x,
-                                         warm="polish")
+                    res = nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, newton.lam_x, warm="polish")
                 elif rnd == 0 and warm is not None:  # the target rows' multipliers carry over
                     lam_g = np.concatenate([warm.lam_g[:4], np.zeros(prob.n_g - 4)])
-                    res = prob.nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, warm.lam_x, warm=True)
+                    res = nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, warm.lam_x, warm=True)
                 else:
+                    res = nlp.solve(x, p, lo, hi, lbg, ubg)
+                if curved and not res.success:  # as without the curvature
+                    rounds.append(with_cpu(res, screen_s))
+                    screen_s = 0.0
                     res = prob.nlp.solve(x, p, lo, hi, lbg, ubg)
                 t0 = time.process_time()
                 if not res.success:
