@@ -92,6 +92,12 @@ LEVER = 2.0
 #: (small barrier, small pushes) can wander from a start a few centimetres off the target
 #: to another branch (3.5 rad of wrist, seen in a sweep), and the cold start stays.
 CHAIN_JUMP = 0.5
+#: Where the obstacle-free optimum collides, an obstacle row is active at Pa's answer and
+#: IPOPT's Newton steps need its curvature (without it they converge linearly: 12-42
+#: iterations instead of 6-17 on the test arms' reaches), if the start is at most this far
+#: inside an obstacle [m]; from deeper (a planted box 9 cm deep) those steps are poor and
+#: IPOPT declared the problem infeasible.
+CURVED_DEPTH = 0.05
 #: Relaxed solves per seed before the full transcription decides.
 MAX_ROUNDS = 3
 #: Obstacle slots per kind, and entries per slot, are rounded up to one of these.
@@ -278,17 +284,16 @@ class ScreenedFinalSolver:
                 else:
                     LOG.debug("%s: the obstacle-free optimum collides; IPOPT from the start",
                               name)
-                    newton, gv, contact = None, values(x), True
+                    # Its posture is near the answer (the rows' curvature steers it out).
+                    x, warm = newton.x, newton
+                    newton, gv, contact = None, gv, True
             else:
                 newton, gv = None, values(x)
             sel = [v < SCREEN for v in gv]
             rounds: list[SubproblemResult] = []
             for rnd in range(MAX_ROUNDS):
                 prob, p = self._pack(obs, params, allowed, sel, entries, common)
-                # The obstacle rows' curvature pays where one is active at the answer and
-                # the start is at most SCREEN inside an obstacle; from deeper inside (a
-                # planted test box: 9 cm) its steps are poor, and IPOPT gave up.
-                curved = contact and all(v.min() >= -SCREEN for v in gv if v.size)
+                curved = contact and all(v.min() >= -CURVED_DEPTH for v in gv if v.size)
                 nlp = prob.curved if curved else prob.nlp
                 lbg = np.concatenate([np.zeros(3), [-np.inf], np.zeros(prob.n_g - 4)])
                 ubg = np.concatenate([np.zeros(4), np.full(prob.n_g - 4, np.inf)])
@@ -297,7 +302,7 @@ class ScreenedFinalSolver:
                     lam_g = np.concatenate([newton.lam_g, np.zeros(prob.n_g - 4)])
                     res = nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, newton.lam_x, warm="polish")
                 elif rnd == 0 and warm is not None:  # the target rows' multipliers carry over
-                    lam_g = np.concatenate([warm.lam_g[:4], np.zeros(prob.n_g - 4)])
+                    lam_g = np.concatenate([np.asarray(warm.lam_g)[:4], np.zeros(prob.n_g - 4)])
                     res = nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, warm.lam_x, warm=True)
                 else:
                     res = nlp.solve(x, p, lo, hi, lbg, ubg)
