@@ -80,7 +80,7 @@ class BodyModelSettings:
         palm_inset: The last wrist-to-palm sphere sits this far behind the palm site [m].
         finger_radii: Radii of the finger spheres: middle of the proximal link, distal
             joint, middle of the distal link, fingertip [m]. HUMP uses 0.025 / 0.025 / 0.015
-            / 0.005; these defaults fit ARoS's finger links (0.024 x 0.019 m section), so
+            / 0.005; these defaults fit finger links of 0.024 x 0.019 m section, so
             that flat objects on the table (0.04 m thick) can be pinched.
         clearance: Safety margin added to every sphere radius in Pb's avoidance
             constraints at t_i, scaled by ``sin(pi t_i / T)`` (largest mid-movement, where
