@@ -31,6 +31,7 @@ from aros_sim.objects import (
 from aros_sim.partner import weld_relpose
 from aros_sim.planning import (
     OPEN_FINGER,
+    VERIFY_MARGIN,
     MotionPlanner,
     PlanResult,
     body_geoms,
@@ -50,7 +51,9 @@ from planners.trajectory import Eq1Trajectory
 LOG = logging.getLogger(__name__)
 
 RELEASE_OPEN = 0.35  # the most a finger opens from where it stopped to release [rad]
-RELEASE_CLEARANCE = 0.002  # a releasing finger keeps this far from the scene [m]
+# A releasing finger keeps this far from the scene: the withdraw that follows starts there,
+# and is verified with VERIFY_MARGIN [m].
+RELEASE_CLEARANCE = VERIFY_MARGIN + 0.0005
 SUPPORT_GAP = 0.003  # a surface this close under a grasped object is its support [m]
 # A piece stood up for a regrasp need only stand (its axis within MAX_PLACE_RAD of level),
 # near its spot: it is taken again from where it is (the next grasp is planned from the
@@ -257,6 +260,7 @@ class Executor:
         self.phase_log: list[dict] = []
         self.plan_samples: list[tuple[str, float, Phase]] = []  # (arm, start [s], plan) run
         self.inserted: list[MovementResult] = []  # movements a plan added (a regrasp)
+        self.added: set[str] = set()  # names of the movements a regrasp added
         self.then: dict[str, MovementSpec] = {}  # added grasp -> the placement it serves
         self.spots: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # added placement -> pose
         self.index: int | None = None  # the scenario movement Executor.run is running
@@ -492,7 +496,7 @@ class Executor:
         self.monitor.begin(mv.name)
         res = MovementResult(mv.name, mv.type, mv.arm, mv.object, self.data.time,
                              self.data.time, slot=mv.slot if mv.type == "transport" else None,
-                             regrasp=mv.name in self.spots or mv.name in self.then)
+                             regrasp=mv.name in self.added)
         self.last_arm = mv.arm
         planned = module.plan(self, mv, res, chosen)
         if planned is None:

@@ -11,6 +11,7 @@ anything moves; the robot waits meanwhile.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import mujoco
@@ -18,6 +19,8 @@ import numpy as np
 
 from aros_sim.planning import handover_path
 from aros_sim.verdicts import geom_gap
+
+LOG = logging.getLogger(__name__)
 
 READY_X, READY_Z = -0.95, 1.25  # where the partner holds a fetched piece, its centre [m]
 REACH_S = 1.2  # the partner's hand to the piece [s]
@@ -152,6 +155,11 @@ def path_clearance(model: mujoco.MjModel, data: mujoco.MjData, obj: int, positio
         scratch.qpos[adr:adr + 3], scratch.qpos[adr + 3:adr + 7] = positions[k], quats[k]
         mujoco.mj_kinematics(model, scratch)
         best = min(best, geom_gap(model, scratch, own, scene))
+        if best < CLEARANCE_M:  # name what it comes near (the caller says how near)
+            near = min(scene, key=lambda g: geom_gap(model, scratch, own, [g]))
+            LOG.info("%s comes %.4f m from %s", model.body(obj).name, best,
+                     model.geom(near).name)
+            break
     return float(best)
 
 

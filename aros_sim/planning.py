@@ -463,9 +463,13 @@ class MotionPlanner:
         plan = planner.request(np.concatenate([q0, hand0]), qf, obstacles, data, T=T)
         return _result(self._direct(plan))
 
-    def return_home(self, side, data, q0, hand0, q_home, obstacles, T=None) -> PlanResult:
+    def return_home(self, side, data, q0, hand0, q_home, obstacles, T=None,
+                    keep_hand: bool = False) -> PlanResult:
+        """Pa + Pb back to the park posture ``q_home``; the hand opens to the park posture's
+        fingers, or (``keep_hand``: it still holds an object) stays as it is."""
         planner = self.arm(side)
-        home = np.concatenate([q_home, [0.0, HOME_FINGER]])
+        hand = np.asarray(hand0, float) if keep_hand else np.array([0.0, HOME_FINGER])
+        home = np.concatenate([q_home, hand])
         plan = planner.return_home(np.concatenate([q0, hand0]), home, obstacles, data, T=T)
         return _result(self._direct(plan))
 

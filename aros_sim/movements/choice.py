@@ -96,37 +96,48 @@ def resolve_arm(ex, mv: MovementSpec) -> tuple[MovementSpec, tuple | None]:
 
 def grasp_for(ex, mv: MovementSpec, chosen: tuple | None) -> tuple:
     """The grasp ``mv`` (a reach-to-grasp) will take: ``chosen`` (from :func:`resolve_arm`)
-    or a fresh choice; where none serves the placement, the piece is stood up first
-    (:func:`regrasp`) and the choice made again. The report's ``cpu_s`` counts the search."""
+    or a fresh choice; where none serves the placement but the piece can be picked up, it is
+    stood up first (:func:`regrasp`) and the choice is the one made then. The report's
+    ``cpu_s`` counts the search."""
     side = mv.arm
     grasp, doc = chosen or choose_grasp(ex, mv, side)
-    if grasp is not None or not doc.get("placement"):
+    if grasp is not None or not doc.get("placement") or not _can_pick(doc):
         return grasp, doc
     search_cpu = doc["cpu_s"]
     stood, cpu = regrasp(ex, mv, side)
-    search_cpu += cpu
-    if stood:
-        grasp, doc = choose_grasp(ex, mv, side)  # the piece stands now
-    doc["cpu_s"] += search_cpu
+    grasp, doc = stood or (grasp, doc)
+    doc["cpu_s"] += search_cpu + cpu
     return grasp, doc
 
 
-def regrasp(ex, mv: MovementSpec, side: str) -> tuple[bool, float]:
+def _can_pick(doc: dict) -> bool:
+    """Whether some candidate of a grasp choice has a grasp posture (its placement aside): a
+    regrasp needs one to pick the piece up, and its spots' search (tens of seconds) is
+    pointless without."""
+    return any(not c.get("why", "").startswith(("grasp posture", "no finger closure"))
+               for c in doc["candidates"])
+
+
+def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
     """What a person does when no grasp of a piece serves both its pick-up and its
     insertion: stand it up and take it again. For a wheel or nut lying flat, a spot
     (:func:`aros_sim.regrasp.stand_spots`, at the edge of the table or the base plate) where,
     stood on its rim, some grasp serves the insertion and some grasp of the lying piece
     serves standing it there; the piece is picked up for that and stood up there (two
     movements, planned, verified and judged like any other, kept in the executor's
-    ``inserted``), and ``mv`` then takes it again. Returns (stood up, CPU of the search [s]);
-    False if no spot will do, or the two movements failed."""
+    ``inserted``), and ``mv`` then takes it again. Returns (the grasp choice for ``mv`` then,
+    CPU of the search [s]): from where the stand-up left the hand, else (no grasp from there
+    serves) from the park posture after a third movement home (a wheel stood up at
+    (-0.38, 0.46): from beside it every grasp posture seats it with a finger 0.3-2.4 mm from
+    the base plate; from home one serves). The choice is None if no spot will do, or a
+    movement failed."""
     obj = ex.model.body(mv.object).id
     kind = ex.object_kinds[obj]
     nxt = next_transport(ex, mv, side)
     if kind not in ("wheel", "nut") or nxt is None or nxt.slot is None:
-        return False, 0.0
+        return None, 0.0
     if abs(ex.data.xmat[obj].reshape(3, 3)[:, 2] @ UP) < 0.9:
-        return False, 0.0  # it is not lying flat
+        return None, 0.0  # it is not lying flat
     skip = {*ex.robot_bodies, *(b for b in range(ex.model.nbody)
                                 if ex.model.body(b).name.startswith("human"))}
     thickness = WHEEL_THICKNESS if kind == "wheel" else NUT_THICKNESS
@@ -149,10 +160,24 @@ def regrasp(ex, mv: MovementSpec, side: str) -> tuple[bool, float]:
         if grasp is None:
             continue
         ex.then[pick.name] = stand
+        ex.added.update((pick.name, stand.name))
         for step in (pick, stand):
-            r = ex.run_movement(step)
-            ex.inserted.append(r)
-            if not r.success:
-                return False, cpu
-        return True, cpu
-    return False, cpu
+            if not _run_added(ex, step):
+                return None, cpu
+        chosen = choose_grasp(ex, mv, side)
+        if chosen[0] is None:
+            cpu += chosen[1]["cpu_s"]
+            home = MovementSpec("return_home", side, name=f"{mv.name} (regrasp: home)")
+            ex.added.add(home.name)
+            if not _run_added(ex, home):
+                return None, cpu
+            chosen = choose_grasp(ex, mv, side)
+        return chosen, cpu
+    return None, cpu
+
+
+def _run_added(ex, mv: MovementSpec) -> bool:
+    """Run a movement a plan added (kept in the executor's ``inserted``); its success."""
+    r = ex.run_movement(mv)
+    ex.inserted.append(r)
+    return r.success

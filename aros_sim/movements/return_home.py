@@ -15,8 +15,10 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
     exclude = ex._exclude(side, ex.held.get(side))
     obstacles = ex.planner.obstacles(ex.data, side, exclude)
     data = ex.planner.without(ex.data, exclude)
+    # a hand that still holds something keeps its grip (the plan's fingers are the ones
+    # that will run, and are verified so)
     result = ex.planner.return_home(side, data, q0, hand0, ex.home[side], obstacles,
-                                    T=mv.duration_s)
+                                    T=mv.duration_s, keep_hand=side in ex.held)
     add_cost(res, result)
     check_carried(ex, side, result, exclude)
     res.plan_success = result.success
