@@ -273,6 +273,7 @@ class Executor:
         self.inserted: list[MovementResult] = []  # movements a plan added (a regrasp)
         self._then: dict[str, MovementSpec] = {}  # added grasp -> the placement it serves
         self._seats: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # added placement -> pose
+        self._added: set[str] = set()  # names of the movements a regrasp added
         self._search_cpu = 0.0  # CPU of the grasp choices a regrasp's search tried [s]
         self._index: int | None = None  # the scenario movement Executor.run is running
         self.sim_wall = 0.0
@@ -482,16 +483,15 @@ class Executor:
         search_cpu = 0.0  # grasp choices tried on the way (a regrasp's spots)
         if mv.type == "reach_to_grasp":
             choice = choice or self._choose_grasp(mv, side)
-            if choice[0] is None and choice[1].get("placement"):
+            if choice[0] is None and choice[1].get("placement") and _can_pick(choice[1]):
                 search_cpu = choice[1]["cpu_s"]
-                stood = self._regrasp(mv, side)
+                stood = self._regrasp(mv, side)  # the choice for the piece standing now
                 search_cpu += self._search_cpu
-                if stood:
-                    choice = self._choose_grasp(mv, side)  # the piece stands now
+                choice = stood or choice
         self.monitor.begin(mv.name)
         res = MovementResult(mv.name, mv.type, side, mv.object, self.data.time, self.data.time,
                              slot=mv.slot if mv.type == "transport" else None,
-                             regrasp=mv.name in self._seats or mv.name in self._then)
+                             regrasp=mv.name in self._added)
         self.last_arm = side
         obj = self.model.body(mv.object).id if mv.object else None
         q0, v0, a0 = self.measured_state(side)
@@ -647,22 +647,25 @@ class Executor:
         doc["placement"] = None if nxt is None else (nxt.slot or "free")
         return grasp, doc
 
-    def _regrasp(self, mv: MovementSpec, side: str) -> bool:
+    def _regrasp(self, mv: MovementSpec, side: str) -> tuple | None:
         """What a person does when no grasp of a piece serves both its pick-up and its
         insertion: stand it up and take it again. For a wheel or nut lying flat, a spot
         (:func:`aros_sim.regrasp.stand_spots`, at the edge of the table or the base plate)
         where, stood on its rim, some grasp serves the insertion and some grasp of the lying
         piece serves standing it there; the piece is picked up for that, stood up there
         (two movements, planned, verified and judged like any other, kept in
-        :attr:`inserted`), and ``mv`` then takes it again. False if no spot will do, or
-        the two movements failed."""
+        :attr:`inserted`), and ``mv`` then takes it again: the returned grasp choice, from
+        where the stand-up left the hand, else (no grasp from there serves) from the park
+        posture after a third movement home (a wheel stood up at (-0.38, 0.46): from beside
+        it every grasp posture seats it with a finger 0.3-2.4 mm from the base plate; from
+        home one serves). None if no spot will do, or a movement failed."""
         obj = self.model.body(mv.object).id
         kind = self.object_kinds[obj]
         nxt = self._next_transport(mv, side)
         if kind not in ("wheel", "nut") or nxt is None or nxt.slot is None:
-            return False
+            return None
         if abs(self.data.xmat[obj].reshape(3, 3)[:, 2] @ UP) < 0.9:
-            return False  # it is not lying flat
+            return None  # it is not lying flat
         skip = set(aros_model.robot_body_ids(self.model).tolist()) | {
             b for b in range(self.model.nbody) if self.model.body(b).name.startswith("human")}
         thickness = WHEEL_THICKNESS if kind == "wheel" else NUT_THICKNESS
@@ -685,13 +688,26 @@ class Executor:
             if grasp is None:
                 continue
             self._then[pick.name] = stand
+            self._added.update((pick.name, stand.name))
             for step in (pick, stand):
-                r = self.run_movement(step)
-                self.inserted.append(r)
-                if not r.success:
-                    return False
-            return True
-        return False
+                if not self._run_added(step):
+                    return None
+            choice = self._choose_grasp(mv, side)
+            if choice[0] is None:
+                self._search_cpu += choice[1]["cpu_s"]
+                home = MovementSpec("return_home", side, name=f"{mv.name} (regrasp: home)")
+                self._added.add(home.name)
+                if not self._run_added(home):
+                    return None
+                choice = self._choose_grasp(mv, side)
+            return choice
+        return None
+
+    def _run_added(self, mv: MovementSpec) -> bool:
+        """Run a movement a plan added (kept in :attr:`inserted`); whether it succeeded."""
+        r = self.run_movement(mv)
+        self.inserted.append(r)
+        return r.success
 
     def _handover_object(self, mv: MovementSpec
                          ) -> tuple[ObjectSpec, str, MovementSpec | None] | None:
@@ -1066,6 +1082,14 @@ class Executor:
             sim_wall_s=self.sim_wall,
             sim_time_s=float(self.data.time),
         )
+
+
+def _can_pick(choice: dict) -> bool:
+    """Whether some candidate of a grasp choice has a grasp posture (its placement aside): a
+    regrasp needs one to pick the piece up, and its spots' search (tens of seconds) is
+    pointless without."""
+    return any(not c.get("why", "").startswith(("grasp posture", "no finger closure"))
+               for c in choice["candidates"])
 
 
 def _as_slice(idx: np.ndarray) -> slice | np.ndarray:

@@ -273,19 +273,23 @@ def test_a_lying_wheel_goes_on_its_axle_only_with_grasp_choice(tmp_path: Path) -
     """Planted (issue 18): a wheel lying on the table onto the far axle. With grasp choice off
     (the first feasible top pinch, the palm on the wheel's axis) the transport has no plan;
     with it on, the plan stands the wheel up at an edge and takes it again by its rim, and
-    the wheel ends on its axle. (Not from everywhere yet: from (-0.60, 0.40) the stood-up
-    wheel is taken again from a posture whose seated roll brings a finger within 1-2 mm of
-    the base plate, and the plan stops, safely, after the stand-up.)"""
+    the wheel ends on its axle: from (-0.62, 0.50) from where the stand-up left the hand,
+    from (-0.60, 0.40) after going home (from beside that one every grasp posture seated it
+    with a finger 0.3-2.4 mm from the base plate)."""
     r, out = _run(tmp_path, LYING_WHEEL.format(choice="false"), "blind")
     assert r.returncode == 1, r.stdout[-2000:]
     grasp, carry = json.loads((out / "result.json").read_text())["movements"]
     assert grasp["success"] and not carry["plan_success"]
-    r, out = _run(tmp_path, LYING_WHEEL.format(choice="true"), "chosen")
-    assert r.returncode == 0, r.stdout[-3000:]
-    res = json.loads((out / "result.json").read_text())
-    moves = res["movements"]
-    assert [m["regrasp"] for m in moves] == [True, True, False, False]
-    assert moves[1]["type"] == "transport" and moves[1]["slot"] is None  # stood up
-    assert "rim pinch" in moves[2]["grasp_choice"]["chosen"]
-    assert moves[3]["slot"] == "wheel1_slot" and moves[3]["placement_error_m"] <= 0.01
-    assert not res["collisions"]
+    for k, (where, home) in enumerate((("[-0.62, 0.50, 0.92]", False),
+                                       ("[-0.60, 0.40, 0.92]", True))):
+        text = LYING_WHEEL.format(choice="true").replace("[-0.62, 0.50, 0.92]", where)
+        r, out = _run(tmp_path, text, f"chosen{k}")
+        assert r.returncode == 0, r.stdout[-3000:]
+        res = json.loads((out / "result.json").read_text())
+        moves = res["movements"]
+        assert [m["regrasp"] for m in moves] == [True, True, *[True] * home, False, False]
+        assert moves[1]["type"] == "transport" and moves[1]["slot"] is None  # stood up
+        assert (moves[2]["type"] == "return_home") == home
+        assert "rim pinch" in moves[-2]["grasp_choice"]["chosen"]
+        assert moves[-1]["slot"] == "wheel1_slot" and moves[-1]["placement_error_m"] <= 0.01
+        assert not res["collisions"]
