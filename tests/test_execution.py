@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from aros_sim import model as aros_model
+from aros_sim.execute import STAND_PLACE_M
 
 pytestmark = pytest.mark.slow
 
@@ -166,14 +167,20 @@ def test_the_embedded_sequence_completes(tmp_path: Path) -> None:
     res = json.loads((out / "result.json").read_text())
     assert res["success"]
     moves = res["movements"]
-    assert [m["type"] for m in moves].count("transport") == 3
+    assert [m["type"] for m in moves if not m["regrasp"]].count("transport") == 3
+    # The nut is stood up and taken again (regrasp): its stand-up is judged as the executor
+    # judges it (it need only stand near its spot; its slip in the pinch is reported).
+    assert [m["regrasp"] for m in moves].count(True) >= 2
     for m in moves:
         assert m["success"] and m["plan_success"] and not m["collisions"], m["name"]
+        stand_up = m["regrasp"] and m["type"] == "transport"
         if m["type"] in ("reach_to_grasp", "transport"):
             assert m["grasp_success"] and m["grasp_contacts"] >= 3, m["name"]
-            assert m["grasp_drift_m"] <= 0.005 and m["grasp_drift_deg"] <= 3.0, m["name"]
+            if not stand_up:
+                assert m["grasp_drift_m"] <= 0.005 and m["grasp_drift_deg"] <= 3.0, m["name"]
         if m["type"] == "transport":
-            assert m["placement_error_m"] <= 0.01 and m["placement_error_deg"] <= 10.0
+            limit = STAND_PLACE_M if stand_up else 0.01
+            assert m["placement_error_m"] <= limit and m["placement_error_deg"] <= 10.0
         assert m["max_tracking_error_deg"] <= 1.0, m["name"]
     assert sorted(p["letter"] for p in res["panels"]) == list("ABCDEFGHIJKL")
     rec = np.load(out / "trajectory.npz")
