@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from aros_sim import model as aros_model
+from aros_sim.execute import STAND_PLACE_M
 
 pytestmark = pytest.mark.slow
 
@@ -166,14 +167,20 @@ def test_the_embedded_sequence_completes(tmp_path: Path) -> None:
     res = json.loads((out / "result.json").read_text())
     assert res["success"]
     moves = res["movements"]
-    assert [m["type"] for m in moves].count("transport") == 3
+    assert [m["type"] for m in moves if not m["regrasp"]].count("transport") == 3
+    # The nut is stood up and taken again (regrasp): its stand-up is judged as the executor
+    # judges it (it need only stand near its spot; its slip in the pinch is reported).
+    assert [m["regrasp"] for m in moves].count(True) >= 2
     for m in moves:
         assert m["success"] and m["plan_success"] and not m["collisions"], m["name"]
+        stand_up = m["regrasp"] and m["type"] == "transport"
         if m["type"] in ("reach_to_grasp", "transport"):
             assert m["grasp_success"] and m["grasp_contacts"] >= 3, m["name"]
-            assert m["grasp_drift_m"] <= 0.005 and m["grasp_drift_deg"] <= 3.0, m["name"]
+            if not stand_up:
+                assert m["grasp_drift_m"] <= 0.005 and m["grasp_drift_deg"] <= 3.0, m["name"]
         if m["type"] == "transport":
-            assert m["placement_error_m"] <= 0.01 and m["placement_error_deg"] <= 10.0
+            limit = STAND_PLACE_M if stand_up else 0.01
+            assert m["placement_error_m"] <= limit and m["placement_error_deg"] <= 10.0
         assert m["max_tracking_error_deg"] <= 1.0, m["name"]
     assert sorted(p["letter"] for p in res["panels"]) == list("ABCDEFGHIJKL")
     rec = np.load(out / "trajectory.npz")
@@ -301,19 +308,23 @@ def test_a_lying_wheel_goes_on_its_axle_only_with_grasp_choice(tmp_path: Path) -
     """Planted (issue 18): a wheel lying on the table onto the far axle. With grasp choice off
     (the first feasible top pinch, the palm on the wheel's axis) the transport has no plan;
     with it on, the plan stands the wheel up at an edge and takes it again by its rim, and
-    the wheel ends on its axle. (Not from everywhere yet: from (-0.60, 0.40) the stood-up
-    wheel is taken again from a posture whose seated roll brings a finger within 1-2 mm of
-    the base plate, and the plan stops, safely, after the stand-up.)"""
+    the wheel ends on its axle: from (-0.62, 0.50) from where the stand-up left the hand,
+    from (-0.60, 0.40) after going home (from beside that one every grasp posture seated it
+    with a finger 0.3-2.4 mm from the base plate)."""
     r, out = _run(tmp_path, LYING_WHEEL.format(choice="false"), "blind")
     assert r.returncode == 1, r.stdout[-2000:]
     grasp, carry = json.loads((out / "result.json").read_text())["movements"]
     assert grasp["success"] and not carry["plan_success"]
-    r, out = _run(tmp_path, LYING_WHEEL.format(choice="true"), "chosen")
-    assert r.returncode == 0, r.stdout[-3000:]
-    res = json.loads((out / "result.json").read_text())
-    moves = res["movements"]
-    assert [m["regrasp"] for m in moves] == [True, True, False, False]
-    assert moves[1]["type"] == "transport" and moves[1]["slot"] is None  # stood up
-    assert "rim pinch" in moves[2]["grasp_choice"]["chosen"]
-    assert moves[3]["slot"] == "wheel1_slot" and moves[3]["placement_error_m"] <= 0.01
-    assert not res["collisions"]
+    for k, (where, home) in enumerate((("[-0.62, 0.50, 0.92]", False),
+                                       ("[-0.60, 0.40, 0.92]", True))):
+        text = LYING_WHEEL.format(choice="true").replace("[-0.62, 0.50, 0.92]", where)
+        r, out = _run(tmp_path, text, f"chosen{k}")
+        assert r.returncode == 0, r.stdout[-3000:]
+        res = json.loads((out / "result.json").read_text())
+        moves = res["movements"]
+        assert [m["regrasp"] for m in moves] == [True, True, *[True] * home, False, False]
+        assert moves[1]["type"] == "transport" and moves[1]["slot"] is None  # stood up
+        assert (moves[2]["type"] == "return_home") == home
+        assert "rim pinch" in moves[-2]["grasp_choice"]["chosen"]
+        assert moves[-1]["slot"] == "wheel1_slot" and moves[-1]["placement_error_m"] <= 0.01
+        assert not res["collisions"]
