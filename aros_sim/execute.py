@@ -62,7 +62,7 @@ SUPPORT_GAP = 0.003  # a surface this close under a grasped object is its suppor
 STAND_PLACE_M = 0.03
 # Phases that are not the movement's own motion (panels mark the ends of the others).
 PLAN_SAMPLES = 41  # samples per tracked phase in plan.npz
-NOT_MOTION = {"lift", "close", "squeeze", "hold grip", "release", "settle"}
+NOT_MOTION = {"lift", "close", "squeeze", "hold grip", "release", "settle", "fingers"}
 # The verdicts' bounds (where the movements judge them), for readers of this module.
 __all__ = ["GRASP_MIN_CONTACTS", "MAX_DRIFT_M", "MAX_DRIFT_RAD", "MAX_PLACE_M",
            "MAX_PLACE_RAD", "Executor", "MovementResult", "Recording", "RunResult"]
@@ -604,7 +604,8 @@ class Executor:
         res.rms_tracking_error_deg = math.degrees(
             float(np.sqrt(np.mean(np.square(errs_move)))) if errs_move else 0.0)
         res.settled_tracking_error_deg = math.degrees(errs_settle[-1] if errs_settle else 0.0)
-        ends = [e["t_end"] for e in self.phase_log if e["name"] not in NOT_MOTION]
+        ends = [e["t_end"] for e in self.phase_log
+                if e["name"] not in NOT_MOTION and not e["name"].startswith("partner")]
         self._panels(p.mv, res.t_start, ends, self.data.time)
         return self._finish(res, errs_move)
 

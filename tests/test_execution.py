@@ -191,6 +191,9 @@ def test_the_embedded_sequence_completes(tmp_path: Path) -> None:
     _check_replay(moves, rec, np.load(out / "plan.npz"))
 
 
+HOLDS = ("close", "squeeze", "hold grip", "release", "settle", "fingers")
+
+
 def _check_replay(moves: list[dict], rec, plan) -> None:
     """Issue 18: each phase in result.json is the one that ran. The recorded arm joints, held
     against the plan of every tracked phase (plan.npz) at its own sample times, agree within
@@ -199,8 +202,9 @@ def _check_replay(moves: list[dict], rec, plan) -> None:
     checked = 0
     for m in moves:
         for ph in m["phases"]:
-            if ph["name"] in ("close", "squeeze", "hold grip", "release", "settle"):
-                continue  # holds: the arm keeps its last posture
+            if "plan" not in ph:  # holds: the arm keeps its last posture
+                assert ph["name"] in HOLDS or ph["name"].startswith("partner"), ph
+                continue
             k = ph["plan"]
             times = plan[f"{k}_time"]
             assert abs(times[0] - ph["t_start"]) < 1e-9, (m["name"], ph)

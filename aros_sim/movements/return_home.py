@@ -3,7 +3,14 @@
 from __future__ import annotations
 
 from aros_sim.movements.request import execute  # the same two steps: move, settle
-from aros_sim.movements.steps import Planned, Step, add_cost, check_carried
+from aros_sim.movements.steps import (
+    Planned,
+    Step,
+    add_cost,
+    check_carried,
+    fingers_apart,
+    keep_fingers,
+)
 
 __all__ = ["execute", "plan"]
 
@@ -27,5 +34,12 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
         res.message = result.message or "planning failed"
         return None
     steps = [Step(p.name, p) for p in result.phases]
+    if side not in ex.held and fingers_apart(ex, side):
+        # each finger where the release left it: kept so on the way, opened at home
+        steps = keep_fingers(ex, side, result, data)
+        if steps is None:
+            res.plan_success = False
+            res.message = result.message
+            return None
     steps.append(Step("settle", seconds=ex.scenario.settings.settle_s))
     return Planned(mv, side, None, result, steps)

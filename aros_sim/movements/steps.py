@@ -9,7 +9,7 @@ through the same planner calls and marks it ``replanned``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -23,6 +23,7 @@ from planners.plan import Phase
 START_TOLERANCE = np.radians(0.5)
 # A planned hand command is the one to use if the state's differs by no more than this [rad].
 HAND_TOLERANCE = np.radians(1.0)
+FINGERS_S = 0.4  # fingers kept through a movement move to its final hand in this [s]
 
 
 @dataclass
@@ -130,3 +131,36 @@ def check_carried(ex, side: str, result: PlanResult, exclude: set[int]) -> None:
         result.message = f"with '{ex.model.body(held).name}' in the hand: {msg}"
     elif result.min_clearance_m is not None:
         result.min_clearance_m = min(result.min_clearance_m, clearance)
+
+
+def fingers_apart(ex, side: str) -> bool:
+    """The fingers' commands differ (a release opened each as far as it could): a plan's one
+    mean finger is not the hand that runs."""
+    return bool(np.ptp(ex.hand_cmd[side][1:]) > HAND_TOLERANCE)
+
+
+def frozen_hand(ex, phase: Phase) -> Phase:
+    """``phase`` with its hand joints held where they are now (the run keeps the fingers'
+    commands): what a verification of the phase as it will run must check."""
+    adr = [ex.model.joint(j).qposadr[0] for j in phase.joints]
+    n_hand = phase.hand_a.shape[0]
+    now = ex.data.qpos[adr[len(adr) - n_hand:]].copy()
+    return replace(phase, hand_a=np.zeros_like(phase.hand_a), hand_b=now)
+
+
+def keep_fingers(ex, side: str, result: PlanResult, data) -> list[Step] | None:
+    """The phases of ``result`` run with the fingers kept where they are, verified so in
+    ``data``, then the fingers moved to the plan's final hand once the arm is there; None
+    (``result`` failed, its message says why) if the verification fails."""
+    frozen = [frozen_hand(ex, p) for p in result.phases]
+    ok, clearance, msg = ex.planner.verify_phases(side, data, frozen)
+    if not ok:
+        result.success, result.message = False, f"with the fingers as released: {msg}"
+        return None
+    if result.min_clearance_m is not None:
+        result.min_clearance_m = min(result.min_clearance_m, clearance)
+    last = result.phases[-1]
+    cols = ex._hand_columns(last)
+    hand_to = last.sample(np.array([last.T])).q[0, cols]
+    return [*(Step(p.name, p, keep_hand=True) for p in result.phases),
+            Step("fingers", seconds=FINGERS_S, hand_to=hand_to)]
