@@ -459,6 +459,20 @@ class Executor:
             out[k] = max(now[k] - steps[room], OPEN_FINGER)
         return out
 
+    def released_state(self, side: str, data: mujoco.MjData, opened: np.ndarray
+                       ) -> mujoco.MjData:
+        """A copy of ``data`` with the ``side`` fingers moved to the release command
+        ``opened`` (proximal joints there, distal ones following by their coupling): the
+        hand a withdraw starts with and keeps."""
+        copy = self.planner.moved(data, {})
+        for (prox, dist, ratio, _), target in zip(self._fingers[side], opened[1:],
+                                                  strict=True):
+            delta = copy.qpos[prox] - target
+            copy.qpos[prox] = target
+            copy.qpos[dist] -= delta * ratio
+        mujoco.mj_kinematics(self.model, copy)
+        return copy
+
     def _finger_angles(self, side: str, data: mujoco.MjData | None = None) -> np.ndarray:
         """Measured proximal angles of the three fingers [rad] (where an object stopped them)."""
         joints = self.model.actuator_trnid[self.arms[side].hand_act[1:], 0]

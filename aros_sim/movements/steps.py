@@ -139,12 +139,13 @@ def fingers_apart(ex, side: str) -> bool:
     return bool(np.ptp(ex.hand_cmd[side][1:]) > HAND_TOLERANCE)
 
 
-def frozen_hand(ex, phase: Phase) -> Phase:
-    """``phase`` with its hand joints held where they are now (the run keeps the fingers'
-    commands): what a verification of the phase as it will run must check."""
+def frozen_hand(ex, phase: Phase, data=None) -> Phase:
+    """``phase`` with its hand joints held where they are in ``data`` (default: now), as a
+    run that keeps the fingers' commands has them: what its verification must check."""
+    data = ex.data if data is None else data
     adr = [ex.model.joint(j).qposadr[0] for j in phase.joints]
     n_hand = phase.hand_a.shape[0]
-    now = ex.data.qpos[adr[len(adr) - n_hand:]].copy()
+    now = data.qpos[adr[len(adr) - n_hand:]].copy()
     return replace(phase, hand_a=np.zeros_like(phase.hand_a), hand_b=now)
 
 

@@ -28,10 +28,10 @@ from aros_sim.movements.steps import (
     Step,
     add_cost,
     carried,
+    frozen_hand,
     run,
     starts_here,
 )
-from aros_sim.planning import PlanResult
 from aros_sim.verdicts import axis_angle_between, hand_contacts, relative_pose
 
 LOG = logging.getLogger(__name__)
@@ -108,37 +108,52 @@ def _lift(ex, res, side, obj, q0, hand0, exclude):
 
 def _withdraw(ex, res, side: str, obj: int, data, opened: np.ndarray,
               approach: np.ndarray, replanned: bool = False) -> Step | None:
-    """Back the open hand (fingers at ``opened``) off the placed object in ``data`` along
-    the palm's approach axis (a Pa posture, a direct movement); if no such posture exists,
-    back along the insertion line to the transport's ``approach`` posture. Verified against
-    the scene without the placed object (the hand starts at it). None if neither will do."""
-    arm = ex.arms[side]
-    q0 = data.qpos[arm.qpos].copy()
+    """Back the open hand off the placed object in ``data`` along the palm's approach axis
+    (a Pa posture, a direct movement); if no such posture exists, back along the insertion
+    line to the transport's ``approach`` posture. The fingers stay where the release
+    (``opened``) leaves each of them, and the movement is verified so, against the scene
+    without the placed object (the hand starts at it). None if neither will do."""
+    q0 = data.qpos[ex.arms[side].qpos].copy()
     hand = (float(opened[0]), float(np.mean(opened[1:])))
     obstacles = ex.planner.obstacles(data, side, ex._exclude(side, obj))
-    back = PlanResult(success=False)
+    released = ex.planner.without(ex.released_state(side, data, opened), {obj})
+    axis = data.site_xmat[ex.arms[side].palm_site].reshape(3, 3)[:, 2]
+    why = ""
     for distance in (WITHDRAW_M, 0.5 * WITHDRAW_M):
-        back = ex.planner.withdraw(side, data, q0, hand, obstacles, distance, RETRACT_S,
-                                   placed=obj)
+        back = ex.planner.shift(side, data, q0, hand, obstacles, -distance * axis, RETRACT_S,
+                                "withdraw", "Pr")
         add_cost(res, back)
         if back.success:
-            ex.planned_clearance(res, back.min_clearance_m)
-            # The fingers stay where the release left each of them: a finger that had no
-            # room to open (next to the base plate, say) must not swing to the plan's mean.
-            return Step("withdraw", back.phases[0], keep_hand=True, replanned=replanned)
+            step = _verified(ex, res, side, released, back.phases[0], replanned)
+            if step is not None:
+                return step
+            why = "withdraw: verification failed"
+        else:
+            why = back.message
     planner = ex.planner.arm(side)
     target = approach.copy()
     now = np.concatenate([q0, target[len(q0):]])
     finger = planner.variables.index("finger")
     target[finger] = now[finger] = hand[1]
     retract = planner.phase("retract", now, target, None, RETRACT_S)
-    ok, clearance, msg = ex.planner.verify_phases(side, ex.planner.without(data, {obj}),
-                                                  [retract])
+    step = _verified(ex, res, side, released, retract, replanned)
+    if step is None:
+        res.message = f"no verified way back from the placed object ({why}; {res.message})"
+    return step
+
+
+def _verified(ex, res, side: str, released, phase, replanned: bool) -> Step | None:
+    """``phase`` as a withdraw step if it is collision-free with the fingers as released
+    (``released``: the state with them there), else None (``res.message`` says where)."""
+    ok, clearance, msg = ex.planner.verify_phases(side, released,
+                                                  [frozen_hand(ex, phase, released)])
     if not ok:
-        res.message = f"no verified way back from the placed object ({back.message}; {msg})"
+        res.message = f"{phase.name}: {msg}"
         return None
     ex.planned_clearance(res, clearance)
-    return Step("withdraw", retract, keep_hand=True, replanned=replanned)
+    # The fingers stay where the release left each of them: a finger that had no room to
+    # open (next to the base plate, say) must not swing to the plan's mean.
+    return Step("withdraw", phase, keep_hand=True, replanned=replanned)
 
 
 def _replan_insertion(ex, mv, res, side: str, obj: int, planned: list[Step]
