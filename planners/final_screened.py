@@ -92,12 +92,6 @@ LEVER = 2.0
 #: (small barrier, small pushes) can wander from a start a few centimetres off the target
 #: to another branch (3.5 rad of wrist, seen in a sweep), and the cold start stays.
 CHAIN_JUMP = 0.5
-#: Where the obstacle-free optimum collides, an obstacle row is active at Pa's answer and
-#: IPOPT's Newton steps need its curvature (without it they converge linearly: 12-42
-#: iterations instead of 6-17 on the test arms' reaches), if the start is at most this far
-#: inside an obstacle [m]; from deeper (a planted box 9 cm deep) those steps are poor and
-#: IPOPT declared the problem infeasible.
-CURVED_DEPTH = 0.05
 #: Relaxed solves per seed before the full transcription decides.
 MAX_ROUNDS = 3
 #: Obstacle slots per kind, and entries per slot, are rounded up to one of these.
@@ -141,23 +135,9 @@ class SlotFinalProblem:
         g = ca.vertcat(*rows)
         self.n_g = g.shape[0]
         self.params = P
-        self._statement = (x, P.symbol, ca.sum1(lam * (theta0 - x) ** 2), g)
-        self.nlp = self._transcribe(curvature_rows=4)
-        self._curved: NlpStructure | None = None
-
-    def _transcribe(self, curvature_rows: int | None) -> NlpStructure:
-        solver = self.settings.solver
-        return NlpStructure("Pa", *self._statement, [0, 1, 2], 0, solver, solver.tol_final,
-                            curvature_rows=curvature_rows)
-
-    @property
-    def curved(self) -> NlpStructure:
-        """The same NLP with the obstacle rows' curvature in its Hessian (built on first
-        use): for a Pa whose optimum has an obstacle row active, where Newton steps without
-        that curvature converge only linearly (~2x the iterations seen)."""
-        if self._curved is None:
-            self._curved = self._transcribe(curvature_rows=None)
-        return self._curved
+        self.nlp = NlpStructure("Pa", x, P.symbol, ca.sum1(lam * (theta0 - x) ** 2), g,
+                                [0, 1, 2], 0, settings.solver, settings.solver.tol_final,
+                                curvature_rows=4)
 
     def pack_slots(self, chosen: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]
                    ) -> np.ndarray:
@@ -272,7 +252,6 @@ class ScreenedFinalSolver:
             target rows' multipliers of ``warm``, if given), then the fallback if the checks
             keep failing: the last answer, with the CPU time and iterations of all rounds."""
             x = np.clip(start, lo, hi)
-            contact = False  # an obstacle row is expected active at the answer
             t0, self._build_s = time.process_time(), 0.0
             newton = self.newton.solve(x, newton_p, lo, hi,
                                        None if warm is None else warm.lam_g[:4])
@@ -284,31 +263,24 @@ class ScreenedFinalSolver:
                 else:
                     LOG.debug("%s: the obstacle-free optimum collides; IPOPT from the start",
                               name)
-                    # Its posture is near the answer (the rows' curvature steers it out).
-                    x, warm = newton.x, newton
-                    newton, gv, contact = None, gv, True
+                    newton, gv = None, values(x)
             else:
                 newton, gv = None, values(x)
             sel = [v < SCREEN for v in gv]
             rounds: list[SubproblemResult] = []
             for rnd in range(MAX_ROUNDS):
                 prob, p = self._pack(obs, params, allowed, sel, entries, common)
-                curved = contact and all(v.min() >= -CURVED_DEPTH for v in gv if v.size)
-                nlp = prob.curved if curved else prob.nlp
                 lbg = np.concatenate([np.zeros(3), [-np.inf], np.zeros(prob.n_g - 4)])
                 ubg = np.concatenate([np.zeros(4), np.full(prob.n_g - 4, np.inf)])
                 screen_s = time.process_time() - t0 - self._build_s
                 if rnd == 0 and newton is not None:
                     lam_g = np.concatenate([newton.lam_g, np.zeros(prob.n_g - 4)])
-                    res = nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, newton.lam_x, warm="polish")
+                    res = prob.nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, newton.lam_x,
+                                         warm="polish")
                 elif rnd == 0 and warm is not None:  # the target rows' multipliers carry over
-                    lam_g = np.concatenate([np.asarray(warm.lam_g)[:4], np.zeros(prob.n_g - 4)])
-                    res = nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, warm.lam_x, warm=True)
+                    lam_g = np.concatenate([warm.lam_g[:4], np.zeros(prob.n_g - 4)])
+                    res = prob.nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, warm.lam_x, warm=True)
                 else:
-                    res = nlp.solve(x, p, lo, hi, lbg, ubg)
-                if curved and not res.success:  # as without the curvature
-                    rounds.append(with_cpu(res, screen_s))
-                    screen_s = 0.0
                     res = prob.nlp.solve(x, p, lo, hi, lbg, ubg)
                 t0 = time.process_time()
                 if not res.success:

@@ -10,10 +10,7 @@ target frame's tangent axes (2 rows, 3 with an x axis), which are well condition
 1. ``t = 0``: the axes on target (the IK seed is feasible there);
 2. ``t`` on the cone's edge in the direction of the multipliers of ``e`` (the objective's
    sensitivity to ``t``), solved again: now within ~1e-3 rad of the answer;
-3. Newton's method on Pa's own row ``||c2||^2 = delta`` from there;
-4. where its multiplier says the row would rather be inactive (the palm point's optimum
-   lies inside the cone), Newton's method without the orientation row from there; its
-   answer is Pa's if it stays inside the cone.
+3. Newton's method on Pa's own row ``||c2||^2 = delta`` from there.
 
 Each stage is Newton's method on the KKT conditions of
 
@@ -46,8 +43,6 @@ MAX_STEP = 0.4
 TOL = 1e-10
 #: ... and the Lagrangian's gradient over the free joints is this small.
 TOL_GRAD = 1e-8
-#: Where the mode and orientation switches sit in the function's parameter vector.
-MODE, ORIENT = -2, -1
 #: Stages 1 and 2 only aim stage 3: they stop at this many times the tolerances, or after
 #: a full step shorter than LOOSE_STEP [rad].
 LOOSE = 1e5
@@ -116,12 +111,11 @@ class TargetNewton:
         e = ca.vertcat(ca.dot(a, b1), ca.dot(a, b2), w_x * ca.dot(b, b2))
         c2 = ca.vertcat(a - z_t, w_x * (b - x_t))
         # mode 0: the orientation pinned, e(x) = t; mode 1: Pa's row ||c2||^2 = delta.
-        # orient 0: no orientation row (Pa's optimum inside the cone, stage 4).
-        mode, orient = ca.SX.sym("mode"), ca.SX.sym("orient")
+        mode = ca.SX.sym("mode")
         h = ca.vertcat(palm_pos + rot @ o - pos_t,
                        (1 - mode) * (e - t) + mode * ca.vertcat(ca.sumsqr(c2) - delta, 0, 0))
         f = ca.sum1(lam * (theta0 - x) ** 2)
-        act = ca.vertcat(1, 1, 1, orient, (1 - mode) * orient, (1 - mode) * w_x * orient)
+        act = ca.vertcat(1, 1, 1, 1, 1 - mode, (1 - mode) * w_x)
         jac, gf = ca.jacobian(h, x), ca.gradient(f, x)
         hess = ca.hessian(f + ca.dot(act * nu, h), x)[0] + reg * ca.SX.eye(n)
         free = 1 - fixed
@@ -143,12 +137,11 @@ class TargetNewton:
         out = ca.vertcat(dx, nu_new, r, ratio, err, pivot, cap,
                          ca.sumsqr(c2), mu)
         fun = ca.Function("pa_newton", [ca.vertcat(x, nu, fixed, reg),
-                                        ca.vertcat(P.symbol, b1, b2, t, lo, hi, mode, orient)],
-                          [out])
+                                        ca.vertcat(P.symbol, b1, b2, t, lo, hi, mode)], [out])
         # CasADi's buffer interface: a call costs ~1 us instead of ~80 us from Python.
         self._buf, self._eval = fun.buffer()
         self._z = np.zeros(2 * n + 7)
-        self._p = np.zeros(self._pa + 11 + 2 * n)
+        self._p = np.zeros(self._pa + 10 + 2 * n)
         self._out = np.zeros(out.shape[0])
         self._buf.set_arg(0, memoryview(self._z))
         self._buf.set_arg(1, memoryview(self._p))
@@ -210,7 +203,7 @@ class TargetNewton:
         w = np.array([2.0, 1.0, 1.0]) if full else np.array([1.0, 1.0, 0.0])
         pv[pa:pa + 6] = np.concatenate([b1, np.cross(z_t, b1)])
         pv[pa + 9:pa + 9 + n], pv[pa + 9 + n:pa + 9 + 2 * n] = lo, hi
-        pv[MODE], pv[ORIENT] = 0.0, 1.0
+        pv[-1] = 0.0
         x = np.clip(np.asarray(x0, dtype=float), lo, hi)
         fixed = (x <= lo) | (x >= hi)
         failed = NewtonStart(x, np.zeros(4), np.zeros(n), False, 0)
@@ -239,7 +232,7 @@ class TargetNewton:
                 total += its
                 self._z[n + 3] = out[3 * n + 10]  # Pa's orientation multiplier
                 self._z[n + 4:n + 6] = 0.0
-            pv[MODE] = 1.0  # stage 3: Pa's own row
+            pv[-1] = 1.0  # stage 3: Pa's own row
             got = self._newton(x, fixed, lo, hi, keep_nu=True)
             if got is None:
                 return failed
@@ -248,18 +241,8 @@ class TargetNewton:
         lam_x = -out[n + 6:2 * n + 6] * fixed
         nu = self._z[n:n + 6]
         mu = float(out[3 * n + 10]) if active else 0.0
-        if mu < 0:  # the orientation row would rather be inactive: stage 4, without it
-            pv[ORIENT] = 0.0
-            got = self._newton(x, fixed, lo, hi)
-            pv[ORIENT] = 1.0
-            if got is None:
-                return failed
-            x, fixed, out, its = got
-            total += its
-            if out[3 * n + 9] > delta:  # that optimum leaves the cone: leave it to IPOPT
-                return failed
-            lam_x = -out[n + 6:2 * n + 6] * fixed
-            nu, mu = self._z[n:n + 6], 0.0
+        if mu < 0:  # the orientation row would rather be inactive: leave it to IPOPT
+            return failed
         if not (np.all(np.isfinite(x)) and np.isfinite(mu)):  # a singular KKT system
             return failed
         return NewtonStart(x.copy(), np.concatenate([nu[:3], [mu]]), lam_x, True, total)

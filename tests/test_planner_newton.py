@@ -87,31 +87,3 @@ def test_newton_finds_ipopt_s_answer_or_says_it_failed():
                 np.testing.assert_allclose(start.x, ipopt.x, atol=1e-5)
                 found += 1
     assert found >= 8  # 8 of 12 when written (joints 0 and 3 fail)
-
-
-def test_newton_drops_an_orientation_row_the_optimum_does_not_need():
-    # The target: the start posture's own palm point, its approach tilted 0.05 rad (inside
-    # the cone of delta = 1e-2, about 0.1 rad): Pa's optimum is the start itself, with the
-    # orientation row inactive. Stage 3 on the cone's edge finds a negative multiplier;
-    # stage 4 (no orientation row) must find the start, as IPOPT does.
-    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
-    planner = ArmPlanner(model, arm_description(model, "right"), PlannerSettings(),
-                         verify=False)
-    solver = planner._screened_final
-    palm = _target(model, planner, Q0, True)
-    tilted = np.cos(0.05) * palm.approach + np.sin(0.05) * palm.x_axis
-    target = PalmTarget(palm.position, tilted)
-    delta = 1e-2
-    lo, hi = planner.arm.var_lower[:7].copy(), planner.arm.var_upper[:7].copy()
-    seed = solver.seed.solve(Q0[:7], HAND, target)[0]
-    p = solver.newton.params.pack(**pa_values(planner.settings, 7, Q0, target, delta, HAND))
-    start = solver.newton.solve(seed, p, lo, hi)
-    assert start.converged and start.lam_g[3] == 0.0
-    np.testing.assert_allclose(start.x, Q0[:7], atol=1e-6)  # [rad]
-    problem = planner._final_problem([], None, 0, "Pa")
-    pf = problem.params.pack(**pa_values(planner.settings, 7, Q0, target, delta, HAND))
-    ipopt = problem.nlp.solve(np.clip(seed, lo, hi), pf, lo, hi, np.array([0, 0, 0, -np.inf]),
-                              np.zeros(4))
-    assert ipopt.success
-    np.testing.assert_allclose(start.x, ipopt.x, atol=1e-5)
-    assert abs(ipopt.lam_g[3]) < 1e-6  # IPOPT's orientation multiplier: inactive too
