@@ -158,9 +158,11 @@ def planner_table(repeats: int = 3) -> dict[str, dict]:
     return out
 
 
-#: Issue 3's targets for the planner, issue 4's for the sequence.
+#: Issue 3's targets for the planner, issue 4's for the sequence, issue 15's for the loops
+#: against bare ``mj_step`` (speed ratio, time ratio) and the environment [steps/s].
 TARGETS = {"pa_median_ms": 5.0, "pb_median_ms": 25.0, "min_ratio": 10.0, "aim_ratio": 20.0,
-           "sequence_s": 2.0, "realtime_factor": 20.0}
+           "sequence_s": 2.0, "realtime_factor": 20.0, "physics_loop_vs_bare": 0.85,
+           "sequence_vs_bare": 1.3, "env_steps_per_s": 3000.0}
 
 
 def planner_summary(table: dict[str, dict]) -> dict:
@@ -177,7 +179,9 @@ def planner_summary(table: dict[str, dict]) -> dict:
 
 
 def sequence(scenario_obj=None) -> dict:
-    """Plan + simulate the embedded sequence without rendering: wall time, realtime factor."""
+    """Plan + simulate the embedded sequence without rendering: wall time, realtime factor
+    (simulated time / the time spent in ``mj_step``, each call timed where it runs: the bare
+    physics of the run's own states) and ``vs_bare``, the whole time over that bare time."""
     from aros_sim.execute import Executor
     from aros_sim.scenario import default_scenario
 
@@ -188,33 +192,83 @@ def sequence(scenario_obj=None) -> dict:
     return {"sequence_s": wall, "plan_cpu_s": result.plan_cpu_s,
             "sim_time_s": result.sim_time_s, "sim_wall_s": result.sim_wall_s,
             "realtime_factor": result.sim_time_s / max(result.sim_wall_s, 1e-9),
+            "vs_bare": wall / max(result.sim_wall_s, 1e-9),
             "success": result.success,
             "movements_ok": sum(m.success for m in result.movements),
             "movements": len(result.movements)}
 
 
-def physics_realtime_factor(seconds: float = 4.0) -> float:
-    """Simulated seconds per wall second of the scene, both arms swinging up and away from
-    home and back (clear of everything, objects at rest) under the executor's controller:
-    one call a step for both arms, damping feed-forward; control included."""
+def swing_reference(q0: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The physics benchmark's reference for both arms (right j1..j7, left j1..j7) from
+    their home posture ``q0``: a swing up and away and back once per 2 s, sampled at the
+    times ``t`` (n,): q [rad], qd [rad/s], qdd [rad/s^2], each (n, 14)."""
+    swing = np.radians([30, 0, 0, -40, 30, 30, -20, -30, 0, 0, -40, -30, 30, 20])
+    w, t = 2 * np.pi * 0.5, np.asarray(t, dtype=float)[:, None]
+    return (q0 + 0.5 * (1 - np.cos(w * t)) * swing, 0.5 * w * np.sin(w * t) * swing,
+            0.5 * w * w * np.cos(w * t) * swing)
+
+
+def bare_rollout_s(model: mujoco.MjModel, state: np.ndarray, controls: np.ndarray) -> float:
+    """CPU seconds of bare ``mj_step`` from ``state`` (``mjSTATE_FULLPHYSICS``) under the
+    per-step ``controls`` (n, nu), in one ``mujoco.rollout`` call (no Python between steps):
+    the reference the loops are compared with."""
+    from mujoco import rollout
+
+    data = mujoco.MjData(model)
+    t0 = time.process_time()
+    rollout.rollout(model, data, state, controls[None])
+    return time.process_time() - t0
+
+
+def full_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """``data``'s ``mjSTATE_FULLPHYSICS`` state vector (what a rollout starts from)."""
+    kind = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    out = np.zeros(mujoco.mj_stateSize(model, kind))
+    mujoco.mj_getState(model, data, out, kind)
+    return out
+
+
+def physics_loop(seconds: float = 4.0, rounds: int = 2) -> dict[str, float]:
+    """The physics loop with control against bare ``mj_step`` on the same states.
+
+    The scene at home, both arms swinging up and away and back (clear of everything, the
+    objects at rest) under the executor's controller, one call a step for both arms, the
+    reference sampled beforehand (as the executor samples a phase). The
+    controls it applied are then replayed open loop from the same start by one
+    ``mujoco.rollout`` call: the bare physics of (to the integrator's rounding) the same
+    states. CPU time of this process, the best of ``rounds`` interleaved rounds (the least
+    disturbed by other processes). ``vs_bare`` is loop speed / bare speed.
+    """
     from aros_sim.control import ArmController, PDGains
 
     model = aros_model.load_scene()
     data = mujoco.MjData(model)
-    aros_model.reset_home(model, data)
     arms = [aros_model.ArmIndex.build(model, s) for s in ("right", "left")]
     ctrl = ArmController(model, arms, PDGains(damping_ff=True))
-    q0 = np.concatenate([data.qpos[a.qpos] for a in arms])
-    swing = np.radians([30, 0, 0, -40, 30, 30, -20, -30, 0, 0, -40, -30, 30, 20])
-    w = 2 * np.pi * 0.5  # one swing out and back per 2 s [rad/s]
     steps = int(seconds / model.opt.timestep)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        t = data.time
-        ctrl.apply(data, q0 + 0.5 * (1 - np.cos(w * t)) * swing, 0.5 * w * np.sin(w * t) * swing,
-                   0.5 * w * w * np.cos(w * t) * swing)
-        mujoco.mj_step(model, data)
-    return seconds / (time.perf_counter() - t0)
+    aros_model.reset_home(model, data)
+    q_ref, qd_ref, qdd_ref = swing_reference(np.concatenate([data.qpos[a.qpos] for a in arms]),
+                                             np.arange(steps) * model.opt.timestep)
+    controls = np.zeros((steps, model.nu))
+    loop, bare = [], []
+    for _ in range(rounds):
+        aros_model.reset_home(model, data)
+        start = full_state(model, data)
+        t0 = time.process_time()
+        for i in range(steps):
+            ctrl.apply(data, q_ref[i], qd_ref[i], qdd_ref[i])
+            mujoco.mj_step(model, data)
+            controls[i] = data.ctrl
+        loop.append(time.process_time() - t0)
+        bare.append(bare_rollout_s(model, start, controls))
+    return {"sim_s": seconds, "loop_cpu_s": min(loop), "bare_cpu_s": min(bare),
+            "realtime_factor": seconds / min(loop), "bare_realtime_factor": seconds / min(bare),
+            "vs_bare": min(bare) / min(loop)}
+
+
+def physics_realtime_factor(seconds: float = 4.0) -> float:
+    """Simulated seconds per CPU second of :func:`physics_loop` (control included)."""
+    return physics_loop(seconds)["realtime_factor"]
 
 
 def render_fps(frames: int = 60, size: tuple[int, int] = (640, 480)) -> dict[str, float]:
@@ -240,25 +294,49 @@ def render_fps(frames: int = 60, size: tuple[int, int] = (640, 480)) -> dict[str
     return out
 
 
-def env_steps_per_s(steps: int = 2000) -> float:
-    """ARoS/ReachGrasp-v0 steps per second (50 Hz control, random actions, this process)."""
+def env_speed(steps: int = 2000, rounds: int = 2) -> dict[str, float]:
+    """ARoS/ReachGrasp-v0 (``gymnasium.make``, 50 Hz control, random actions, resetting at
+    episode ends) against bare ``mj_step`` of its scene on the same states.
+
+    Each episode's start state and the controls the environment set are replayed open loop
+    by ``mujoco.rollout`` (each control held for the ``frame_skip`` physics steps it held
+    for). CPU time of this process, the best of ``rounds`` rounds. ``steps_per_s``:
+    environment steps/s; ``bare_steps_per_s``: bare physics steps/s of the scene;
+    ``vs_bare``: the environment's physics steps/s over the bare ones.
+    """
     import gymnasium
 
     from aros_sim.envs import register_envs
 
     register_envs()
     env = gymnasium.make("ARoS/ReachGrasp-v0")
-    env.reset(seed=0)
+    raw = env.unwrapped
+    model, data, skip = raw.model, raw.data, raw.frame_skip
     env.action_space.seed(0)
     actions = [env.action_space.sample() for _ in range(steps)]
-    t0 = time.perf_counter()
-    for a in actions:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    rate = steps / (time.perf_counter() - t0)
+    best_env, best_bare = np.inf, np.inf
+    for _ in range(rounds):
+        env.reset(seed=0)
+        episodes = [(full_state(model, data), [])]
+        t0 = time.process_time()
+        for a in actions:
+            _, _, term, trunc, _ = env.step(a)
+            episodes[-1][1].append(data.ctrl.copy())
+            if term or trunc:
+                env.reset()
+                episodes.append((full_state(model, data), []))
+        best_env = min(best_env, time.process_time() - t0)
+        best_bare = min(best_bare, sum(
+            bare_rollout_s(model, start, np.repeat(np.array(ctrl), skip, axis=0))
+            for start, ctrl in episodes if ctrl))
     env.close()
-    return rate
+    return {"steps_per_s": steps / best_env, "bare_steps_per_s": steps * skip / best_bare,
+            "frame_skip": skip, "vs_bare": best_bare / best_env}
+
+
+def env_steps_per_s(steps: int = 2000) -> float:
+    """ARoS/ReachGrasp-v0 steps per CPU second (see :func:`env_speed`)."""
+    return env_speed(steps, rounds=1)["steps_per_s"]
 
 
 def run_bench(repeats: int = 3, with_sequence: bool = True, render: bool = True,
@@ -275,18 +353,24 @@ def run_bench(repeats: int = 3, with_sequence: bool = True, render: bool = True,
     doc["paper_comparison"] = comparison(doc["planner"])
     doc["targets"] = dict(TARGETS)
     step("physics")
-    doc["physics_realtime_factor"] = physics_realtime_factor()
+    doc["physics"] = loop = physics_loop()
+    doc["physics_realtime_factor"] = loop["realtime_factor"]
+    doc["physics_loop_vs_bare"] = loop["vs_bare"]
     if with_sequence:
         step("whole sequence (plan + simulate)")
         seq = sequence()
         doc["sequence_s"] = seq["sequence_s"]
         doc["realtime_factor"] = seq["realtime_factor"]
+        doc["sequence_vs_bare"] = seq["vs_bare"]
         doc["sequence"] = seq
     else:
         doc["sequence_s"] = None
+        doc["sequence_vs_bare"] = None
         doc["realtime_factor"] = doc["physics_realtime_factor"]
     step("rendering")
     doc["render_fps"] = render_fps() if render else None
     step("environment")
-    doc["env_steps_per_s"] = env_steps_per_s()
+    doc["env"] = env = env_speed()
+    doc["env_steps_per_s"] = env["steps_per_s"]
+    doc["env_bare_steps_per_s"] = env["bare_steps_per_s"]
     return doc

@@ -241,10 +241,24 @@ def _bench(args: argparse.Namespace) -> int:
               f"(target <= {goal['sequence_s']:g} s)")
     print(f"realtime factor: {doc['realtime_factor']:.1f}x (physics with PD control "
           f"{doc['physics_realtime_factor']:.1f}x; target >= {goal['realtime_factor']:g}x)")
+    phys = doc["physics"]
+    print(f"physics loop with control: {phys['loop_cpu_s']:.2f} s CPU, bare mj_step of the same "
+          f"states {phys['bare_cpu_s']:.2f} s: {doc['physics_loop_vs_bare']:.2f}x bare speed "
+          f"(target >= {goal['physics_loop_vs_bare']:g}x)")
+    if doc["sequence_vs_bare"] is not None:
+        seq = doc["sequence"]
+        print(f"sequence plan + simulate: {doc['sequence_s']:.1f} s, bare mj_step "
+              f"{seq['sim_wall_s']:.1f} s: {doc['sequence_vs_bare']:.2f}x bare time "
+              f"(target <= {goal['sequence_vs_bare']:g}x)")
     if doc["render_fps"]:
         print("render fps 640x480: " + ", ".join(f"{k} {v:.1f}"
                                                  for k, v in doc["render_fps"].items()))
-    print(f"ReachGrasp env steps/s: {doc['env_steps_per_s']:.0f}")
+    env = doc["env"]
+    bare = doc["env_bare_steps_per_s"]
+    print(f"ReachGrasp env steps/s: {doc['env_steps_per_s']:.0f} (target >= "
+          f"{goal['env_steps_per_s']:g}); bare physics of its scene {bare:.0f} steps/s = "
+          f"{bare / env['frame_skip']:.0f} env steps/s at frame_skip {env['frame_skip']} "
+          f"({env['vs_bare']:.2f}x bare)")
     if args.json:
         Path(args.json).write_text(json.dumps(doc, indent=2, default=float))
         print(f"wrote {args.json}")

@@ -146,6 +146,13 @@ def speed_section(bench: _Doc) -> list[str]:
                 "- rendering, frames/s at 640x480: "
                 + ", ".join(f"{k} {v:.1f}" for k, v in fps.items()))
     rows.append(f"- ReachGrasp environment: {bench['env_steps_per_s']:.0f} steps/s on one core")
+    if "physics_loop_vs_bare" in bench.data:  # benches since the loops were set beside bare
+        rows.append(f"- against bare `mj_step` of the same states: physics loop with control "
+                    f"{bench['physics_loop_vs_bare']:.2f}x bare speed (target >= "
+                    f"{goal['physics_loop_vs_bare']:g}x), sequence plan + simulate "
+                    f"{_fmt(bench['sequence_vs_bare'], 2)}x bare time (target <= "
+                    f"{goal['sequence_vs_bare']:g}x), environment's bare physics "
+                    f"{bench['env_bare_steps_per_s']:.0f} steps/s")
     return rows
 
 
