@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import gymnasium
@@ -55,6 +56,30 @@ MAX_HAND_VELOCITY = 60.0
 MAX_RELATIVE_DISTANCE = 3.0
 # Row-major 3x3 indices of a rotation matrix's first two columns (the 6D orientation).
 _FIRST_TWO_COLUMNS = np.array([0, 3, 6, 1, 4, 7])
+
+
+@dataclass(frozen=True)
+class _DataViews:
+    """Views into one ``MjData``'s arrays that a step reads and writes, bound once (an
+    ``MjData`` attribute makes a new array view at each access; its buffers never move)."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    act: np.ndarray
+    mocap_pos: np.ndarray
+    palm_pos: np.ndarray
+    palm_xmat: np.ndarray  # row-major, 9
+    palm_rot: np.ndarray  # the same, (3, 3)
+    object_pos: np.ndarray
+    object_rot: np.ndarray  # (3, 3)
+
+    @classmethod
+    def bind(cls, data: mujoco.MjData, palm_site: int, body: int) -> _DataViews:
+        return cls(data.qpos, data.qvel, data.ctrl, data.act, data.mocap_pos,
+                   data.site_xpos[palm_site], data.site_xmat[palm_site],
+                   data.site_xmat[palm_site].reshape(3, 3), data.xpos[body],
+                   data.xmat[body].reshape(3, 3))
 
 
 def has_display() -> bool:
@@ -240,6 +265,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self._resolve_indices()
+        self._views = _DataViews.bind(self.data, self.arm.palm_site, self._object_body)
 
         self.dt = self.model.opt.timestep * self.frame_skip
         fps = round(1.0 / self.dt)
@@ -262,6 +288,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._frac = (np.arange(1, self.frame_skip + 1) / self.frame_skip)[:, None]
         self._arm_ref = np.zeros((self.frame_skip, 7))
         self._arm_vel = np.zeros(7)
+        self._arm_inc = np.zeros(N_ACTIONS)
         self._object_z0 = 0.0
         self._held_steps = 0
         self._collision = False
@@ -406,17 +433,23 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         m, d = self.model, self.data
         start = self._target[:7].copy()
         target = self._target
-        np.clip(target + a * self._step_size, self._lower, self._upper, out=target)
+        # ufuncs rather than np.clip: its Python-level wrapper costs more than the clipping
+        np.multiply(a, self._step_size, out=self._arm_inc)
+        target += self._arm_inc
+        np.minimum(target, self._upper, out=target)
+        np.maximum(target, self._lower, out=target)
         # Ramp the arm's reference across the control period (velocity feed-forward included)
         # rather than stepping it, so that the PD does not kick at the control rate.
         delta = target[:7] - start
         np.divide(delta, self.dt, out=self._arm_vel)
-        d.ctrl[self.arm.hand_act] = target[7:]  # as set_hand(): spread, then f1, f2, f3
+        v = self._views
+        v.ctrl[self.arm.hand_act] = target[7:]  # as set_hand(): spread, then f1, f2, f3
         if self.controller_kind == "native":
-            d.ctrl[self.arm.arm_act] = self._arm_vel
-            d.ctrl[self._ff_act] = self._kd * self._arm_vel
+            # One control for all frame_skip physics steps, which run in one call.
+            v.ctrl[self.arm.arm_act] = self._arm_vel
+            v.ctrl[self._ff_act] = self._kd * self._arm_vel
             mujoco.mj_step(m, d, self.frame_skip)
-            d.act[self._arm_actadr] = target[:7]  # drop the integrator's rounding
+            v.act[self._arm_actadr] = target[:7]  # drop the integrator's rounding
         else:
             np.multiply(self._frac, delta, out=self._arm_ref)
             self._arm_ref += start
@@ -430,11 +463,12 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         collision = self._collision
         distance = self._grasp_distance()
         grasped = bool(flags[2] and (flags[0] or flags[1]))
-        lift = float(d.xpos[self._object_body, 2]) - self._object_z0
+        object_z = float(v.object_pos[2])
+        lift = object_z - self._object_z0
         lifted = grasped and lift >= self.lift_height
         self._held_steps = self._held_steps + 1 if lifted else 0
         success = self._held_steps >= self.hold_steps
-        dropped = float(d.xpos[self._object_body, 2]) < TABLE_TOP_Z - 0.05
+        dropped = object_z < TABLE_TOP_Z - 0.05
 
         terms = {
             "reward_reach": self.reach_weight * (1.0 - math.tanh(self.reach_scale * distance)),
@@ -509,10 +543,14 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (N_ACTIONS,):
             raise EnvError(f"action must have shape ({N_ACTIONS},), got {a.shape}")
-        if not np.isfinite(a).all():
+        # A NaN or an inf makes the sum non-finite; a cheap first test (huge finite values
+        # may overflow it too: then the indices tell).
+        if not math.isfinite(a.sum()):
             bad = np.flatnonzero(~np.isfinite(a)).tolist()
-            raise EnvError(f"action has non-finite values at indices {bad}: {a[bad].tolist()}")
-        return np.clip(a, -1.0, 1.0)
+            if bad:
+                raise EnvError(
+                    f"action has non-finite values at indices {bad}: {a[bad].tolist()}")
+        return np.maximum(np.minimum(a, 1.0), -1.0)
 
     def _place_obstacles(self, object_xy: np.ndarray) -> None:
         if self.n_obstacles == 0:
@@ -535,26 +573,22 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def _observe(self) -> np.ndarray:
         """The observation; also classifies this state's contacts (flags and collision)."""
-        d, obs = self.data, self._obs
-        np.take(d.qpos, self._obs_qpos, out=obs[0:11])
-        np.take(d.qvel, self._obs_dof, out=obs[11:22])
+        v, obs = self._views, self._obs
+        obs[0:11] = v.qpos[self._obs_qpos]
+        obs[11:22] = v.qvel[self._obs_dof]
         obs[22:33] = self._target
-        site = self.arm.palm_site
-        palm_pos = d.site_xpos[site]
-        palm_xmat = d.site_xmat[site]
-        palm_rot = palm_xmat.reshape(3, 3)
+        palm_pos, palm_xmat, palm_rot = v.palm_pos, v.palm_xmat, v.palm_rot
         obs[33:36] = palm_pos
-        np.take(palm_xmat, _FIRST_TWO_COLUMNS, out=obs[36:42])
-        b = self._object_body
-        np.matmul(d.xpos[b] - palm_pos, palm_rot, out=obs[42:45])
-        rel_rot = palm_rot.T @ d.xmat[b].reshape(3, 3)
-        np.take(rel_rot, _FIRST_TWO_COLUMNS, out=obs[45:51])
+        obs[36:42] = palm_xmat[_FIRST_TWO_COLUMNS]
+        np.matmul(v.object_pos - palm_pos, palm_rot, out=obs[42:45])
+        obs[45:51] = (palm_rot.T @ v.object_rot).ravel()[_FIRST_TWO_COLUMNS]
         self._classify_contacts()
         obs[51:54] = self._flags
         if self.n_obstacles:
-            rel = d.mocap_pos[self._obstacle_mocap] - palm_pos
+            rel = v.mocap_pos[self._obstacle_mocap] - palm_pos
             obs[54:] = (rel @ palm_rot).ravel()
-        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        np.minimum(obs, self._obs_high, out=obs)
+        np.maximum(obs, self._obs_low, out=obs)
         return obs.astype(np.float32)
 
     def _classify_contacts(self) -> None:
@@ -577,8 +611,6 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def _grasp_distance(self) -> float:
         """Distance from the grasp point (ahead of the palm, on its z axis) to the object [m]."""
-        d = self.data
-        site = self.arm.palm_site
-        rot = d.site_xmat[site]
-        gap = d.xpos[self._object_body] - d.site_xpos[site] - self.grasp_point_offset * rot[2::3]
+        v = self._views
+        gap = v.object_pos - v.palm_pos - self.grasp_point_offset * v.palm_xmat[2::3]
         return math.sqrt(gap @ gap)
