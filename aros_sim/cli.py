@@ -11,6 +11,7 @@ import json
 import logging
 import math
 import sys
+import time
 from collections.abc import Sequence
 
 from aros_sim import __version__
@@ -155,8 +156,10 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / scenario.name
     executor = Executor(scenario)
     bar, movement_done = _movement_bar(scenario, _show_progress(args))
+    t0 = time.perf_counter()
     with bar:
         result = executor.run(progress=movement_done, keep_going=args.keep_going)
+    run_s = time.perf_counter() - t0
     print(_format_tables(result))
     print()
     print(_format_summary(result))
@@ -168,6 +171,9 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
         camera=args.camera,
         size=args.size,
         progress=_show_progress(args),
+        # The planning's CPU seconds (the planner is single-threaded: its wall seconds too)
+        # and the rest of the run: the simulation and the checks between its phases.
+        timings={"plan": result.plan_cpu_s, "simulate": run_s - result.plan_cpu_s},
     )
     print(f"wrote {out}/")
     return EXIT_OK if result.success else EXIT_FAILED

@@ -13,6 +13,7 @@ import logging
 import math
 import os
 import shutil
+import time
 import zipfile
 from pathlib import Path
 
@@ -70,25 +71,38 @@ def write_run(
     camera: str = "front",
     size: tuple[int, int] = (640, 480),
     progress: bool = True,
+    timings: dict[str, float] | None = None,
 ) -> Path:
-    """Write the run's files into ``out_dir`` (replaced as a whole) and return it."""
+    """Write the run's files into ``out_dir`` (replaced as a whole) and return it.
+
+    ``result.json`` gets ``timings``: wall seconds per stage, those of the run given by the
+    caller (``plan``, ``simulate``) and this function's own (``render``: the panels and the
+    video's frames; ``encode``: the video encoding beyond what overlapped the rendering;
+    ``plots``; ``write``: the other files).
+    """
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir()
+    stages = dict(timings or {})
     try:
+        t0 = time.perf_counter()
         rec = result.recording.arrays()
         doc = result_document(executor, result)
-        (tmp / "result.json").write_text(json.dumps(doc, indent=2))
         save_npz(tmp / "trajectory.npz", {k: rec[k] for k in (
             "time", "qpos", "qvel", "ctrl", "tracking_error", "palm", "mocap_pos",
             "mocap_quat")})
         (tmp / "scene.xml").write_text(executor.spec.to_xml())
+        stages["write"] = time.perf_counter() - t0
         if render and len(rec["time"]):
-            _render(tmp, executor, result, rec, camera, size, progress)
+            stages.update(_render(tmp, executor, result, rec, camera, size, progress))
+            t0 = time.perf_counter()
             _plot_human_likeness(tmp / "human_likeness.png", doc["movements"], rec)
+            stages["plots"] += time.perf_counter() - t0
+        doc["timings"] = stages
+        (tmp / "result.json").write_text(json.dumps(json_safe(doc), indent=2))
         if out_dir.exists():
             shutil.rmtree(out_dir)
         tmp.rename(out_dir)
@@ -98,17 +112,21 @@ def write_run(
     return out_dir
 
 
-def _render(tmp: Path, executor, result, rec: dict, camera: str, size, progress: bool) -> None:
+def _render(tmp: Path, executor, result, rec: dict, camera: str, size,
+            progress: bool) -> dict[str, float]:
+    """The panels, the video and the plots; wall seconds of ``render``, ``encode``, ``plots``."""
     from aros_sim.panels import render_panels
     from aros_sim.plots import obstacles_from_model, write_plots
-    from aros_sim.video import render_video
+    from aros_sim.video import default_workers, render_video
 
     model = executor.model
     segments = [(m.t_start, m.t_end, m.name) for m in result.movements]
+    t0 = time.perf_counter()
     if result.panels:
         render_panels(model, rec["time"], rec["qpos"], result.panels, tmp, camera=camera, size=size,
                       mocap_pos=rec.get("mocap_pos"), mocap_quat=rec.get("mocap_quat"))
-    render_video(
+    panels_s = time.perf_counter() - t0
+    video = render_video(
         model,
         rec["time"],
         rec["qpos"],
@@ -120,7 +138,9 @@ def _render(tmp: Path, executor, result, rec: dict, camera: str, size, progress:
         progress=progress,
         mocap_pos=rec.get("mocap_pos"),
         mocap_quat=rec.get("mocap_quat"),
+        workers=default_workers(),
     )
+    t0 = time.perf_counter()
     joint_names = {side: names.arm_joints(side) for side in names.SIDES}
     used = sorted({m.arm for m in result.movements if m.arm in names.SIDES}) or ["right"]
     palm = {side: rec["palm"][:, names.SIDES.index(side)] for side in used}
@@ -148,6 +168,8 @@ def _render(tmp: Path, executor, result, rec: dict, camera: str, size, progress:
         obstacles=obstacles_from_model(model, start, drawn),
         tracking_error=err,
     )
+    return {"render": panels_s + video.timings["render"], "encode": video.timings["encode"],
+            "plots": time.perf_counter() - t0}
 
 
 def _plot_human_likeness(path: Path, movements: list[dict], rec: dict) -> None:

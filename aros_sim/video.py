@@ -1,15 +1,26 @@
 """The video of a run: H.264 mp4 at a fixed frame rate (imageio-ffmpeg), sampled from the recorded
 ``qpos`` at ``1 / fps``, with the current movement and the time drawn on each frame and a thin
 timeline of the movements (and ticks at the panel times) along the bottom edge.
+
+On several cores the frames are split into contiguous parts, one per worker process (this
+process renders the first): each part is rendered and encoded on its own (software OpenGL
+renders a frame on one core, the encoder runs beside it) and the parts are joined without
+re-encoding (ffmpeg's concat demuxer). Every frame is rendered from the same pose with the
+same settings either way.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import pickle
+import shutil
+import subprocess
+import sys
+import tempfile
 import time as _time
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -28,6 +39,7 @@ from aros_sim.render import (
     draw_text_box,
     frame_times,
     make_folder,
+    resolve_camera,
     validate_size,
 )
 
@@ -51,6 +63,10 @@ class VideoInfo:
     size: tuple[int, int]  #: (width, height) [px]
     duration_s: float  #: video length [s] = n_frames / fps
     wall_s: float  #: time spent rendering and encoding [s]
+    #: Wall seconds: ``render`` (posing, drawing and overlays, the parts side by side) and
+    #: ``encode`` (waiting on the encoder beyond that, and joining the parts).
+    timings: dict[str, float] = field(default_factory=dict)
+    workers: int = 1  #: processes that rendered parts
 
     @property
     def render_fps(self) -> float:
@@ -107,6 +123,114 @@ def _draw_timeline(
         tick[:, max(0, x - 1) : x + 1] = (255, 200, 60)
 
 
+#: The fewest frames a worker process is started for (its start-up costs about a second).
+MIN_FRAMES_PER_WORKER = 60
+
+
+@dataclass(frozen=True)
+class _Part:
+    """What one process renders and encodes: poses and times of consecutive frames, and
+    the settings shared by all parts (picklable: sent to a worker process)."""
+
+    model: mujoco.MjModel
+    times: np.ndarray  #: (n,) [s]
+    qpos: np.ndarray  #: (n, nq)
+    mocap_pos: np.ndarray | None  #: (n, nmocap, 3) or None
+    mocap_quat: np.ndarray | None
+    path: str
+    camera: str
+    size: tuple[int, int]
+    fps: float
+    preset: str | RenderPreset
+    crf: int
+    overlay: tuple | None  #: (segments, t_start, t_end, panel_times), or None
+
+
+def _pose_frames(trajectory: QposTrajectory, times: np.ndarray):
+    """Per frame time, the pose: ``qpos`` (n, nq) and the mocap poses (or None)."""
+    qpos = np.array([trajectory(t) for t in times])
+    mocap = [trajectory.mocap(t) for t in times]
+    pos = None if trajectory.mocap_pos is None else np.array([m[0] for m in mocap])
+    quat = None if trajectory.mocap_quat is None else np.array([m[1] for m in mocap])
+    return qpos, pos, quat
+
+
+def part_frames(part: _Part, renderer: SceneRenderer):
+    """The RGB frames of ``part``, overlay drawn, one at a time."""
+    for k, t in enumerate(part.times):
+        rgb = renderer.render_qpos(
+            part.qpos[k], None,
+            None if part.mocap_pos is None else part.mocap_pos[k],
+            None if part.mocap_quat is None else part.mocap_quat[k],
+        )  # fmt: skip
+        if part.overlay is not None:
+            draw_overlay(rgb, float(t), *part.overlay)
+        yield rgb
+
+
+def _encode_part(part: _Part, progress: bool = False, label: str = "") -> dict[str, float]:
+    """Render and encode one part into ``part.path``; its wall seconds of rendering and of
+    waiting on the encoder."""
+    from imageio_ffmpeg import write_frames
+    from tqdm import tqdm
+
+    render_s = encode_s = 0.0
+    with SceneRenderer(part.model, part.camera, part.size, part.preset) as renderer:
+        writer = write_frames(
+            part.path,
+            part.size,
+            fps=part.fps,
+            codec="libx264",
+            quality=None,
+            macro_block_size=1,
+            ffmpeg_log_level="error",
+            output_params=["-crf", str(part.crf), "-preset", "superfast", "-movflags",
+                           "+faststart"],
+        )
+        try:
+            writer.send(None)  # start ffmpeg
+            frames = part_frames(part, renderer)
+            for _ in tqdm(range(len(part.times)), desc=label, unit="frame",
+                          disable=not progress):
+                t0 = _time.perf_counter()
+                rgb = next(frames)
+                t1 = _time.perf_counter()
+                writer.send(np.ascontiguousarray(rgb))
+                render_s += t1 - t0
+                encode_s += _time.perf_counter() - t1
+        except (OSError, RuntimeError) as err:  # ffmpeg died (disk full, bad path...)
+            raise RenderError(f"could not encode {part.path}: {err}") from err
+        finally:
+            t1 = _time.perf_counter()
+            writer.close()
+            encode_s += _time.perf_counter() - t1
+    return {"render": render_s, "encode": encode_s}
+
+
+def default_workers() -> int:
+    """Processes for rendering a video: the cores this process may use, at most 2 (the
+    parts also share the encoders' work)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(2, cores))
+
+
+def _join_parts(parts: Sequence[str], path: Path) -> None:
+    """Concatenate H.264 parts of identical settings into ``path`` without re-encoding."""
+    from imageio_ffmpeg import get_ffmpeg_exe
+
+    listing = Path(parts[0]).parent / "parts.txt"
+    listing.write_text("".join(f"file '{p}'\n" for p in parts))
+    cmd = [get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "concat", "-safe", "0", "-i",
+           os.fspath(listing), "-c", "copy", "-movflags", "+faststart", os.fspath(path)]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RenderError(f"could not join the video's parts into {path}: "
+                          f"{done.stderr.strip().splitlines()[-1:] or done.returncode}")
+
+
 def render_video(
     model: mujoco.MjModel,
     time: np.ndarray,
@@ -124,6 +248,7 @@ def render_video(
     crf: int = 20,
     mocap_pos: np.ndarray | None = None,
     mocap_quat: np.ndarray | None = None,
+    workers: int = 1,
 ) -> VideoInfo:
     """Render the recorded run as an H.264 mp4.
 
@@ -146,11 +271,12 @@ def render_video(
         crf: x264 constant rate factor (lower is better quality; 18-23 is visually good).
         mocap_pos, mocap_quat: Recorded mocap poses, ``(n, nmocap, 3)`` and ``(n, nmocap, 4)``,
             if mocap bodies (the partner's hand) move during the run.
+        workers: Processes that render parts of the video side by side (this one among them;
+            fewer when there are under ``MIN_FRAMES_PER_WORKER`` frames each);
+            :func:`default_workers` gives the cores' count.
     """
-    from imageio_ffmpeg import write_frames
-    from tqdm import tqdm
-
     size = validate_size(size, even=True)
+    resolve_camera(model, camera)  # a bad camera fails here, before any worker starts
     segments = as_segments(segments)
     panel_times = [p.time for p in as_panels(panels)]
     trajectory = QposTrajectory(model, time, qpos, mocap_pos, mocap_quat)
@@ -158,34 +284,84 @@ def render_video(
     path = Path(path)
     make_folder(path.parent)
     t0 = _time.perf_counter()
-    with SceneRenderer(model, camera, size, preset) as renderer:
-        writer = write_frames(
-            os.fspath(path),
-            size,
-            fps=fps,
-            codec="libx264",
-            quality=None,
-            macro_block_size=1,
-            ffmpeg_log_level="error",
-            output_params=["-crf", str(crf), "-preset", "superfast", "-movflags", "+faststart"],
-        )
-        try:
-            writer.send(None)  # start ffmpeg
-            for t in tqdm(times, desc=f"video {path.name}", unit="frame", disable=not progress):
-                rgb = renderer.render_at(trajectory, t)
-                if overlay:
-                    draw_overlay(
-                        rgb, t, segments, trajectory.t_start, trajectory.t_end, panel_times
-                    )
-                writer.send(np.ascontiguousarray(rgb))
-        except (OSError, RuntimeError) as err:  # ffmpeg died (disk full, bad path...)
-            raise RenderError(f"could not encode {path}: {err}") from err
-        finally:
-            writer.close()
+    poses = _pose_frames(trajectory, times)
+    shown = (segments, trajectory.t_start, trajectory.t_end, panel_times) if overlay else None
+    n_parts = max(1, min(int(workers), len(times) // MIN_FRAMES_PER_WORKER))
+    bounds = np.linspace(0, len(times), n_parts + 1).round().astype(int)
+
+    def part(k: int, out: str) -> _Part:
+        rows = slice(bounds[k], bounds[k + 1])
+        return _Part(model, times[rows], poses[0][rows],
+                     None if poses[1] is None else poses[1][rows],
+                     None if poses[2] is None else poses[2][rows],
+                     out, camera, size, fps, preset, crf, shown)
+
+    label = f"video {path.name}"
+    if n_parts == 1:
+        timings = _encode_part(part(0, os.fspath(path)), progress, label)
+    else:
+        timings = _encode_parts(path, [part(k, "") for k in range(n_parts)], progress, label)
     wall = _time.perf_counter() - t0
-    info = VideoInfo(path, len(times), fps, size, len(times) / fps, wall)
+    info = VideoInfo(path, len(times), fps, size, len(times) / fps, wall, timings, n_parts)
     log.info(
-        "wrote %s: %d frames, %.2f s at %g fps, %dx%d, in %.1f s (%.1f frames/s)",
-        path, info.n_frames, info.duration_s, fps, *size, wall, info.render_fps,
+        "wrote %s: %d frames, %.2f s at %g fps, %dx%d, in %.1f s (%.1f frames/s, %d part(s))",
+        path, info.n_frames, info.duration_s, fps, *size, wall, info.render_fps, n_parts,
     )  # fmt: skip
     return info
+
+
+def _encode_parts(path: Path, parts: list[_Part], progress: bool,
+                  label: str) -> dict[str, float]:
+    """Encode the parts side by side (the first here, the others each in a fresh Python
+    process: a forked GL context is unsafe, and a plain subprocess, unlike
+    ``multiprocessing``'s spawn, does not re-run the caller's main script), then join them
+    into ``path``."""
+    from dataclasses import replace
+
+    folder = tempfile.mkdtemp(prefix=f".{path.stem}-parts-", dir=path.parent)
+    try:
+        parts = [replace(p, path=os.path.join(folder, f"part{k}.mp4"))
+                 for k, p in enumerate(parts)]
+        t0 = _time.perf_counter()
+        workers = [_start_worker(p) for p in parts[1:]]
+        try:
+            mine = _encode_part(parts[0], progress, f"{label} (part 1 of {len(parts)})")
+        finally:
+            failed = [err for err in (_finish_worker(w) for w in workers) if err]
+        if failed:
+            raise RenderError(f"could not render a part of {path}: {failed[0]}")
+        rendered = _time.perf_counter() - t0
+        t0 = _time.perf_counter()
+        _join_parts([p.path for p in parts], path)
+        joined = _time.perf_counter() - t0
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    # The parts ran side by side: rendering lasted until the last one was done, less what
+    # this process spent waiting on its own encoder.
+    return {"render": rendered - mine["encode"], "encode": mine["encode"] + joined}
+
+
+def _start_worker(part: _Part) -> subprocess.Popen:
+    """A Python process that renders and encodes ``part`` (sent to it as a pickle file)."""
+    job = f"{part.path}.pickle"
+    with open(job, "wb") as f:
+        pickle.dump(part, f)
+    code = "import sys; from aros_sim.video import _worker; _worker(sys.argv[1])"
+    return subprocess.Popen([sys.executable, "-c", code, job], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _finish_worker(proc: subprocess.Popen) -> str:
+    """Wait for a worker; its error's last line, or "" if it succeeded."""
+    _, err = proc.communicate()
+    if proc.returncode == 0:
+        return ""
+    lines = err.strip().splitlines()
+    return lines[-1] if lines else f"exit code {proc.returncode}"
+
+
+def _worker(job: str) -> None:
+    """A worker process's work: the part pickled at ``job``."""
+    with open(job, "rb") as f:
+        part = pickle.load(f)
+    _encode_part(part)

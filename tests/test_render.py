@@ -352,3 +352,43 @@ def test_unwritable_output_is_a_render_error(model, tmp_path: Path) -> None:
     time, qpos = _trajectory(model)
     with pytest.raises(RenderError, match="cannot create the output folder"):
         render_panels(model, time, qpos, [(0.0, "A", "request")], blocker / "out", size=SMALL)
+
+
+def test_video_parts_render_the_same_frames(model) -> None:
+    # Split into parts (one per worker process), a video's frames are rendered from the same
+    # poses with the same settings: bit-identical RGB before encoding.
+    from aros_sim.video import _Part, _pose_frames, part_frames
+
+    time, qpos = _trajectory(model)
+    trajectory = render.QposTrajectory(model, time, qpos)
+    times = render.frame_times(0.0, 1.0, 30)
+    poses = _pose_frames(trajectory, times)
+    overlay = (render.as_segments([(0.0, 1.0, "reach")]), 0.0, 1.0, [0.5])
+
+    def frames(rows: slice) -> list[np.ndarray]:
+        part = _Part(model, times[rows], poses[0][rows], None, None, "", "front", SMALL, 30.0,
+                     "fast", 20, overlay)
+        with render.SceneRenderer(model, "front", SMALL, "fast") as r:
+            return [f.copy() for f in part_frames(part, r)]
+
+    whole = frames(slice(None))
+    split = frames(slice(0, 13)) + frames(slice(13, None))
+    assert len(whole) == len(split) == len(times)
+    assert all(np.array_equal(a, b) for a, b in zip(whole, split, strict=True))
+    assert not np.array_equal(whole[0], whole[-1])  # the poses do differ
+
+
+def test_video_in_two_processes_has_every_frame(model, tmp_path: Path) -> None:
+    import imageio_ffmpeg
+
+    from aros_sim.video import MIN_FRAMES_PER_WORKER, render_video
+
+    duration = 2 * MIN_FRAMES_PER_WORKER / 30 + 0.2
+    time, qpos = _trajectory(model, duration)
+    info = render_video(model, time, qpos, tmp_path / "video.mp4", size=SMALL, fps=30,
+                        progress=False, workers=2)
+    assert info.workers == 2
+    n_frames, _ = imageio_ffmpeg.count_frames_and_secs(str(info.path))
+    assert n_frames == info.n_frames == round(duration * 30)
+    assert set(info.timings) == {"render", "encode"}
+    assert not list(tmp_path.glob(".video-parts-*"))  # the parts are removed
