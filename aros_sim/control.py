@@ -233,3 +233,111 @@ def set_hand(data: mujoco.MjData, arm: ArmIndex, spread: float, fingers) -> None
     """Command the hand's servos: spread angle and the three proximal flexion angles [rad]."""
     f = np.broadcast_to(np.asarray(fingers, dtype=float), (3,))
     data.ctrl[arm.hand_act] = (spread, *f)
+
+
+#: Physics steps between the samples of a phase's feed-forward (interpolated linearly in
+#: between: the inverse dynamics of a smooth reference changes little in 50 ms; on a
+#: 2 s swing it adds 0.002 deg to 0.010 deg of tracking error, sampled every step).
+FEEDFORWARD_EVERY = 25
+
+
+def arm_servos(spec: mujoco.MjSpec, joints: Sequence[str], gains: PDGains) -> None:
+    """Turn the torque motors of ``joints`` into PD servos evaluated by MuJoCo inside
+    ``mj_step``: ``general`` actuators with a fixed gain and an affine bias,
+
+        tau = clip(kp (ctrl - q) - kd qd, -tau_max, tau_max),
+
+    ``tau_max`` the motor's control limit; ``gains`` per arm, repeated for each arm's
+    joints in ``joints``. The actuators keep their names; their control
+    becomes a joint target, which :class:`ServoTargets` offsets by the feed-forward so that
+    the servo applies :class:`ArmController`'s law (see the module docstring)."""
+    if len(joints) % len(gains.kp):
+        raise ModelError(f"PD gains for {len(gains.kp)} joints; {len(joints)} joints given "
+                         "(one arm's joints or several arms', in order)")
+    kp, kd = np.resize(gains.kp, len(joints)), np.resize(gains.kd, len(joints))
+    by_joint = {a.target: a for a in spec.actuators
+                if a.trntype == mujoco.mjtTrn.mjTRN_JOINT}
+    for k, joint in enumerate(joints):
+        act = by_joint.get(joint)
+        if act is None:
+            raise ModelError(f"joint '{joint}' has no actuator; the servos need one per joint")
+        tau_max = float(act.ctrlrange[1])
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.gainprm[0] = kp[k]
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        act.biasprm[0:3] = (0.0, -kp[k], -kd[k])
+        act.ctrllimited = False
+        act.forcelimited = True
+        act.forcerange = (-tau_max, tau_max)
+
+
+class ServoTargets:
+    """Servo targets for a whole phase at once: per physics step, the control that makes
+    the arms' PD servos (:func:`arm_servos`) apply :class:`ArmController`'s law,
+
+        ctrl = q_ref + ((kd + B) qd_ref + tau_ff) / kp,
+
+    ``tau_ff`` the inverse dynamics of the reference (``mj_rne``: inertia, Coriolis and
+    gravity at ``q_ref``, ``qd_ref``, ``qdd_ref``, plus the joints' armature times
+    ``qdd_ref``; Python's controller evaluates the
+    gravity and Coriolis terms at the measured state instead, a difference of
+    ``dG/dq`` times the tracking error), sampled every :data:`FEEDFORWARD_EVERY` steps
+    and interpolated. Gravity lives in this feed-forward rather than in MuJoCo's
+    ``gravcomp``: body gravity compensation would also lift the fingers, whose servos
+    hold a grasp's squeeze.
+    """
+
+    def __init__(self, model: mujoco.MjModel, arms: Sequence[Drive],
+                 gains: PDGains | None = None) -> None:
+        gains = gains or PDGains(damping_ff=True)
+        self.model = model
+        self._qpos = np.concatenate([a.qpos for a in arms])
+        self._dof = np.concatenate([a.dof for a in arms])
+        act = np.concatenate([a.arm_act for a in arms])
+        if set(kinds(model, act).tolist()) != {"position"}:
+            raise ModelError("ServoTargets needs the arms' actuators as PD servos "
+                             "(aros_sim.control.arm_servos)")
+        self._kp = model.actuator_gainprm[act, 0].copy()
+        self._kv = -model.actuator_biasprm[act, 2] + (
+            model.dof_damping[self._dof] if gains.damping_ff else 0.0)
+        self._armature = model.dof_armature[self._dof].copy()
+        self._scratch = mujoco.MjData(model)
+        self._force = np.zeros(model.nv)
+
+    def feedforward(self, data: mujoco.MjData, q: np.ndarray, qd: np.ndarray,
+                    qdd: np.ndarray) -> np.ndarray:
+        """Inverse dynamics of the arms at each row of (q, qd, qdd) [N m], the rest of the
+        model (hands, objects) as in ``data``."""
+        m, s, out = self.model, self._scratch, np.empty_like(q)
+        s.qpos[:] = data.qpos
+        s.qvel[:] = 0.0
+        s.qacc[:] = 0.0
+        for k in range(len(q)):
+            s.qpos[self._qpos] = q[k]
+            s.qvel[self._dof] = qd[k]
+            s.qacc[self._dof] = qdd[k]
+            mujoco.mj_kinematics(m, s)
+            mujoco.mj_comPos(m, s)
+            mujoco.mj_comVel(m, s)
+            mujoco.mj_rne(m, s, 1, self._force)
+            out[k] = self._force[self._dof]
+        return out + self._armature * qdd  # mj_rne leaves the rotors' inertia out
+
+    def targets(self, data: mujoco.MjData, q: np.ndarray, qd: np.ndarray | None = None,
+                qdd: np.ndarray | None = None, every: int = FEEDFORWARD_EVERY) -> np.ndarray:
+        """The servo targets (n, joints) for the reference rows ``q`` [rad], ``qd``
+        [rad/s] and ``qdd`` [rad/s^2] (zero if None), one row per physics step."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        qd = np.zeros_like(q) if qd is None else np.atleast_2d(qd)
+        qdd = np.zeros_like(q) if qdd is None else np.atleast_2d(qdd)
+        n = len(q)
+        still = not qd.any() and not qdd.any() and not np.ptp(q, axis=0).any()
+        if still:  # a hold: one feed-forward for every step
+            return np.broadcast_to(q[0] + self.feedforward(data, q[:1], qd[:1], qdd[:1])[0]
+                                   / self._kp, q.shape).copy()
+        knots = np.unique(np.append(np.arange(0, n, max(1, every)), n - 1))
+        ff = self.feedforward(data, q[knots], qd[knots], qdd[knots])
+        if len(knots) < n:
+            rows = np.arange(n)
+            ff = np.column_stack([np.interp(rows, knots, ff[:, j]) for j in range(ff.shape[1])])
+        return q + (self._kv * qd + ff) / self._kp
