@@ -193,6 +193,8 @@ def sequence(scenario_obj=None) -> dict:
             "sim_time_s": result.sim_time_s, "sim_wall_s": result.sim_wall_s,
             "realtime_factor": result.sim_time_s / max(result.sim_wall_s, 1e-9),
             "vs_bare": wall / max(result.sim_wall_s, 1e-9),
+            "loop_wall_s": result.loop_wall_s,
+            "loop_vs_bare": result.sim_wall_s / max(result.loop_wall_s, 1e-9),
             "success": result.success,
             "movements_ok": sum(m.success for m in result.movements),
             "movements": len(result.movements)}
@@ -229,41 +231,59 @@ def full_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 
 
 def physics_loop(seconds: float = 4.0, rounds: int = 2) -> dict[str, float]:
-    """The physics loop with control against bare ``mj_step`` on the same states.
+    """The executor's physics loop against bare ``mj_step`` on the same states.
 
     The scene at home, both arms swinging up and away and back (clear of everything, the
-    objects at rest) under the executor's controller, one call a step for both arms, the
-    reference sampled beforehand (as the executor samples a phase). The
-    controls it applied are then replayed open loop from the same start by one
-    ``mujoco.rollout`` call: the bare physics of (to the integrator's rounding) the same
-    states. CPU time of this process, the best of ``rounds`` interleaved rounds (the least
-    disturbed by other processes). ``vs_bare`` is loop speed / bare speed.
+    objects at rest) under the executor's control: the arms' PD servos inside MuJoCo
+    (:func:`aros_sim.control.arm_servos`), their targets for the whole swing computed
+    first (:class:`aros_sim.control.ServoTargets`, timed with the loop), then one step a
+    control row with the contact monitor and the recording reading every step, as
+    :meth:`aros_sim.execute.Executor._run_steps` does. The controls it applied are
+    replayed open loop from the same start by one ``mujoco.rollout`` call: the bare
+    physics of the same states. CPU time of this process, the best of ``rounds``
+    interleaved rounds (the least disturbed by other processes). ``vs_bare`` is loop
+    speed / bare speed.
     """
-    from aros_sim.control import ArmController, PDGains
+    from aros_sim import names
+    from aros_sim.control import PDGains, ServoTargets, arm_servos
+    from aros_sim.execute import Recording
+    from aros_sim.verdicts import ContactMonitor
 
-    model = aros_model.load_scene()
+    spec = aros_model.load_scene_spec()
+    gains = PDGains(damping_ff=True)
+    arm_servos(spec, [j for s in names.SIDES for j in names.arm_joints(s)], gains)
+    model = spec.compile()
     data = mujoco.MjData(model)
-    arms = [aros_model.ArmIndex.build(model, s) for s in ("right", "left")]
-    ctrl = ArmController(model, arms, PDGains(damping_ff=True))
+    arms = [aros_model.ArmIndex.build(model, s) for s in names.SIDES]
+    servo = ServoTargets(model, arms, gains)
+    act = np.concatenate([a.arm_act for a in arms])
     steps = int(seconds / model.opt.timestep)
     aros_model.reset_home(model, data)
     q_ref, qd_ref, qdd_ref = swing_reference(np.concatenate([data.qpos[a.qpos] for a in arms]),
-                                             np.arange(steps) * model.opt.timestep)
-    controls = np.zeros((steps, model.nu))
+                                             np.arange(1, steps + 1) * model.opt.timestep)
     loop, bare = [], []
     for _ in range(rounds):
         aros_model.reset_home(model, data)
         start = full_state(model, data)
+        monitor, recording = ContactMonitor(model), Recording(capacity=steps)
         t0 = time.process_time()
-        for i in range(steps):
-            ctrl.apply(data, q_ref[i], qd_ref[i], qdd_ref[i])
+        controls = np.tile(data.ctrl, (steps, 1))
+        controls[:, act] = servo.targets(data, q_ref, qd_ref, qdd_ref)
+        ctrl = data.ctrl
+        for row in controls:
+            ctrl[:] = row
             mujoco.mj_step(model, data)
-            controls[i] = data.ctrl
+            monitor.check(data)
+            recording.add(data, 0.0)
         loop.append(time.process_time() - t0)
         bare.append(bare_rollout_s(model, start, controls))
+    # The executor's tracking error: each step's reference against the state it starts from.
+    qadr = np.concatenate([a.qpos for a in arms])
+    before = np.vstack([start[1:1 + model.nq][qadr], recording.qpos[:-1, qadr]])
+    err = np.abs(q_ref - before).max()
     return {"sim_s": seconds, "loop_cpu_s": min(loop), "bare_cpu_s": min(bare),
             "realtime_factor": seconds / min(loop), "bare_realtime_factor": seconds / min(bare),
-            "vs_bare": min(bare) / min(loop)}
+            "vs_bare": min(bare) / min(loop), "max_tracking_error_deg": float(np.degrees(err))}
 
 
 def physics_realtime_factor(seconds: float = 4.0) -> float:

@@ -171,9 +171,10 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
         camera=args.camera,
         size=args.size,
         progress=_show_progress(args),
-        # The planning's CPU seconds (the planner is single-threaded: its wall seconds too)
-        # and the rest of the run: the simulation and the checks between its phases.
-        timings={"plan": result.plan_cpu_s, "simulate": run_s - result.plan_cpu_s},
+        # The planning's CPU seconds, the stepping loops' wall seconds, and the rest of the
+        # run (the plans' verification, the grasp and placement checks between phases).
+        timings={"plan": result.plan_cpu_s, "simulate": result.loop_wall_s,
+                 "other": max(0.0, run_s - result.plan_cpu_s - result.loop_wall_s)},
     )
     print(f"wrote {out}/")
     return EXIT_OK if result.success else EXIT_FAILED

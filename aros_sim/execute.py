@@ -21,7 +21,7 @@ import numpy as np
 
 from aros_sim import model as aros_model
 from aros_sim import names
-from aros_sim.control import ArmController, PDGains
+from aros_sim.control import ArmController, PDGains, ServoTargets, arm_servos
 from aros_sim.movements import MOVEMENTS, choice
 from aros_sim.movements.reach_to_grasp import GRASP_MIN_CONTACTS, MAX_DRIFT_M, MAX_DRIFT_RAD
 from aros_sim.movements.transport import MAX_PLACE_M, MAX_PLACE_RAD
@@ -120,6 +120,8 @@ class Recording:
         self.n = 0
         self._capacity = capacity
         self._buf: dict[str, np.ndarray] | None = None
+        self._bound: mujoco.MjData | None = None  # the data whose views _pairs holds
+        self._pairs: tuple = ()
 
     def _grow(self, data: mujoco.MjData) -> None:
         if self._buf is None:
@@ -134,17 +136,28 @@ class Recording:
     def add(self, data: mujoco.MjData, err: float) -> None:
         if self._buf is None or self.n == len(self._buf["time"]):
             self._grow(data)
-        b, i = self._buf, self.n
-        b["time"][i] = data.time
-        b["qpos"][i] = data.qpos
-        b["qvel"][i] = data.qvel
-        b["ctrl"][i] = data.ctrl
-        b["err"][i] = err
-        b["palm"][i, 0] = data.site_xpos[self.palm_sites[0]]
-        b["palm"][i, 1] = data.site_xpos[self.palm_sites[1]]
-        b["mocap_pos"][i] = data.mocap_pos
-        b["mocap_quat"][i] = data.mocap_quat
+            self._bound = None
+        if data is not self._bound:  # views bound once (an MjData attribute costs ~1 us)
+            self._bind(data)
+        i = self.n
+        for row, source in self._pairs:
+            row[i] = source
+        self._buf["time"][i] = data.time
+        self._buf["err"][i] = err
         self.n = i + 1
+
+    def _bind(self, data: mujoco.MjData) -> None:
+        b, (right, left) = self._buf, self.palm_sites
+        self._bound = data
+        self._pairs = ((b["qpos"], data.qpos), (b["qvel"], data.qvel), (b["ctrl"], data.ctrl),
+                       (b["palm"][:, 0], data.site_xpos[right]),
+                       (b["palm"][:, 1], data.site_xpos[left]),
+                       (b["mocap_pos"], data.mocap_pos), (b["mocap_quat"], data.mocap_quat))
+
+    def set_err(self, start: int, err: np.ndarray) -> None:
+        """Overwrite the tracking errors of the rows from ``start`` on [rad] (a loop that
+        computes them after its steps)."""
+        self._buf["err"][start:start + len(err)] = err
 
     def _rows(self, key: str) -> np.ndarray:
         if self._buf is None:
@@ -184,6 +197,9 @@ class RunResult:
     plan_cpu_s: float
     sim_wall_s: float
     sim_time_s: float
+    # Wall time of the stepping loops, the controls' computation included (sim_wall_s is
+    # the part inside mj_step) [s].
+    loop_wall_s: float = 0.0
 
     def to_dict(self) -> dict:
         return {
@@ -194,6 +210,7 @@ class RunResult:
             "collisions": self.collisions,
             "plan_cpu_s": self.plan_cpu_s,
             "sim_wall_s": self.sim_wall_s,
+            "loop_wall_s": self.loop_wall_s,
             "sim_time_s": self.sim_time_s,
             "realtime_factor": self.sim_time_s / self.sim_wall_s if self.sim_wall_s else None,
         }
@@ -205,15 +222,22 @@ class Executor:
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.spec, self.model = compile_world(scenario)
+        # The arms' PD runs inside MuJoCo (servos); the loops feed it per-phase targets.
+        gains = PDGains(damping_ff=True)
+        arm_servos(self.spec, [j for s in names.SIDES for j in names.arm_joints(s)], gains)
+        self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self._ctrl = self.data.ctrl  # a view, bound once: the step loop writes through it
         self._woken = False  # a wake-up force is on (for one step)
         aros_model.reset_home(self.model, self.data)
         check_placement(self.model, self.data, scenario)
         self.arms = {s: aros_model.ArmIndex.build(self.model, s) for s in names.SIDES}
-        # One controller drives both arms (in names.SIDES order) every step.
-        self.control = ArmController(self.model, [self.arms[s] for s in names.SIDES],
-                                     PDGains(damping_ff=True))
+        # Both arms (in names.SIDES order): the servos' targets for a whole phase, or (one
+        # step at a time, _step) the same law through the servos from Python.
+        drives = [self.arms[s] for s in names.SIDES]
+        self.servo = ServoTargets(self.model, drives, gains)
+        self.control = ArmController(self.model, drives, gains)
+        self._arm_ctrl = np.concatenate([a.arm_act for a in drives])
         n_arm = len(self.arms[names.SIDES[0]].qpos)
         self._slots = {s: slice(n_arm * k, n_arm * (k + 1)) for k, s in enumerate(names.SIDES)}
         self._ref, self._vel, self._acc = (np.zeros(self.control.size) for _ in range(3))
@@ -259,7 +283,8 @@ class Executor:
         self.spots: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # added placement -> pose
         self.index: int | None = None  # the scenario movement Executor.run is running
         self.robot_bodies = set(aros_model.robot_body_ids(self.model).tolist())
-        self.sim_wall = 0.0
+        self.sim_wall = 0.0  # in mj_step [s]
+        self.loop_wall = 0.0  # in the stepping loops, mj_step included [s]
         self._scratch = mujoco.MjData(self.model)
         self._fingers = {s: self._finger_table(s) for s in names.SIDES}
 
@@ -268,7 +293,8 @@ class Executor:
     def _step(self, side: str, q: np.ndarray | None = None, qd=None, qdd=None) -> float:
         """One physics step: track (q, qd, qdd) on ``side``, hold the other arm (and ``side``
         too when ``q`` is None) at ``hold_ref``; return ``side``'s largest arm joint error
-        before the step [rad]."""
+        before the step [rad]. (The loops of whole phases are :meth:`_run_steps`.)"""
+        t_loop = time.perf_counter()
         d = self.data
         ref, vel, acc, ctrl = self._ref, self._vel, self._acc, self._ctrl
         for s, k in self._slots.items():
@@ -292,6 +318,7 @@ class Executor:
             self._woken = False
         self.monitor.check(d)
         self.recording.add(d, err)
+        self.loop_wall += time.perf_counter() - t_loop
         return err
 
     def _track_phase(self, side: str, phase: Phase, v0: np.ndarray | None = None,
@@ -319,21 +346,17 @@ class Executor:
         ts = (np.arange(n_steps) + 1) * dt
         s = phase.sample(ts)
         hand = s.q[:, cols]
-        errs = []
         # A held object keeps the grip's per-finger command.
         holding = keep_hand or side in self.held
         partner = None
         if handover is not None:
             mocap = self.model.body_mocapid[self.model.body(names.HUMAN_HAND).id]
-            partner = self._partner_path(handover, n_steps)
+            partner = (mocap, *self._partner_path(handover, n_steps))
         n = len(self.arms[side].qpos)
-        for i in range(n_steps):
-            if not holding:
-                self.hand_cmd[side] = hand[i]
-            if partner is not None:
-                self.data.mocap_pos[mocap] = partner[0][i]
-                self.data.mocap_quat[mocap] = partner[1][i]
-            errs.append(self._step(side, s.q[i, :n], s.qd[i, :n], s.qdd[i, :n]))
+        errs = self._run_steps(side, s.q[:, :n], s.qd[:, :n], s.qdd[:, :n],
+                               None if holding else hand, partner)
+        if not holding:
+            self.hand_cmd[side] = hand[-1].copy()
         self.hold_ref[side] = s.q[-1, :n].copy()
         self._log_phase(phase.name, t_start, replanned=replanned, planned=(side, phase))
         return errs
@@ -377,15 +400,76 @@ class Executor:
         t_start = self.data.time
         dt = self.model.opt.timestep
         n = max(1, int(round(seconds / dt)))
-        start = self.hand_cmd[side].copy()
-        errs = []
-        for i in range(n):
-            if hand_to is not None:
-                s = _minjerk((i + 1) / n)
-                self.hand_cmd[side] = start + (hand_to - start) * s
-            errs.append(self._step(side))
+        hand = None
+        if hand_to is not None:
+            start = self.hand_cmd[side].copy()
+            s = _minjerk(np.arange(1, n + 1) / n)
+            hand = start + (np.asarray(hand_to, dtype=float) - start) * s[:, None]
+        errs = self._run_steps(side, np.tile(self.hold_ref[side], (n, 1)), hand=hand)
+        if hand is not None:
+            self.hand_cmd[side] = hand[-1].copy()
         self._log_phase(name, t_start)
         return errs
+
+    def _run_steps(self, side: str, q: np.ndarray, qd: np.ndarray | None = None,
+                   qdd: np.ndarray | None = None, hand: np.ndarray | None = None,
+                   partner: tuple[int, np.ndarray, np.ndarray] | None = None) -> list[float]:
+        """``len(q)`` physics steps in one tight loop: the ``side`` arm tracks the rows of
+        (q, qd, qdd), the other arm holds ``hold_ref``, the ``side`` hand's servos follow the
+        rows of ``hand`` (None: both hands keep ``hand_cmd``), the partner's mocap hand
+        ``partner`` (its id, positions, quaternions) moves along its rows. The controls of
+        every step are computed before the first (:class:`ServoTargets`); inside the loop
+        only MuJoCo runs, and the contact monitor and the recording read each step's
+        state. Returns ``side``'s largest arm joint error before each step [rad]."""
+        t_loop = time.perf_counter()
+        n, k = len(q), self._slots[side]
+        ref = np.tile(np.concatenate([self.hold_ref[s] for s in names.SIDES]), (n, 1))
+        ref[:, k] = q
+        vel, acc = np.zeros_like(ref), np.zeros_like(ref)
+        if qd is not None:
+            vel[:, k] = qd
+        if qdd is not None:
+            acc[:, k] = qdd
+        d = self.data
+        controls = np.tile(self._ctrl, (n, 1))
+        controls[:, self._arm_ctrl] = self.servo.targets(d, ref, vel, acc)
+        for s in names.SIDES:
+            controls[:, self._hand_ctrl[s]] = self.hand_cmd[s]
+        if hand is not None:
+            controls[:, self._hand_ctrl[side]] = hand
+        arm_q = self.arms[side].qpos
+        q_start = d.qpos[arm_q].copy()
+        first = self.recording.n
+        self._loop(controls, partner)
+        # The error before each step: the reference against the state the step started from.
+        before = np.vstack([q_start, self.recording.qpos[first:first + n - 1][:, arm_q]])
+        errs = np.abs(q - before).max(axis=1)
+        self.recording.set_err(first, errs)
+        self.loop_wall += time.perf_counter() - t_loop
+        return errs.tolist()
+
+    def _loop(self, controls: np.ndarray, partner: tuple | None) -> None:
+        """Step once per row of ``controls`` (each the whole ``ctrl``); nothing but MuJoCo,
+        the contact monitor and the recording between the steps."""
+        m, d, ctrl = self.model, self.data, self._ctrl
+        check, record, step, clock = self.monitor.check, self.recording.add, mujoco.mj_step, \
+            time.perf_counter
+        mocap_pos, mocap_quat = d.mocap_pos, d.mocap_quat
+        physics = 0.0
+        for i in range(len(controls)):
+            ctrl[:] = controls[i]
+            if partner is not None:
+                mocap_pos[partner[0]] = partner[1][i]
+                mocap_quat[partner[0]] = partner[2][i]
+            t0 = clock()
+            step(m, d)
+            physics += clock() - t0
+            if self._woken:  # a wake-up force (_wake) acts for one step: left on, it would
+                d.xfrc_applied[:] = 0.0  # keep its body awake (and in collision) for good
+                self._woken = False
+            check(d)
+            record(d, 0.0)
+        self.sim_wall += physics
 
     # ------------------------------------------------------------------ state
 
@@ -756,6 +840,7 @@ class Executor:
             collisions=[c.to_dict() for c in self.monitor.events],
             plan_cpu_s=plan_cpu,
             sim_wall_s=self.sim_wall,
+            loop_wall_s=self.loop_wall,
             sim_time_s=float(self.data.time),
         )
 
@@ -767,6 +852,8 @@ def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
     return idx
 
 
-def _minjerk(s: float) -> float:
-    s = min(max(s, 0.0), 1.0)
+def _minjerk(s):
+    """The minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 of ``s`` clipped to [0, 1] (a
+    number or each element of an array)."""
+    s = np.clip(s, 0.0, 1.0)
     return s**3 * (10 - 15 * s + 6 * s * s)

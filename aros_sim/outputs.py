@@ -76,10 +76,10 @@ def write_run(
 ) -> Path:
     """Write the run's files into ``out_dir`` (replaced as a whole) and return it.
 
-    ``result.json`` gets ``timings``: wall seconds per stage, those of the run given by the
-    caller (``plan``, ``simulate``) and this function's own (``render``: the panels and the
-    video's frames; ``encode``: the video encoding beyond what overlapped the rendering;
-    ``plots``; ``write``: the other files).
+    ``result.json`` gets ``timings``: seconds per stage, those of the run given by the
+    caller (``plan``, ``simulate``, ``other``) and this function's own wall seconds
+    (``render``: the panels and the video's frames; ``encode``: the video encoding beyond
+    what overlapped the rendering; ``plots``; ``write``: the other files).
     """
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)

@@ -95,3 +95,76 @@ def test_recording_keeps_every_row_through_growth() -> None:
                                                                   arms[1].palm_site]])
     with pytest.raises(IndexError):
         _ = rec.qvel[8]
+
+
+def _servo_scene():
+    from aros_sim.control import arm_servos
+
+    spec = aros_model.load_scene_spec()
+    arm_servos(spec, [j for s in names.SIDES for j in names.arm_joints(s)],
+               PDGains(damping_ff=True))
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    aros_model.reset_home(model, data)
+    return model, data, [aros_model.ArmIndex.build(model, s) for s in names.SIDES]
+
+
+def test_servo_targets_track_like_the_python_controller() -> None:
+    # The same swing under Python's torque PD and under MuJoCo's servos fed by a phase's
+    # precomputed targets: tracking within 0.005 deg of each other (the feed-forward is
+    # sampled every 25 steps and takes gravity at the reference), and the two runs' arms
+    # within 0.05 deg after 1 s (two controllers with 0.01 deg of tracking error each).
+    from aros_sim.bench import swing_reference
+    from aros_sim.control import ServoTargets
+
+    gains = PDGains(damping_ff=True)
+    steps = 500
+    runs = []
+    for servo in (False, True):
+        model, data, arms = _servo_scene() if servo else _home()
+        qadr = np.concatenate([a.qpos for a in arms])
+        q, qd, qdd = swing_reference(data.qpos[qadr].copy(),
+                                     np.arange(1, steps + 1) * model.opt.timestep)
+        err = []
+        if servo:
+            act = np.concatenate([a.arm_act for a in arms])
+            targets = ServoTargets(model, arms, gains).targets(data, q, qd, qdd)
+            assert targets.shape == q.shape
+        else:
+            ctrl = ArmController(model, arms, gains)
+        for i in range(steps):
+            err.append(np.abs(q[i] - data.qpos[qadr]).max())
+            if servo:
+                data.ctrl[act] = targets[i]
+            else:
+                ctrl.apply(data, q[i], qd[i], qdd[i])
+            mujoco.mj_step(model, data)
+        runs.append((math.degrees(max(err)), data.qpos[qadr].copy()))
+    (err_py, q_py), (err_servo, q_servo) = runs
+    assert err_py < 0.05 and abs(err_servo - err_py) < 0.005, (err_py, err_servo)
+    assert np.degrees(np.abs(q_py - q_servo).max()) < 0.05
+
+
+def test_servo_targets_of_a_hold_keep_the_arms_still() -> None:
+    from aros_sim.control import ServoTargets
+
+    model, data, arms = _servo_scene()
+    qadr = np.concatenate([a.qpos for a in arms])
+    act = np.concatenate([a.arm_act for a in arms])
+    q0 = data.qpos[qadr].copy()
+    targets = ServoTargets(model, arms).targets(data, np.tile(q0, (250, 1)))
+    assert np.ptp(targets, axis=0).max() == 0.0  # one feed-forward for a hold
+    for row in targets:
+        data.ctrl[act] = row
+        mujoco.mj_step(model, data)
+    # gravity held by the feed-forward alone: no drift beyond 0.001 deg in 0.5 s
+    assert np.degrees(np.abs(data.qpos[qadr] - q0).max()) < 1e-3
+
+
+def test_servo_targets_need_servos() -> None:
+    from aros_sim.control import ServoTargets
+    from aros_sim.errors import ModelError
+
+    model, _, arms = _home()
+    with pytest.raises(ModelError, match="arm_servos"):
+        ServoTargets(model, arms)
