@@ -50,11 +50,16 @@ class ContactMonitor:
         self.geom_body = body.copy()
         # The same tables as Python lists, for the per-contact rules in check().
         self._robot = self.is_robot.tolist()
-        self._hand_of = self.hand_of.tolist()
         self._body = self.geom_body.tolist()
         self.names = [model.geom(g).name or f"geom{g}" for g in range(model.ngeom)]
         self.allowed_object: dict[int, int] = {}  # object body -> hand index allowed to touch
         self.carried: dict[int, set[int]] = {}  # carried object body -> extra allowed geoms
+        # Per geom: whether its contacts can be collisions at all (a robot geom or a geom of a
+        # carried object), and the hand allowed to touch it (-2: none).
+        self._watched = self.is_robot.copy()
+        self._allowed_hand = np.full(model.ngeom, -2)
+        self._allowed_list = self._allowed_hand.tolist()
+        self._hand_list = self.hand_of.tolist()
         self.movement = ""
         self._seen: dict[tuple[str, int, int], Collision] = {}
         self.events: list[Collision] = []
@@ -65,39 +70,57 @@ class ContactMonitor:
     def allow(self, obj_body: int, hand: int) -> None:
         """Let ``hand`` (0 right, 1 left) touch ``obj_body`` (reaching for it or holding it)."""
         self.allowed_object[obj_body] = hand
+        self._watch()
 
     def carry(self, obj_body: int, allowed_geoms: set[int]) -> None:
         """The object is carried: it may touch only the hand and ``allowed_geoms``."""
         self.carried[obj_body] = set(allowed_geoms)
+        self._watch()
 
     def release(self, obj_body: int) -> None:
         self.carried.pop(obj_body, None)
+        self._watch()
 
     def forbid(self, obj_body: int) -> None:
         self.allowed_object.pop(obj_body, None)
         self.carried.pop(obj_body, None)
+        self._watch()
+
+    def _watch(self) -> None:
+        """The per-geom tables of the current rules (check() reads them)."""
+        self._watched = self.is_robot | np.isin(self.geom_body, list(self.carried))
+        hand = np.full(self.model.nbody, -2)  # per body: the hand allowed to touch it
+        for obj, k in self.allowed_object.items():
+            hand[obj] = k
+        self._allowed_hand = hand[self.geom_body]
+        self._allowed_list = self._allowed_hand.tolist()
 
     def check(self, data: mujoco.MjData) -> int:
         """Classify the current contacts (every one, every step); return the number of
         colliding contacts.
 
-        A step has a few dozen contacts at most, so after one vectorised test for
-        penetration the rules run on Python lists: cheaper than numpy on arrays this small.
+        One vectorised filter keeps the penetrating contacts with a robot geom or a carried
+        object's geom in the pair (the only ones the rules can judge collisions; objects
+        resting on the table stop here); the rules then run on those few with Python lists
+        of the per-geom tables (cheaper than numpy on arrays this small).
         """
         if data.ncon == 0:
             return 0
         con = data.contact
+        pairs = con.geom
+        watched = self._watched[pairs]
         dist = con.dist
-        touching = np.flatnonzero(dist < 0)
+        touching = np.flatnonzero((watched[:, 0] | watched[:, 1]) & (dist < 0))
         if len(touching) == 0:
             return 0
-        g1, g2 = con.geom1.tolist(), con.geom2.tolist()
-        robot, body, carried = self._robot, self._body, self.carried
+        robot, hand_of, allowed = self._robot, self._hand_list, self._allowed_list
+        body, carried = self._body, self.carried
         bad = 0
         for i in touching.tolist():
-            a, b = g1[i], g2[i]
-            if robot[a] or robot[b]:
-                if self._robot_contact_ok(a, b) or self._robot_contact_ok(b, a):
+            a, b = int(pairs[i, 0]), int(pairs[i, 1])
+            if robot[a] or robot[b]:  # allowed: a hand on the object it may touch
+                ha, hb = hand_of[a], hand_of[b]
+                if (ha >= 0 and allowed[b] == ha) or (hb >= 0 and allowed[a] == hb):
                     continue
             else:  # no robot geom: only a carried object's contacts are judged
                 ok_a, ok_b = carried.get(body[a]), carried.get(body[b])
@@ -109,8 +132,8 @@ class ContactMonitor:
 
     def _robot_contact_ok(self, robot_geom: int, other: int) -> bool:
         """The first rule for one pair: a hand geom touching the object it may touch."""
-        hand = self._hand_of[robot_geom]
-        return hand >= 0 and self.allowed_object.get(self._body[other]) == hand
+        hand = self.hand_of[robot_geom]
+        return bool(hand >= 0 and self._allowed_hand[other] == hand)
 
     def _record(self, t: float, a: int, b: int, depth: float) -> None:
         key = (self.movement, min(a, b), max(a, b))
