@@ -106,11 +106,18 @@ class MovementResult:
         return asdict(self)
 
 
+_S = mujoco.mjtState
+#: What a recording row holds of the state, in mj_getState's order.
+RECORDED_STATE = (_S.mjSTATE_TIME | _S.mjSTATE_QPOS | _S.mjSTATE_QVEL | _S.mjSTATE_CTRL
+                  | _S.mjSTATE_MOCAP_POS | _S.mjSTATE_MOCAP_QUAT)
+
+
 class Recording:
     """The run at the control rate, in the compiled scene's qpos layout.
 
-    Rows are copied into preallocated arrays that double when full (a step costs a few row
-    copies, no Python lists of arrays). ``time``, ``qpos``, ``qvel``, ``ctrl``, ``err`` (max
+    Rows go into preallocated arrays that double when full: a step costs one
+    ``mj_getState`` call (time, qpos, qvel, ctrl, mocap poses in one row) and two palm
+    copies, no Python lists of arrays. ``time``, ``qpos``, ``qvel``, ``ctrl``, ``err`` (max
     |arm tracking error| [rad]) and ``palm`` ((2, 3) per row: right, left palm [m]) are views
     of the rows recorded so far.
     """
@@ -119,40 +126,43 @@ class Recording:
         self.palm_sites = tuple(palm_sites)
         self.n = 0
         self._capacity = capacity
-        self._buf: dict[str, np.ndarray] | None = None
-        self._bound: mujoco.MjData | None = None  # the data whose views _pairs holds
-        self._pairs: tuple = ()
+        self._state: np.ndarray | None = None  # (rows, state size)
+        self._buf: dict[str, np.ndarray] = {}  # views of _state's columns, err, palm
+        self._model: mujoco.MjModel | None = None
+        self._bound: mujoco.MjData | None = None  # the data whose palm views _palm holds
+        self._palm: tuple = ()
 
     def _grow(self, data: mujoco.MjData) -> None:
-        if self._buf is None:
-            rows = self._capacity
-            shapes = {"time": (), "qpos": (data.qpos.size,), "qvel": (data.qvel.size,),
-                      "ctrl": (data.ctrl.size,), "err": (), "palm": (2, 3),
-                      "mocap_pos": data.mocap_pos.shape, "mocap_quat": data.mocap_quat.shape}
-            self._buf = {k: np.zeros((rows, *s)) for k, s in shapes.items()}
-            return
-        self._buf = {k: np.concatenate([v, np.zeros_like(v)]) for k, v in self._buf.items()}
+        m = self._model = data.model
+        old, rows = self._state, self._capacity if self._state is None else 2 * len(self._state)
+        self._state = np.zeros((rows, mujoco.mj_stateSize(m, RECORDED_STATE)))
+        err, palm = np.zeros(rows), np.zeros((rows, 2, 3))
+        if old is not None:
+            self._state[:len(old)] = old
+            err[:len(old)], palm[:len(old)] = self._buf["err"], self._buf["palm"]
+        sizes = {"time": 1, "qpos": m.nq, "qvel": m.nv, "ctrl": m.nu,
+                 "mocap_pos": 3 * m.nmocap, "mocap_quat": 4 * m.nmocap}
+        shapes = {"time": (), "mocap_pos": (m.nmocap, 3), "mocap_quat": (m.nmocap, 4)}
+        start = 0
+        self._buf = {"err": err, "palm": palm}
+        for key, size in sizes.items():
+            cols = self._state[:, start:start + size]
+            self._buf[key] = cols.reshape(rows, *shapes.get(key, (size,)))
+            start += size
+        self._bound = None
 
     def add(self, data: mujoco.MjData, err: float) -> None:
-        if self._buf is None or self.n == len(self._buf["time"]):
+        if self._state is None or self.n == len(self._state):
             self._grow(data)
-            self._bound = None
         if data is not self._bound:  # views bound once (an MjData attribute costs ~1 us)
-            self._bind(data)
+            self._bound = data
+            self._palm = (data.site_xpos[self.palm_sites[0]], data.site_xpos[self.palm_sites[1]])
         i = self.n
-        for row, source in self._pairs:
-            row[i] = source
-        self._buf["time"][i] = data.time
+        mujoco.mj_getState(self._model, data, self._state[i], RECORDED_STATE)
+        palm = self._buf["palm"][i]
+        palm[0], palm[1] = self._palm
         self._buf["err"][i] = err
         self.n = i + 1
-
-    def _bind(self, data: mujoco.MjData) -> None:
-        b, (right, left) = self._buf, self.palm_sites
-        self._bound = data
-        self._pairs = ((b["qpos"], data.qpos), (b["qvel"], data.qvel), (b["ctrl"], data.ctrl),
-                       (b["palm"][:, 0], data.site_xpos[right]),
-                       (b["palm"][:, 1], data.site_xpos[left]),
-                       (b["mocap_pos"], data.mocap_pos), (b["mocap_quat"], data.mocap_quat))
 
     def set_err(self, start: int, err: np.ndarray) -> None:
         """Overwrite the tracking errors of the rows from ``start`` on [rad] (a loop that
@@ -160,7 +170,7 @@ class Recording:
         self._buf["err"][start:start + len(err)] = err
 
     def _rows(self, key: str) -> np.ndarray:
-        if self._buf is None:
+        if self._state is None:
             return np.zeros((0, 2, 3) if key == "palm" else 0)
         return self._buf[key][: self.n]
 
