@@ -79,7 +79,8 @@ def write_run(
     ``result.json`` gets ``timings``: seconds per stage, those of the run given by the
     caller (``plan``, ``simulate``, ``other``) and this function's own wall seconds
     (``render``: the panels and the video's frames; ``encode``: the video encoding beyond
-    what overlapped the rendering; ``plots``; ``write``: the other files).
+    what overlapped the rendering; ``plots``: beyond what overlapped the video; ``write``:
+    the other files).
     """
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -99,10 +100,8 @@ def write_run(
         (tmp / "scene.xml").write_text(executor.spec.to_xml())
         stages["write"] = time.perf_counter() - t0
         if render and len(rec["time"]):
-            stages.update(_render(tmp, executor, result, rec, camera, size, progress))
-            t0 = time.perf_counter()
-            _plot_human_likeness(tmp / "human_likeness.png", doc["movements"], rec)
-            stages["plots"] += time.perf_counter() - t0
+            stages.update(_render(tmp, executor, result, rec, doc["movements"], camera, size,
+                                  progress))
         doc["timings"] = stages
         (tmp / "result.json").write_text(json.dumps(json_safe(doc), indent=2))
         if out_dir.exists():
@@ -114,11 +113,13 @@ def write_run(
     return out_dir
 
 
-def _render(tmp: Path, executor, result, rec: dict, camera: str, size,
+def _render(tmp: Path, executor, result, rec: dict, movements: list[dict], camera: str, size,
             progress: bool) -> dict[str, float]:
-    """The panels, the video and the plots; wall seconds of ``render``, ``encode``, ``plots``."""
+    """The panels, the video and the plots; wall seconds of ``render``, ``encode`` and
+    ``plots``. With two cores the plots are drawn in a worker process while the video
+    renders (``plots``: then only the wait for them after the video)."""
+    from aros_sim import jobs
     from aros_sim.panels import render_panels
-    from aros_sim.plots import obstacles_from_model, write_plots
     from aros_sim.video import default_workers, render_video
 
     model = executor.model
@@ -128,6 +129,10 @@ def _render(tmp: Path, executor, result, rec: dict, camera: str, size,
         render_panels(model, rec["time"], rec["qpos"], result.panels, tmp, camera=camera, size=size,
                       mocap_pos=rec.get("mocap_pos"), mocap_quat=rec.get("mocap_quat"))
     panels_s = time.perf_counter() - t0
+    plots = (tmp, model, rec, movements, segments, _plotted_arms(result),
+             _drawn_obstacles(executor, rec))
+    side_by_side = default_workers() > 1
+    job = jobs.start(_write_plots, *plots) if side_by_side else None
     video = render_video(
         model,
         rec["time"],
@@ -143,35 +148,53 @@ def _render(tmp: Path, executor, result, rec: dict, camera: str, size,
         workers=default_workers(),
     )
     t0 = time.perf_counter()
-    joint_names = {side: names.arm_joints(side) for side in names.SIDES}
-    used = sorted({m.arm for m in result.movements if m.arm in names.SIDES}) or ["right"]
-    palm = {side: rec["palm"][:, names.SIDES.index(side)] for side in used}
-    err = {side: rec["tracking_error"] for side in used[:1]}
+    if job is not None:
+        job.wait()
+    else:
+        _write_plots(*plots)
+    return {"render": panels_s + video.timings["render"], "encode": video.timings["encode"],
+            "plots": time.perf_counter() - t0}
+
+
+def _plotted_arms(result) -> list[str]:
+    return sorted({m.arm for m in result.movements if m.arm in names.SIDES}) or ["right"]
+
+
+def _drawn_obstacles(executor, rec: dict) -> list:
+    """The table, the base, the obstacles and the objects as the palm-path plot draws them,
+    at the start of the run."""
     import mujoco
 
+    from aros_sim.plots import obstacles_from_model
+
+    model = executor.model
     start = mujoco.MjData(model)
     start.qpos[:] = rec["qpos"][0]
     mujoco.mj_forward(model, start)
-    drawn = [
-        "table",
-        "base",
-        *(o.name for o in executor.scenario.obstacles),
-        *(o.name for o in executor.scenario.objects),
-    ]
+    drawn = ["table", "base", *(o.name for o in executor.scenario.obstacles),
+             *(o.name for o in executor.scenario.objects)]
+    return obstacles_from_model(model, start, drawn)
+
+
+def _write_plots(tmp: Path, model, rec: dict, movements: list[dict], segments: list,
+                 used: list[str], obstacles: list) -> None:
+    """Every plot of a run (joints, palm paths, tracking error, human-likeness) into ``tmp``
+    (module-level and picklable: it may run in a worker process)."""
+    from aros_sim.plots import write_plots
+
     write_plots(
         model,
         rec["time"],
         rec["qpos"],
         rec["qvel"],
-        {s: joint_names[s] for s in used},
+        {s: names.arm_joints(s) for s in used},
         tmp,
         segments=segments,
-        palm=palm,
-        obstacles=obstacles_from_model(model, start, drawn),
-        tracking_error=err,
+        palm={side: rec["palm"][:, names.SIDES.index(side)] for side in used},
+        obstacles=obstacles,
+        tracking_error={side: rec["tracking_error"] for side in used[:1]},
     )
-    return {"render": panels_s + video.timings["render"], "encode": video.timings["encode"],
-            "plots": time.perf_counter() - t0}
+    _plot_human_likeness(tmp / "human_likeness.png", movements, rec)
 
 
 def _plot_human_likeness(path: Path, movements: list[dict], rec: dict) -> None:

@@ -13,10 +13,8 @@ from __future__ import annotations
 
 import logging
 import os
-import pickle
 import shutil
 import subprocess
-import sys
 import tempfile
 import time as _time
 from collections.abc import Iterable, Sequence
@@ -312,22 +310,28 @@ def render_video(
 
 def _encode_parts(path: Path, parts: list[_Part], progress: bool,
                   label: str) -> dict[str, float]:
-    """Encode the parts side by side (the first here, the others each in a fresh Python
-    process: a forked GL context is unsafe, and a plain subprocess, unlike
-    ``multiprocessing``'s spawn, does not re-run the caller's main script), then join them
-    into ``path``."""
+    """Encode the parts side by side (the first here, each other one in a worker process,
+    :mod:`aros_sim.jobs`: a forked GL context is unsafe), then join them into ``path``."""
     from dataclasses import replace
+
+    from aros_sim import jobs
+    from aros_sim.errors import ArosError
 
     folder = tempfile.mkdtemp(prefix=f".{path.stem}-parts-", dir=path.parent)
     try:
         parts = [replace(p, path=os.path.join(folder, f"part{k}.mp4"))
                  for k, p in enumerate(parts)]
         t0 = _time.perf_counter()
-        workers = [_start_worker(p) for p in parts[1:]]
+        workers = [jobs.start(_encode_part, p) for p in parts[1:]]
+        failed = []
         try:
             mine = _encode_part(parts[0], progress, f"{label} (part 1 of {len(parts)})")
         finally:
-            failed = [err for err in (_finish_worker(w) for w in workers) if err]
+            for w in workers:
+                try:
+                    w.wait()
+                except ArosError as err:
+                    failed.append(str(err))
         if failed:
             raise RenderError(f"could not render a part of {path}: {failed[0]}")
         rendered = _time.perf_counter() - t0
@@ -339,29 +343,3 @@ def _encode_parts(path: Path, parts: list[_Part], progress: bool,
     # The parts ran side by side: rendering lasted until the last one was done, less what
     # this process spent waiting on its own encoder.
     return {"render": rendered - mine["encode"], "encode": mine["encode"] + joined}
-
-
-def _start_worker(part: _Part) -> subprocess.Popen:
-    """A Python process that renders and encodes ``part`` (sent to it as a pickle file)."""
-    job = f"{part.path}.pickle"
-    with open(job, "wb") as f:
-        pickle.dump(part, f)
-    code = "import sys; from aros_sim.video import _worker; _worker(sys.argv[1])"
-    return subprocess.Popen([sys.executable, "-c", code, job], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
-
-
-def _finish_worker(proc: subprocess.Popen) -> str:
-    """Wait for a worker; its error's last line, or "" if it succeeded."""
-    _, err = proc.communicate()
-    if proc.returncode == 0:
-        return ""
-    lines = err.strip().splitlines()
-    return lines[-1] if lines else f"exit code {proc.returncode}"
-
-
-def _worker(job: str) -> None:
-    """A worker process's work: the part pickled at ``job``."""
-    with open(job, "rb") as f:
-        part = pickle.load(f)
-    _encode_part(part)
