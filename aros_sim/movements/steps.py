@@ -38,9 +38,11 @@ class Step:
     handover: tuple | None = None  # the partner's pose to bring its object to, and its delay
     replanned: bool = False  # planned again at run time for the state then (and verified)
     # The partner's hand moves along this path (positions, quaternions per physics step)
-    # while the robot holds still, and then takes the object ``takes`` (if any).
+    # while the robot holds still, and then takes the object ``takes`` (or lets go of the
+    # object ``releases``), if any.
     partner: tuple[np.ndarray, np.ndarray] | None = None
     takes: int | None = None
+    releases: int | None = None
 
 
 @dataclass
@@ -73,6 +75,8 @@ def run(ex, side: str, steps: list[Step], v0=None, a0=None) -> list[float]:
             errs += ex.partner_moves(side, step.name, step.partner)
             if step.takes is not None:
                 ex.partner_takes(step.takes)
+            if step.releases is not None:
+                ex.partner_lets_go(step.releases)
         elif step.phase is None:
             errs += ex._hold(side, step.name, step.seconds, step.hand_to)
         else:
@@ -109,3 +113,20 @@ def starts_here(ex, side: str, phase: Phase) -> bool:
     """The arm is at ``phase``'s first posture now (within :data:`START_TOLERANCE`)."""
     q = ex.data.qpos[ex.arms[side].qpos]
     return bool(np.abs(q - phase.theta0[:len(q)]).max() <= START_TOLERANCE)
+
+
+def check_carried(ex, side: str, result: PlanResult, exclude: set[int]) -> None:
+    """A movement planned without the object the hand still holds (a return home after a
+    failed transport, run with ``--keep-going``): its phases verified again with the object
+    carried in the hand, clear of everything (nothing is seated); ``result`` fails if not."""
+    held = ex.held.get(side)
+    if held is None or not result.success:
+        return
+    ok, clearance, msg = ex.planner.verify_phases(
+        side, ex.planner.without(ex.data, exclude - {held}), result.phases, held=held,
+        seats=False)
+    if not ok:
+        result.success = False
+        result.message = f"with '{ex.model.body(held).name}' in the hand: {msg}"
+    elif result.min_clearance_m is not None:
+        result.min_clearance_m = min(result.min_clearance_m, clearance)
