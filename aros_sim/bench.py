@@ -232,7 +232,7 @@ def full_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     return out
 
 
-def physics_loop(seconds: float = 4.0, rounds: int = 2) -> dict[str, float]:
+def physics_loop(seconds: float = 4.0, rounds: int = 3) -> dict[str, float]:
     """The executor's physics loop against bare ``mj_step`` on the same states.
 
     The scene at home, both arms swinging up and away and back (clear of everything, the
@@ -316,7 +316,7 @@ def render_fps(frames: int = 60, size: tuple[int, int] = (640, 480)) -> dict[str
     return out
 
 
-def env_speed(steps: int = 2000, rounds: int = 2) -> dict[str, float]:
+def env_speed(steps: int = 2000, rounds: int = 3) -> dict[str, float]:
     """ARoS/ReachGrasp-v0 (``gymnasium.make``, 50 Hz control, random actions, resetting at
     episode ends) against bare ``mj_step`` of its scene on the same states.
 
