@@ -11,6 +11,7 @@ import json
 import logging
 import math
 import sys
+import time
 from collections.abc import Sequence
 
 from aros_sim import __version__
@@ -155,8 +156,10 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / scenario.name
     executor = Executor(scenario)
     bar, movement_done = _movement_bar(scenario, _show_progress(args))
+    t0 = time.perf_counter()
     with bar:
         result = executor.run(progress=movement_done, keep_going=args.keep_going)
+    run_s = time.perf_counter() - t0
     print(_format_tables(result))
     print()
     print(_format_summary(result))
@@ -168,6 +171,10 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
         camera=args.camera,
         size=args.size,
         progress=_show_progress(args),
+        # The planning's CPU seconds, the stepping loops' wall seconds, and the rest of the
+        # run (the plans' verification, the grasp and placement checks between phases).
+        timings={"plan": result.plan_cpu_s, "simulate": result.loop_wall_s,
+                 "other": max(0.0, run_s - result.plan_cpu_s - result.loop_wall_s)},
     )
     print(f"wrote {out}/")
     return EXIT_OK if result.success else EXIT_FAILED
@@ -245,10 +252,24 @@ def _bench(args: argparse.Namespace) -> int:
               f"(target <= {goal['sequence_s']:g} s)")
     print(f"realtime factor: {doc['realtime_factor']:.1f}x (physics with PD control "
           f"{doc['physics_realtime_factor']:.1f}x; target >= {goal['realtime_factor']:g}x)")
+    phys = doc["physics"]
+    print(f"physics loop with control: {phys['loop_cpu_s']:.2f} s CPU, bare mj_step of the same "
+          f"states {phys['bare_cpu_s']:.2f} s: {doc['physics_loop_vs_bare']:.2f}x bare speed "
+          f"(target >= {goal['physics_loop_vs_bare']:g}x)")
+    if doc["sequence_vs_bare"] is not None:
+        seq = doc["sequence"]
+        print(f"sequence plan + simulate: {doc['sequence_s']:.1f} s, bare mj_step "
+              f"{seq['sim_wall_s']:.1f} s: {doc['sequence_vs_bare']:.2f}x bare time "
+              f"(target <= {goal['sequence_vs_bare']:g}x)")
     if doc["render_fps"]:
         print("render fps 640x480: " + ", ".join(f"{k} {v:.1f}"
                                                  for k, v in doc["render_fps"].items()))
-    print(f"ReachGrasp env steps/s: {doc['env_steps_per_s']:.0f}")
+    env = doc["env"]
+    bare = doc["env_bare_steps_per_s"]
+    print(f"ReachGrasp env steps/s: {doc['env_steps_per_s']:.0f} (target >= "
+          f"{goal['env_steps_per_s']:g}); bare physics of its scene {bare:.0f} steps/s = "
+          f"{bare / env['frame_skip']:.0f} env steps/s at frame_skip {env['frame_skip']} "
+          f"({env['vs_bare']:.2f}x bare)")
     if args.json:
         Path(args.json).write_text(json.dumps(doc, indent=2, default=float))
         print(f"wrote {args.json}")

@@ -14,6 +14,7 @@ import logging
 import math
 import os
 import shutil
+import time
 import zipfile
 from pathlib import Path
 
@@ -71,26 +72,38 @@ def write_run(
     camera: str = "front",
     size: tuple[int, int] = (640, 480),
     progress: bool = True,
+    timings: dict[str, float] | None = None,
 ) -> Path:
-    """Write the run's files into ``out_dir`` (replaced as a whole) and return it."""
+    """Write the run's files into ``out_dir`` (replaced as a whole) and return it.
+
+    ``result.json`` gets ``timings``: seconds per stage, those of the run given by the
+    caller (``plan``, ``simulate``, ``other``) and this function's own wall seconds
+    (``render``: the panels and the video's frames; ``encode``: the video encoding beyond
+    what overlapped the rendering; ``plots``: beyond what overlapped the video; ``write``:
+    the other files).
+    """
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir()
+    stages = dict(timings or {})
     try:
+        t0 = time.perf_counter()
         rec = result.recording.arrays()
         doc = result_document(executor, result)
-        (tmp / "result.json").write_text(json.dumps(doc, indent=2))
         save_npz(tmp / "trajectory.npz", {k: rec[k] for k in (
             "time", "qpos", "qvel", "ctrl", "tracking_error", "palm", "mocap_pos",
             "mocap_quat")})
         save_npz(tmp / "plan.npz", executor.plan_arrays())
         (tmp / "scene.xml").write_text(executor.spec.to_xml())
+        stages["write"] = time.perf_counter() - t0
         if render and len(rec["time"]):
-            _render(tmp, executor, result, rec, camera, size, progress)
-            _plot_human_likeness(tmp / "human_likeness.png", doc["movements"], rec)
+            stages.update(_render(tmp, executor, result, rec, doc["movements"], camera, size,
+                                  progress))
+        doc["timings"] = stages
+        (tmp / "result.json").write_text(json.dumps(json_safe(doc), indent=2))
         if out_dir.exists():
             shutil.rmtree(out_dir)
         tmp.rename(out_dir)
@@ -100,17 +113,27 @@ def write_run(
     return out_dir
 
 
-def _render(tmp: Path, executor, result, rec: dict, camera: str, size, progress: bool) -> None:
+def _render(tmp: Path, executor, result, rec: dict, movements: list[dict], camera: str, size,
+            progress: bool) -> dict[str, float]:
+    """The panels, the video and the plots; wall seconds of ``render``, ``encode`` and
+    ``plots``. With two cores the plots are drawn in a worker process while the video
+    renders (``plots``: then only the wait for them after the video)."""
+    from aros_sim import jobs
     from aros_sim.panels import render_panels
-    from aros_sim.plots import obstacles_from_model, write_plots
-    from aros_sim.video import render_video
+    from aros_sim.video import default_workers, render_video
 
     model = executor.model
     segments = [(m.t_start, m.t_end, m.name) for m in result.movements]
+    t0 = time.perf_counter()
     if result.panels:
         render_panels(model, rec["time"], rec["qpos"], result.panels, tmp, camera=camera, size=size,
                       mocap_pos=rec.get("mocap_pos"), mocap_quat=rec.get("mocap_quat"))
-    render_video(
+    panels_s = time.perf_counter() - t0
+    plots = (tmp, model, rec, movements, segments, _plotted_arms(result),
+             _drawn_obstacles(executor, rec))
+    side_by_side = default_workers() > 1
+    job = jobs.start(_write_plots, *plots) if side_by_side else None
+    video = render_video(
         model,
         rec["time"],
         rec["qpos"],
@@ -122,34 +145,56 @@ def _render(tmp: Path, executor, result, rec: dict, camera: str, size, progress:
         progress=progress,
         mocap_pos=rec.get("mocap_pos"),
         mocap_quat=rec.get("mocap_quat"),
+        workers=default_workers(),
     )
-    joint_names = {side: names.arm_joints(side) for side in names.SIDES}
-    used = sorted({m.arm for m in result.movements if m.arm in names.SIDES}) or ["right"]
-    palm = {side: rec["palm"][:, names.SIDES.index(side)] for side in used}
-    err = {side: rec["tracking_error"] for side in used[:1]}
+    t0 = time.perf_counter()
+    if job is not None:
+        job.wait()
+    else:
+        _write_plots(*plots)
+    return {"render": panels_s + video.timings["render"], "encode": video.timings["encode"],
+            "plots": time.perf_counter() - t0}
+
+
+def _plotted_arms(result) -> list[str]:
+    return sorted({m.arm for m in result.movements if m.arm in names.SIDES}) or ["right"]
+
+
+def _drawn_obstacles(executor, rec: dict) -> list:
+    """The table, the base, the obstacles and the objects as the palm-path plot draws them,
+    at the start of the run."""
     import mujoco
 
+    from aros_sim.plots import obstacles_from_model
+
+    model = executor.model
     start = mujoco.MjData(model)
     start.qpos[:] = rec["qpos"][0]
     mujoco.mj_forward(model, start)
-    drawn = [
-        "table",
-        "base",
-        *(o.name for o in executor.scenario.obstacles),
-        *(o.name for o in executor.scenario.objects),
-    ]
+    drawn = ["table", "base", *(o.name for o in executor.scenario.obstacles),
+             *(o.name for o in executor.scenario.objects)]
+    return obstacles_from_model(model, start, drawn)
+
+
+def _write_plots(tmp: Path, model, rec: dict, movements: list[dict], segments: list,
+                 used: list[str], obstacles: list) -> None:
+    """Every plot of a run (joints, palm paths, tracking error, human-likeness) into ``tmp``
+    (module-level and picklable: it may run in a worker process)."""
+    from aros_sim.plots import write_plots
+
     write_plots(
         model,
         rec["time"],
         rec["qpos"],
         rec["qvel"],
-        {s: joint_names[s] for s in used},
+        {s: names.arm_joints(s) for s in used},
         tmp,
         segments=segments,
-        palm=palm,
-        obstacles=obstacles_from_model(model, start, drawn),
-        tracking_error=err,
+        palm={side: rec["palm"][:, names.SIDES.index(side)] for side in used},
+        obstacles=obstacles,
+        tracking_error={side: rec["tracking_error"] for side in used[:1]},
     )
+    _plot_human_likeness(tmp / "human_likeness.png", movements, rec)
 
 
 def _plot_human_likeness(path: Path, movements: list[dict], rec: dict) -> None:

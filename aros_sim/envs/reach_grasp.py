@@ -118,6 +118,30 @@ def observation_slices(layout: ActionLayout, n_fingers: int,
     return out
 
 
+@dataclass(frozen=True)
+class _DataViews:
+    """Views into one ``MjData``'s arrays that a step reads and writes, bound once (an
+    ``MjData`` attribute makes a new array view at each access; its buffers never move)."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    act: np.ndarray
+    mocap_pos: np.ndarray
+    palm_pos: np.ndarray
+    palm_xmat: np.ndarray  # row-major, 9
+    palm_rot: np.ndarray  # the same, (3, 3)
+    object_pos: np.ndarray
+    object_rot: np.ndarray  # (3, 3)
+
+    @classmethod
+    def bind(cls, data: mujoco.MjData, palm_site: int, body: int) -> _DataViews:
+        return cls(data.qpos, data.qvel, data.ctrl, data.act, data.mocap_pos,
+                   data.site_xpos[palm_site], data.site_xmat[palm_site],
+                   data.site_xmat[palm_site].reshape(3, 3), data.xpos[body],
+                   data.xmat[body].reshape(3, 3))
+
+
 def has_display() -> bool:
     """Whether an on-screen window can be opened (for ``render_mode="human"``)."""
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
@@ -304,6 +328,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self._resolve_indices()
+        self._views = _DataViews.bind(self.data, self.arm.palm_site, self._object_body)
 
         self.dt = self.model.opt.timestep * self.frame_skip
         fps = round(1.0 / self.dt)
@@ -329,6 +354,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._frac = (np.arange(1, self.frame_skip + 1) / self.frame_skip)[:, None]
         self._arm_ref = np.zeros((self.frame_skip, n_arm))
         self._arm_vel = np.zeros(n_arm)
+        self._target_inc = np.zeros(n_actions)
         self._object_z0 = 0.0
         self._held_steps = 0
         self._collision = False
@@ -486,17 +512,23 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         arm_part, hand_part = self.layout.arm, self.layout.hand
         start = self._target[arm_part].copy()
         target = self._target
-        np.clip(target + a * self._step_size, self._lower, self._upper, out=target)
+        # ufuncs rather than np.clip: its Python-level wrapper costs more than the clipping
+        np.multiply(a, self._step_size, out=self._target_inc)
+        target += self._target_inc
+        np.minimum(target, self._upper, out=target)
+        np.maximum(target, self._lower, out=target)
         # Ramp the arm's reference across the control period (velocity feed-forward included)
         # rather than stepping it, so that the PD does not kick at the control rate.
         delta = target[arm_part] - start
         np.divide(delta, self.dt, out=self._arm_vel)
-        d.ctrl[self.arm.hand_act] = target[hand_part]  # as set_hand(): spread, then fingers
+        v = self._views
+        v.ctrl[self.arm.hand_act] = target[hand_part]  # as set_hand(): spread, then fingers
         if self.controller_kind == "native":
-            d.ctrl[self.arm.arm_act] = self._arm_vel
-            d.ctrl[self._ff_act] = self._kd * self._arm_vel
+            # One control for all frame_skip physics steps, which run in one call.
+            v.ctrl[self.arm.arm_act] = self._arm_vel
+            v.ctrl[self._ff_act] = self._kd * self._arm_vel
             mujoco.mj_step(m, d, self.frame_skip)
-            d.act[self._arm_actadr] = target[arm_part]  # drop the integrator's rounding
+            v.act[self._arm_actadr] = target[arm_part]  # drop the integrator's rounding
         else:
             np.multiply(self._frac, delta, out=self._arm_ref)
             self._arm_ref += start
@@ -510,11 +542,12 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         collision = self._collision
         distance = self._grasp_distance()
         grasped = bool(flags[2] and (flags[0] or flags[1]))
-        lift = float(d.xpos[self._object_body, 2]) - self._object_z0
+        object_z = float(v.object_pos[2])
+        lift = object_z - self._object_z0
         lifted = grasped and lift >= self.lift_height
         self._held_steps = self._held_steps + 1 if lifted else 0
         success = self._held_steps >= self.hold_steps
-        dropped = float(d.xpos[self._object_body, 2]) < TABLE_TOP_Z - 0.05
+        dropped = object_z < TABLE_TOP_Z - 0.05
 
         terms = {
             "reward_reach": self.reach_weight * (1.0 - math.tanh(self.reach_scale * distance)),
@@ -602,10 +635,14 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.layout.n,):
             raise EnvError(f"action must have shape ({self.layout.n},), got {a.shape}")
-        if not np.isfinite(a).all():
+        # A NaN or an inf makes the sum non-finite; a cheap first test (huge finite values
+        # may overflow it too: then the indices tell).
+        if not math.isfinite(a.sum()):
             bad = np.flatnonzero(~np.isfinite(a)).tolist()
-            raise EnvError(f"action has non-finite values at indices {bad}: {a[bad].tolist()}")
-        return np.clip(a, -1.0, 1.0)
+            if bad:
+                raise EnvError(
+                    f"action has non-finite values at indices {bad}: {a[bad].tolist()}")
+        return np.maximum(np.minimum(a, 1.0), -1.0)
 
     def _place_obstacles(self, object_xy: np.ndarray) -> None:
         if self.n_obstacles == 0:
@@ -628,26 +665,23 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def _observe(self) -> np.ndarray:
         """The observation; also classifies this state's contacts (flags and collision)."""
-        d, obs, sl = self.data, self._obs, self._slices
-        np.take(d.qpos, self._obs_qpos, out=obs[sl["angles"]])
-        np.take(d.qvel, self._obs_dof, out=obs[sl["velocities"]])
+        v, obs, sl = self._views, self._obs, self._slices
+        obs[sl["angles"]] = v.qpos[self._obs_qpos]
+        obs[sl["velocities"]] = v.qvel[self._obs_dof]
         obs[sl["targets"]] = self._target
-        site = self.arm.palm_site
-        palm_pos = d.site_xpos[site]
-        palm_xmat = d.site_xmat[site]
-        palm_rot = palm_xmat.reshape(3, 3)
+        palm_pos, palm_rot = v.palm_pos, v.palm_rot
         obs[sl["palm_pos"]] = palm_pos
-        np.take(palm_xmat, _FIRST_TWO_COLUMNS, out=obs[sl["palm_rot"]])
-        b = self._object_body
-        np.matmul(d.xpos[b] - palm_pos, palm_rot, out=obs[sl["object_pos"]])
-        rel_rot = palm_rot.T @ d.xmat[b].reshape(3, 3)
-        np.take(rel_rot, _FIRST_TWO_COLUMNS, out=obs[sl["object_rot"]])
+        obs[sl["palm_rot"]] = v.palm_xmat[_FIRST_TWO_COLUMNS]
+        np.matmul(v.object_pos - palm_pos, palm_rot, out=obs[sl["object_pos"]])
+        obs[sl["object_rot"]] = (palm_rot.T @ v.object_rot).ravel()[_FIRST_TWO_COLUMNS]
         self._classify_contacts()
         obs[sl["contacts"]] = self._flags
         if self.n_obstacles:
-            rel = d.mocap_pos[self._obstacle_mocap] - palm_pos
+            rel = v.mocap_pos[self._obstacle_mocap] - palm_pos
             obs[sl["obstacles"]] = (rel @ palm_rot).ravel()
-        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        # ufuncs rather than np.clip (see step)
+        np.minimum(obs, self._obs_high, out=obs)
+        np.maximum(obs, self._obs_low, out=obs)
         return obs.astype(np.float32)
 
     def _classify_contacts(self) -> None:
@@ -670,8 +704,6 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def _grasp_distance(self) -> float:
         """Distance from the grasp point (ahead of the palm, on its z axis) to the object [m]."""
-        d = self.data
-        site = self.arm.palm_site
-        rot = d.site_xmat[site]
-        gap = d.xpos[self._object_body] - d.site_xpos[site] - self.grasp_point_offset * rot[2::3]
+        v = self._views
+        gap = v.object_pos - v.palm_pos - self.grasp_point_offset * v.palm_xmat[2::3]
         return math.sqrt(gap @ gap)
