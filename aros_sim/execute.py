@@ -553,6 +553,31 @@ class Executor:
             out[k] = max(now[k] - steps[room], OPEN_FINGER)
         return out
 
+    def finger_swing_clear(self, side: str, target: np.ndarray, steps: int = 8) -> bool:
+        """Whether the ``side`` fingers can move from where they are to the proximal commands
+        ``target`` with the arm still, each keeping ``VERIFY_MARGIN`` from the scene (or no
+        closer than it is now)."""
+        m, scratch = self.model, self._scratch
+        scratch.qpos[:] = self.data.qpos
+        scratch.mocap_pos[:] = self.data.mocap_pos
+        scratch.mocap_quat[:] = self.data.mocap_quat
+        robot = self.monitor.is_robot
+        scene = [g for g in range(m.ngeom) if not robot[g]
+                 and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        for (prox, dist, ratio, geoms), goal in zip(self._fingers[side], target[1:],
+                                                    strict=True):
+            q_prox, q_dist = self.data.qpos[prox], self.data.qpos[dist]
+            mujoco.mj_kinematics(m, scratch)
+            need = min(geom_gap(m, scratch, geoms, scene), VERIFY_MARGIN)
+            for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
+                delta = s * (goal - q_prox)
+                scratch.qpos[prox], scratch.qpos[dist] = q_prox + delta, q_dist + delta * ratio
+                mujoco.mj_kinematics(m, scratch)
+                if geom_gap(m, scratch, geoms, scene) < need:
+                    return False
+            scratch.qpos[prox], scratch.qpos[dist] = q_prox, q_dist
+        return True
+
     def released_state(self, side: str, data: mujoco.MjData, opened: np.ndarray
                        ) -> mujoco.MjData:
         """A copy of ``data`` with the ``side`` fingers moved to the release command
@@ -629,7 +654,9 @@ class Executor:
             return None
         held = mv.object or self.model.body(self.human_holds).name
         movements = self.scenario.movements
-        later = movements[movements.index(mv) + 1:] if mv in movements else ()
+        # a request run outside the scenario's order (an environment's primitive): the
+        # scenario's grasp of the object, wherever it is
+        later = movements[movements.index(mv) + 1:] if mv in movements else movements
         grasp = next((m for m in later if m.arm == mv.arm and m.type == "reach_to_grasp"
                       and m.object == held), None)
         grip = None if grasp is None else grasp.grip

@@ -28,6 +28,7 @@ def test_primitives_of_the_default_scenario() -> None:
         "transport_blue_column",
         "return_home",
         "return_home_left",
+        "request_nut1",
     ]
     by_name = {p.name: p.movement for p in prims}
     # the scenario's grip, not a default: it names none, so the planner chooses
@@ -50,7 +51,7 @@ def test_a_scenario_without_transport_has_nothing_to_assemble() -> None:
 
 def test_spaces() -> None:
     env = gymnasium.make(TOY_VEHICLE_ID).unwrapped
-    assert env.action_space == gymnasium.spaces.Discrete(9)
+    assert env.action_space == gymnasium.spaces.Discrete(10)
     assert env.observation_space.shape == (4 * 3 + 9 * 2,)
     assert env.observation_space.dtype == np.float32
     assert np.all(np.isfinite(env.observation_space.low))
@@ -86,8 +87,8 @@ def test_the_paper_order_assembles_the_vehicle() -> None:
     assert info["status"] == {"wheel1": "held_by_human", "nut1": "on_table",
                               "blue_column": "on_table"}  # fmt: skip
     assert env.observation_space.contains(obs)
-    order = ["request", "grasp_wheel1", "transport_wheel1", "return_home", "grasp_nut1",
-             "transport_nut1", "return_home", "grasp_blue_column",
+    order = ["request", "grasp_wheel1", "transport_wheel1", "return_home", "request_nut1",
+             "grasp_nut1", "transport_nut1", "return_home", "grasp_blue_column",
              "transport_blue_column"]  # fmt: skip
     names = env.unwrapped.primitive_names
     total, terminated = 0.0, False

@@ -50,11 +50,12 @@ def task_primitives(scenario: Scenario) -> tuple[TaskPrimitive, ...]:
     """The primitives of a scenario: request, then grasp and transport of every object that the
     scenario inserts somewhere (in the scenario's order), then return home, once per arm.
 
-    The arm, grip, squeeze and duration of a grasp, and the arm, slot and duration of a
-    transport, are the scenario's own (a grasp without a movement in the scenario uses the
-    transport's arm and a precision grip). The request and the first ``return_home`` use the
-    arm of the scenario's first movement; every other arm that works gets its own
-    ``return_home_<arm>``.
+    Last, one ``request_<object>`` for every request of the scenario that names its object
+    (the partner fetches it and hands it over). The arm, grip, squeeze and duration of a
+    grasp, and the arm, slot and duration of a transport, are the scenario's own (a grasp
+    without a movement in the scenario uses the transport's arm and a precision grip). The
+    request and the first ``return_home`` use the arm of the scenario's first movement; every
+    other arm that works gets its own ``return_home_<arm>``.
     """
     if not scenario.movements:
         raise EnvError(f"scenario '{scenario.name}' has no movements to take primitives from")
@@ -86,6 +87,10 @@ def task_primitives(scenario: Scenario) -> tuple[TaskPrimitive, ...]:
     for side in arms:
         name = "return_home" if side == arm else f"return_home_{side}"
         out.append(TaskPrimitive(name, MovementSpec(type="return_home", arm=side, name=name)))
+    for mv in scenario.movements:  # pieces the partner fetches and hands over
+        if mv.type == "request" and mv.object is not None:
+            name = f"request_{mv.object}"
+            out.append(TaskPrimitive(name, replace(mv, name=name, panels=())))
     return tuple(out)
 
 
@@ -94,8 +99,9 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     ## Action space
 
-    ``Discrete(1 + 2 k + a)`` for the ``k`` objects the scenario inserts and the ``a`` arms
-    that work (default scenario: ``k = 3``, wheel1, nut2, blue_column, ``a = 2``; 9 actions).
+    ``Discrete(1 + 2 k + a + r)`` for the ``k`` objects the scenario inserts, the ``a`` arms
+    that work and the ``r`` objects it requests by name (default scenario: ``k = 3``, wheel1,
+    nut1, blue_column, ``a = 2``, ``r = 1``, nut1; 10 actions).
     ``env.unwrapped.primitive_names`` lists them:
 
     | action | primitive |
@@ -105,6 +111,7 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
     | 2 + 2 i | ``transport_<object i>``: transport and insert it at its slot |
     | 1 + 2 k | ``return_home``: the first arm back to the park posture |
     | 2 + 2 k .. | ``return_home_<arm>``: another arm back to the park posture |
+    | 1 + 2 k + a .. | ``request_<object>``: the partner fetches the object and hands it over |
 
     A primitive that cannot run in the current state (transporting what the hand does not
     hold, grasping with a full hand) is a failed step; nothing moves. Anything that is not an

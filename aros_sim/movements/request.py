@@ -17,7 +17,13 @@ import numpy as np
 from aros_sim import names
 from aros_sim import partner as human
 from aros_sim.movements import choice
-from aros_sim.movements.steps import Planned, Step, add_cost, check_carried, run
+from aros_sim.movements.steps import (
+    Planned,
+    Step,
+    add_cost,
+    check_carried,
+    run_movement_steps,
+)
 from aros_sim.planning import HANDOVER_PLACE, handover_path
 
 # Heights added to the hand-over place, tried in turn while the piece's way to the hand is
@@ -170,11 +176,5 @@ def _partner_bodies(ex) -> set[int]:
 
 
 def execute(ex, p: Planned, res):
-    partner = [s for s in p.steps if s.partner is not None]
-    errs = run(ex, p.side, partner)
-    moving = [s for s in p.steps[len(partner):] if s.phase is not None]
-    _, v0, a0 = ex.measured_state(p.side)
-    errs += run(ex, p.side, moving, v0, a0)
-    res.t_motion_end = ex.data.time
-    settle = run(ex, p.side, p.steps[len(partner) + len(moving):])
+    errs, settle = run_movement_steps(ex, p.side, p.steps, res)
     return ex.judge(p, res, errs, settle)

@@ -8,6 +8,7 @@ from aros_sim.movements.steps import (
     Step,
     add_cost,
     check_carried,
+    even_fingers,
     fingers_apart,
     keep_fingers,
 )
@@ -35,11 +36,15 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
         return None
     steps = [Step(p.name, p) for p in result.phases]
     if side not in ex.held and fingers_apart(ex, side):
-        # each finger where the release left it: kept so on the way, opened at home
-        steps = keep_fingers(ex, side, result, data)
-        if steps is None:
+        # each finger where the release left it: kept so on the way, opened at home; or,
+        # if a finger so comes too near something, the fingers evened out first (where the
+        # withdraw left the hand, clear of the placed object) and the plan run as verified
+        kept = keep_fingers(ex, side, result, data)
+        even = None if kept is not None else even_fingers(ex, side)
+        if kept is None and even is None:
             res.plan_success = False
             res.message = result.message
             return None
+        steps = kept or [even, *steps]
     steps.append(Step("settle", seconds=ex.scenario.settings.settle_s))
     return Planned(mv, side, None, result, steps)

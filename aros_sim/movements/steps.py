@@ -152,11 +152,11 @@ def frozen_hand(ex, phase: Phase, data=None) -> Phase:
 def keep_fingers(ex, side: str, result: PlanResult, data) -> list[Step] | None:
     """The phases of ``result`` run with the fingers kept where they are, verified so in
     ``data``, then the fingers moved to the plan's final hand once the arm is there; None
-    (``result`` failed, its message says why) if the verification fails."""
+    (``result.message`` says why) if the verification fails."""
     frozen = [frozen_hand(ex, p) for p in result.phases]
     ok, clearance, msg = ex.planner.verify_phases(side, data, frozen)
     if not ok:
-        result.success, result.message = False, f"with the fingers as released: {msg}"
+        result.message = f"with the fingers as released: {msg}"
         return None
     if result.min_clearance_m is not None:
         result.min_clearance_m = min(result.min_clearance_m, clearance)
@@ -165,3 +165,26 @@ def keep_fingers(ex, side: str, result: PlanResult, data) -> list[Step] | None:
     hand_to = last.sample(np.array([last.T])).q[0, cols]
     return [*(Step(p.name, p, keep_hand=True) for p in result.phases),
             Step("fingers", seconds=FINGERS_S, hand_to=hand_to)]
+
+
+def even_fingers(ex, side: str) -> Step | None:
+    """A hold that brings the fingers, each where a release left it, to their mean (the
+    planner's one finger) where the arm is, if their swing is clear; else None."""
+    target = ex.hand_cmd[side].copy()
+    target[1:] = np.mean(target[1:])
+    if not ex.finger_swing_clear(side, target):
+        return None
+    return Step("fingers", seconds=FINGERS_S, hand_to=target)
+
+
+def run_movement_steps(ex, side: str, steps: list[Step], res) -> tuple[list[float], list[float]]:
+    """Run all ``steps`` in order, the first arm phase from the measured rates; returns the
+    tracking errors up to the end of the last arm phase (the motion, whose end is
+    ``res.t_motion_end``) and after it (the settling) [rad]."""
+    last = max((k for k, s in enumerate(steps) if s.phase is not None), default=-1)
+    first = next((k for k, s in enumerate(steps) if s.phase is not None), len(steps))
+    errs = run(ex, side, steps[:first])
+    _, v0, a0 = ex.measured_state(side)
+    errs += run(ex, side, steps[first:last + 1], v0, a0)
+    res.t_motion_end = ex.data.time
+    return errs, run(ex, side, steps[last + 1:])
