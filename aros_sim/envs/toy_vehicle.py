@@ -402,5 +402,13 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
 _TIMINGS = ("plan_cpu_s", "subproblems")
 
 
-def _deterministic(result: dict) -> dict:
-    return {k: v for k, v in result.items() if k not in _TIMINGS}
+def _deterministic(result):
+    """A movement's result without what the machine's speed decides (CPU times), at any
+    depth (a grasp choice's candidates carry theirs): the same seed and actions, the same
+    info."""
+    if isinstance(result, dict):
+        return {k: _deterministic(v) for k, v in result.items()
+                if k not in _TIMINGS and k != "cpu_s"}
+    if isinstance(result, list):
+        return [_deterministic(v) for v in result]
+    return result
