@@ -59,6 +59,9 @@ class Planned:
     support: set[int] = field(default_factory=set)  # geoms a picked-up object rests on
     approach: np.ndarray | None = None  # a transport's approach posture (arm + hand) [rad]
     opened: np.ndarray | None = None  # a transport's planned release command [rad]
+    # Only the first steps (a lift) are planned: the rest is planned and verified once they
+    # have run, for the state then (reported re-planned).
+    deferred: bool = False
 
 
 def add_cost(res, plan: PlanResult) -> None:

@@ -71,6 +71,12 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
     add_cost(res, result)
     res.plan_success = result.success
     res.min_clearance_m = result.min_clearance_m
+    if not result.success and steps and result.message.startswith("verification"):
+        # The postures exist, but one passes something closer than the margin, for the
+        # object as it sits in the hand before the lift: the verified lift runs, and the
+        # rest is planned and verified again for where the object sits once it is lifted.
+        res.plan_success = True
+        return Planned(mv, side, obj, result, steps, support=support, deferred=True)
     if not result.success:
         res.message = result.message or "planning failed"
         return None
@@ -183,6 +189,24 @@ def _replan_insertion(ex, mv, res, side: str, obj: int, planned: list[Step]
 
 
 def execute(ex, p: Planned, res):
+    if not p.deferred:
+        return _execute(ex, p, res, [])
+    ex.monitor.carry(p.obj, ex._seat_geoms(p.mv) | p.support)
+    _, v0, a0 = ex.measured_state(p.side)
+    lifted = run(ex, p.side, p.steps, v0, a0)
+    again = plan(ex, p.mv, res)
+    if again is None:  # the arm holds the object where the lift left it: safe
+        res.plan_success = False
+        res.t_motion_end = ex.data.time
+        return ex.judge(p, res, lifted, [])
+    for step in again.steps:
+        step.replanned = True
+    again.support = p.support
+    return _execute(ex, again, res, lifted)
+
+
+def _execute(ex, p: Planned, res, before: list[float]):
+    """Run a transport planned whole (``before``: the errors of a lift run already)."""
     mv, side, obj = p.mv, p.side, p.obj
     palm = ex.arms[side].palm_site
     ex.monitor.carry(obj, ex._seat_geoms(mv) | p.support)
@@ -190,7 +214,7 @@ def execute(ex, p: Planned, res):
     release, withdraw, settle = p.steps[len(moving):]
     carry = next(k for k, s in enumerate(moving) if s.name != "lift")
     _, v0, a0 = ex.measured_state(side)
-    errs = run(ex, side, moving[:carry], v0, a0)  # the lift
+    errs = before + run(ex, side, moving[:carry], v0, a0)  # the lift
     if carry:
         v0 = a0 = None
     start_rel = relative_pose(ex.data, palm, obj)
