@@ -374,7 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="randomised scenes planned, executed and judged in "
                                      "parallel",
                        description="Randomised scenes planned, executed and judged; write "
-                                   "sweep.json and sweep.png. Exit code 0 when at least 95 %% "
+                                   "sweep.json and sweep.png. Exit code 0 when at least 95 % "
                                    "of the reachable scenes succeed and none collided after a "
                                    "verified plan.")
     p.add_argument("--n", type=_positive_int, required=True, help="number of scenes (required)")
