@@ -241,6 +241,15 @@ def set_hand(data: mujoco.MjData, arm: ArmIndex, spread: float, fingers) -> None
 FEEDFORWARD_EVERY = 25
 
 
+def pd_servo(act, kp: float, kd: float) -> None:
+    """Make the MjSpec actuator ``act`` a PD servo about its control: a fixed gain ``kp``
+    and an affine bias ``-kp q - kd qd`` (force = kp (ctrl - q) - kd qd)."""
+    act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    act.gainprm[0] = kp
+    act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+    act.biasprm[0:3] = (0.0, -kp, -kd)
+
+
 def arm_servos(spec: mujoco.MjSpec, joints: Sequence[str], gains: PDGains) -> None:
     """Turn the torque motors of ``joints`` into PD servos evaluated by MuJoCo inside
     ``mj_step``: ``general`` actuators with a fixed gain and an affine bias,
@@ -262,10 +271,7 @@ def arm_servos(spec: mujoco.MjSpec, joints: Sequence[str], gains: PDGains) -> No
         if act is None:
             raise ModelError(f"joint '{joint}' has no actuator; the servos need one per joint")
         tau_max = float(act.ctrlrange[1])
-        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-        act.gainprm[0] = kp[k]
-        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        act.biasprm[0:3] = (0.0, -kp[k], -kd[k])
+        pd_servo(act, kp[k], kd[k])
         act.ctrllimited = False
         act.forcelimited = True
         act.forcerange = (-tau_max, tau_max)

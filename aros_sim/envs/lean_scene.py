@@ -35,7 +35,7 @@ import numpy as np
 
 from aros_sim import model as aros_model
 from aros_sim import names
-from aros_sim.control import PDGains
+from aros_sim.control import PDGains, pd_servo
 from aros_sim.objects import ObjectShape, add_object
 
 TARGET = "target"
@@ -148,10 +148,7 @@ def add_native_pd(spec: mujoco.MjSpec, side: str, gains: PDGains) -> None:
         motor = spec.actuator(joint_name)
         tau_max = float(motor.ctrlrange[1])
         motor.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR
-        motor.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-        motor.gainprm[0] = kp[k]
-        motor.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        motor.biasprm[0:3] = (0.0, -kp[k], -kd[k])
+        pd_servo(motor, kp[k], kd[k])
         motor.actearly = True
         motor.actlimited = True
         motor.actrange = joint.range
