@@ -220,7 +220,9 @@ def _join_parts(parts: Sequence[str], path: Path) -> None:
     from imageio_ffmpeg import get_ffmpeg_exe
 
     listing = Path(parts[0]).parent / "parts.txt"
-    listing.write_text("".join(f"file '{p}'\n" for p in parts))
+    # ffmpeg's concat demuxer reads relative names relative to the listing's own folder:
+    # absolute ones work whatever the output folder is (``--out out/x`` included)
+    listing.write_text("".join(f"file '{Path(p).resolve()}'\n" for p in parts))
     cmd = [get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "concat", "-safe", "0", "-i",
            os.fspath(listing), "-c", "copy", "-movflags", "+faststart", os.fspath(path)]
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)

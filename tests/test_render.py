@@ -378,17 +378,21 @@ def test_video_parts_render_the_same_frames(model) -> None:
     assert not np.array_equal(whole[0], whole[-1])  # the poses do differ
 
 
-def test_video_in_two_processes_has_every_frame(model, tmp_path: Path) -> None:
+def test_video_in_two_processes_has_every_frame(model, tmp_path: Path, monkeypatch) -> None:
+    """Two processes, their parts joined, written to a path relative to the working folder
+    (``aros demo`` writes ``out/<name>/``: a relative listing of the parts broke the join)."""
     import imageio_ffmpeg
 
     from aros_sim.video import MIN_FRAMES_PER_WORKER, render_video
 
     duration = 2 * MIN_FRAMES_PER_WORKER / 30 + 0.2
     time, qpos = _trajectory(model, duration)
-    info = render_video(model, time, qpos, tmp_path / "video.mp4", size=SMALL, fps=30,
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "out").mkdir()
+    info = render_video(model, time, qpos, Path("out") / "video.mp4", size=SMALL, fps=30,
                         progress=False, workers=2)
     assert info.workers == 2
     n_frames, _ = imageio_ffmpeg.count_frames_and_secs(str(info.path))
     assert n_frames == info.n_frames == round(duration * 30)
     assert set(info.timings) == {"render", "encode"}
-    assert not list(tmp_path.glob(".video-parts-*"))  # the parts are removed
+    assert not list(tmp_path.rglob(".video-parts-*"))  # the parts are removed
