@@ -46,7 +46,7 @@ from aros_sim.verdicts import (
 )
 from aros_sim.world import check_placement, compile_world, partner_weld
 from planners.plan import Phase
-from planners.trajectory import Eq1Trajectory
+from planners.trajectory import Eq1Trajectory, minjerk
 
 LOG = logging.getLogger(__name__)
 
@@ -419,7 +419,7 @@ class Executor:
         hand = None
         if hand_to is not None:
             start = self.hand_cmd[side].copy()
-            s = _minjerk(np.arange(1, n + 1) / n)
+            s = minjerk(np.arange(1, n + 1) / n)
             hand = start + (np.asarray(hand_to, dtype=float) - start) * s[:, None]
         errs = self._run_steps(side, np.tile(self.hold_ref[side], (n, 1)), hand=hand)
         if hand is not None:
@@ -908,10 +908,3 @@ def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
     if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
         return slice(int(idx[0]), int(idx[0]) + len(idx))
     return idx
-
-
-def _minjerk(s):
-    """The minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 of ``s`` clipped to [0, 1] (a
-    number or each element of an array)."""
-    s = np.clip(s, 0.0, 1.0)
-    return s**3 * (10 - 15 * s + 6 * s * s)

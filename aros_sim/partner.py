@@ -19,6 +19,7 @@ import numpy as np
 
 from aros_sim.planning import handover_path
 from aros_sim.verdicts import geom_gap
+from planners.trajectory import minjerk
 
 LOG = logging.getLogger(__name__)
 
@@ -39,11 +40,6 @@ class Fetch:
     reach: tuple[np.ndarray, np.ndarray]  # (n, 3) positions [m], (n, 4) quaternions
     carry: tuple[np.ndarray, np.ndarray]
     ready: tuple[np.ndarray, np.ndarray]  # the piece's position [m] and rotation at the end
-
-
-def _minjerk(s: np.ndarray) -> np.ndarray:
-    s = np.clip(s, 0.0, 1.0)
-    return s**3 * (10 - 15 * s + 6 * s * s)
 
 
 def weld_relpose(data: mujoco.MjData, hand: int, obj: int) -> np.ndarray:
@@ -77,7 +73,7 @@ def plan_fetch(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: int,
     grab = p_obj + HOLD_OFFSET
     n_reach = max(1, int(round(REACH_S / dt)))
     s = (np.arange(n_reach) + 1) / n_reach
-    a = _minjerk(s)[:, None]
+    a = minjerk(s)[:, None]
     reach_pos = data.mocap_pos[mocap] + a * (grab - data.mocap_pos[mocap])
     reach_pos[:, 2] += ARC_M * np.sin(np.pi * a[:, 0])
     reach = (reach_pos, np.tile(hand_quat, (n_reach, 1)))

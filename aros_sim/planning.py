@@ -34,6 +34,7 @@ from planners.plan import MovementPlan, Phase
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings, SolverSettings
 from planners.targets import Grasp, HeldObject, PalmTarget, Placement, disc_spheres
+from planners.trajectory import minjerk
 
 OPEN_FINGER = math.radians(20.0)  # finger angle of an open hand [rad]
 # A plan must keep this far from everything (true geoms) to count as collision-free: the
@@ -90,8 +91,7 @@ def handover_path(p0: np.ndarray, r0: np.ndarray, p1: np.ndarray, r1: np.ndarray
     mujoco.mju_mat2Quat(q1, np.asarray(r1, float).ravel())
     if q0 @ q1 < 0:
         q1 = -q1
-    s = np.clip((np.asarray(s, float) - delay) / (1.0 - delay), 0.0, 1.0)[:, None]
-    a = s**3 * (10 - 15 * s + 6 * s * s)
+    a = minjerk((np.asarray(s, float) - delay) / (1.0 - delay))[:, None]
     quats = q0 + a * (q1 - q0)
     return p0 + a * (p1 - p0), quats / np.linalg.norm(quats, axis=1, keepdims=True)
 

@@ -36,6 +36,13 @@ from planners.errors import InvalidInputError
 _TAU_MIN = 1e-12
 
 
+def minjerk(s: Any) -> Any:
+    """The minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 of ``s`` clipped to [0, 1] (a number
+    or each element of an array): 0 at 0, 1 at 1, zero rate and acceleration at both ends."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s * s)
+
+
 def bounce_exponent(tb: float) -> float:
     """The exponent ``v = -ln 2 / ln tb`` that puts the bounce peak at ``tau = tb``.
 

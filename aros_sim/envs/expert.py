@@ -31,6 +31,7 @@ import numpy as np
 from aros_sim import names
 from aros_sim.errors import EnvError
 from aros_sim.scenario import Settings
+from planners.trajectory import minjerk
 
 if TYPE_CHECKING:
     from aros_sim.envs.reach_grasp import ActionLayout, ReachGraspEnv
@@ -187,7 +188,7 @@ class PlannerExpert:
         start = refs[-1].copy()
         n_close = max(1, round(self.close_s / dt))
         for k in range(n_close):
-            refs.append(start + (closed - start) * _minjerk((k + 1) / n_close))
+            refs.append(start + (closed - start) * minjerk((k + 1) / n_close))
             labels.append("close")
 
         # Lift: transport the held object (as it will sit in the hand at the planned grasp
@@ -329,11 +330,6 @@ def _target_obstacle(env: ReachGraspEnv) -> Obstacle:
     if len(geoms) == 1:
         return from_geom(m, d, int(geoms[0]))
     return object_obstacle(m, d, env.object_body, env.object_shape.kind)
-
-
-def _minjerk(s: float) -> float:
-    s = min(max(s, 0.0), 1.0)
-    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
 def check_demo(demo: ExpertDemo) -> None:
