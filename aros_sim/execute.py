@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 
 import mujoco
@@ -21,6 +23,7 @@ import numpy as np
 
 from aros_sim import model as aros_model
 from aros_sim import names
+from aros_sim.concurrent import LockStep, run_pair
 from aros_sim.control import ArmController, PDGains, ServoTargets, arm_servos
 from aros_sim.movements import MOVEMENTS, choice
 from aros_sim.movements.reach_to_grasp import GRASP_MIN_CONTACTS, MAX_DRIFT_M, MAX_DRIFT_RAD
@@ -104,6 +107,13 @@ class MovementResult:
     # A grasp's choice: the chosen candidate, how many were tried, each with its objectives.
     grasp_choice: dict | None = None
     regrasp: bool = False  # added by the plan: picking a piece up and standing it up
+    # Two arms at once (a scenario movement's ``with``): the movement this one started with,
+    # how much later [s] (None: it ran after it, for the reason ``apart``), and the two-arm
+    # check's smallest distance between the arms over the pair [m].
+    with_movement: str | None = None
+    delay_s: float | None = None
+    pair_clearance_m: float | None = None
+    apart: str | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -168,9 +178,10 @@ class Recording:
         self.n = i + 1
 
     def set_err(self, start: int, err: np.ndarray) -> None:
-        """Overwrite the tracking errors of the rows from ``start`` on [rad] (a loop that
-        computes them after its steps)."""
-        self._buf["err"][start:start + len(err)] = err
+        """Set the tracking errors of the rows from ``start`` on [rad] (a loop that computes
+        them after its steps); where both arms moved, the larger one stays."""
+        rows = self._buf["err"][start:start + len(err)]
+        np.maximum(rows, err, out=rows)
 
     def _rows(self, key: str) -> np.ndarray:
         if self._state is None:
@@ -291,7 +302,10 @@ class Executor:
                 self.human_holds = self.model.body(o.name).id
         self.panels: list[tuple[float, str, str]] = []
         self.last_arm = names.SIDES[0]  # the arm of the last movement run
+        self._local = threading.local()  # per thread (an arm's lane of a pair): phase_log
         self.phase_log: list[dict] = []
+        self.lockstep = LockStep(self)  # runs two movements at once (see aros_sim.concurrent)
+        self.alone = True  # false while a movement is planned to run with another
         self.plan_samples: list[tuple[str, float, Phase]] = []  # (arm, start [s], plan) run
         self.inserted: list[MovementResult] = []  # movements a plan added (a regrasp)
         self.added: set[str] = set()  # names of the movements a regrasp added
@@ -304,12 +318,24 @@ class Executor:
         self._scratch = mujoco.MjData(self.model)
         self._fingers = {s: self._finger_table(s) for s in names.SIDES}
 
+    @property
+    def phase_log(self) -> list[dict]:
+        """The phases run so far in the movement being run (by this thread: each arm of a
+        pair has its own)."""
+        return self._local.__dict__.setdefault("phase_log", [])
+
+    @phase_log.setter
+    def phase_log(self, value: list[dict]) -> None:
+        self._local.phase_log = value
+
     # ------------------------------------------------------------------ stepping
 
     def _step(self, side: str, q: np.ndarray | None = None, qd=None, qdd=None) -> float:
         """One physics step: track (q, qd, qdd) on ``side``, hold the other arm (and ``side``
         too when ``q`` is None) at ``hold_ref``; return ``side``'s largest arm joint error
         before the step [rad]. (The loops of whole phases are :meth:`_run_steps`.)"""
+        if self.lockstep.active():
+            raise RuntimeError("a single step of one arm while two arms move at once")
         t_loop = time.perf_counter()
         d = self.data
         ref, vel, acc, ctrl = self._ref, self._vel, self._acc, self._ctrl
@@ -437,6 +463,8 @@ class Executor:
         every step are computed before the first (:class:`ServoTargets`); inside the loop
         only MuJoCo runs, and the contact monitor and the recording read each step's
         state. Returns ``side``'s largest arm joint error before each step [rad]."""
+        if self.lockstep.active():  # one arm of two moving at once: the pair's loop steps
+            return self.lockstep.submit(side, q, qd, qdd, hand, partner)
         t_loop = time.perf_counter()
         n, k = len(q), self._slots[side]
         ref = np.tile(np.concatenate([self.hold_ref[s] for s in names.SIDES]), (n, 1))
@@ -622,21 +650,68 @@ class Executor:
         return res
 
     def _run_movement(self, mv: MovementSpec) -> MovementResult:
+        mv, res, module, planned = self.plan_movement(mv)
+        if planned is None:
+            return self._finish(res, [])
+        return self.execute_planned(module, planned, res)
+
+    def plan_movement(self, mv: MovementSpec) -> tuple:
+        """Plan ``mv`` whole from the state now: (the movement with its arm, its result so
+        far, its module, its plan or None when planning failed; ``res.message`` says why)."""
         mv, chosen = choice.resolve_arm(self, mv)
         if mv.type == "reach_to_grasp":
             chosen = choice.grasp_for(self, mv, chosen)
         module = MOVEMENTS[mv.type]
-        self.monitor.begin(mv.name)
+        self.monitor.begin(mv.name, self.hand_index(mv.arm))
         res = MovementResult(mv.name, mv.type, mv.arm, mv.object, self.data.time,
                              self.data.time, slot=mv.slot if mv.type == "transport" else None,
                              regrasp=mv.name in self.added)
         self.last_arm = mv.arm
-        planned = module.plan(self, mv, res, chosen)
-        if planned is None:
-            return self._finish(res, [])
+        return mv, res, module, module.plan(self, mv, res, chosen)
+
+    def execute_planned(self, module, planned, res: MovementResult) -> MovementResult:
+        """Run a planned movement and judge it."""
+        mv = planned.mv
         if mv.arm in self.released and mv.type != "transport":
             self.monitor.allow(self.released[mv.arm], self.hand_index(mv.arm))
         return module.execute(self, planned, res)
+
+    def execute_lane(self, module, planned, res: MovementResult, delay: float
+                     ) -> MovementResult:
+        """One arm's movement of two run at once (in its lane, see :class:`LockStep`): after
+        ``delay`` [s] holding still, run it; its phases are its own."""
+        self.phase_log = []
+        res.t_start = self.data.time
+        if delay > 0.0:
+            self._hold(planned.side, "wait", delay)
+        res = self.execute_planned(module, planned, res)
+        res.phases = self.phase_log
+        return res
+
+    @contextmanager
+    def state_as(self, data: mujoco.MjData):
+        """Plan in ``data`` (a copy of the state with things where they will be) instead of
+        the simulation's state; nothing steps meanwhile."""
+        live = self.data
+        self.data = data
+        try:
+            yield data
+        finally:
+            self.data = live
+
+    def skipped(self, mv: MovementSpec, message: str) -> MovementResult:
+        """The result of a movement that does not run."""
+        return MovementResult(mv.name, mv.type, mv.arm, mv.object, self.data.time,
+                              self.data.time, skipped=True, message=message)
+
+    def finish(self, res: MovementResult, errs: list[float]) -> MovementResult:
+        """The verdict of a movement (see :meth:`_finish`)."""
+        return self._finish(res, errs)
+
+    def take_inserted(self) -> list[MovementResult]:
+        """The movements a plan added (a regrasp) since the last call."""
+        out, self.inserted = self.inserted, []
+        return out
 
     def expect(self, grasp: MovementSpec, then: MovementSpec) -> None:
         """Say that the transport ``then`` will follow the reach-to-grasp ``grasp`` (for
@@ -869,22 +944,30 @@ class Executor:
         ``keep_going`` the rest run anyway, each planned from the state then."""
         results = []
         failed = None
-        for k, mv in enumerate(self.scenario.movements):
+        movements = self.scenario.movements
+        k = 0
+        while k < len(movements):
+            mv = movements[k]
             self.index = k
+            pair = k + 1 < len(movements) and movements[k + 1].with_ == mv.name
+            group = movements[k:k + 2] if pair else (mv,)
             if failed is not None and not keep_going:
-                r = MovementResult(mv.name, mv.type, mv.arm, mv.object, self.data.time,
-                                   self.data.time, skipped=True,
-                                   message=f"skipped: '{failed}' failed")
+                out = [self.skipped(m, f"skipped: '{failed}' failed") for m in group]
+            elif pair:
+                LOG.info("movements %s and %s at once", mv.name, movements[k + 1].name)
+                out = run_pair(self, mv, movements[k + 1])
             else:
                 LOG.info("movement %s (%s, %s arm)", mv.name, mv.type, mv.arm)
                 r = self.run_movement(mv)
-                results += self.inserted
-                self.inserted = []
-                if not r.success and failed is None:
-                    failed = mv.name
-            results.append(r)
+                out = [*self.take_inserted(), r]
+            if failed is None:  # the first that failed (else one that a failure stopped)
+                failed = next((r.name for r in out if not r.success and not r.skipped),
+                              next((r.name for r in out if r.skipped), None))
+            results += out
             if progress is not None:
-                progress(r)
+                for r in out[-len(group):]:
+                    progress(r)
+            k += len(group)
         self.index = None
         plan_cpu = sum(r.plan_cpu_s for r in results)
         return RunResult(

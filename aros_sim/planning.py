@@ -178,8 +178,8 @@ def scene_obstacles(
     for g in body_geoms(model, torso):
         if model.geom(g).name in ("torso", "pedestal", "head"):
             out.append(from_geom(model, data, g))
-    # The other arm: its upper arm and forearm as they are, its hand as one box.
-    for b in other_idx.arm_bodies[[2, 4]]:
+    # The other arm: its links' collision geoms as they are, its hand as one box.
+    for b in other_idx.arm_bodies:
         for g in body_geoms(model, int(b)):
             out.append(from_geom(model, data, g))
     hand_geoms = [g for b in other_hand for g in body_geoms(model, b)]
@@ -461,6 +461,12 @@ class MotionPlanner:
         planner = self.arm(side)
         qf = self.request_posture(side)
         plan = planner.request(np.concatenate([q0, hand0]), qf, obstacles, data, T=T)
+        return _result(self._direct(plan))
+
+    def reach(self, side, data, q0, hand0, target: PalmTarget, obstacles, T=None
+              ) -> PlanResult:
+        """Pa + Pb: the palm to ``target``, the hand as it is."""
+        plan = self.arm(side).reach(np.concatenate([q0, hand0]), target, obstacles, data, T=T)
         return _result(self._direct(plan))
 
     def return_home(self, side, data, q0, hand0, q_home, obstacles, T=None,

@@ -13,6 +13,7 @@ A scenario is a TOML file::
     bounce = true                        # false: direct movements only (fault injection)
     squeeze_deg = 9.0                    # grip squeeze past the contact angle [deg]
     grasp_choice = true                  # false: the first feasible grasp, no regrasp
+    coordination = true                  # false: arms moving at once planned apart (a fault)
 
     [[objects]]
     name = "wheel1"
@@ -31,12 +32,16 @@ A scenario is a TOML file::
 
     [[movements]]
     type = "reach_to_grasp"              # request | reach_to_grasp | transport | return_home
+                                         # | reach (the palm to pos, optional euler_deg)
     arm = "right"                        # right | left | auto (grasps, transports, returns)
     object = "wheel2"                    # reach_to_grasp, transport
     grip = "precision"                   # precision | full; omitted: the planner chooses
     slot = "wheel2_slot"                 # transport: a slot site, or pos (+ euler_deg)
     # pos = [-0.45, 0.25, 1.25]          # request: where the partner hands the object over
     panels = ["G grasp nut"]             # optional snapshot letters and captions
+    name = "grasp_nut"                   # optional; default "<type>_<object or arm>"
+    # with = "insert_wheel"              # start together with the movement just before
+                                         # (the other arm's): both arms move at once
 
 Unknown keys, wrong types, NaN or infinite numbers and references to things that do not
 exist are rejected with a :class:`~aros_sim.errors.ScenarioError` naming the field.
@@ -55,10 +60,11 @@ from aros_sim import names
 from aros_sim.errors import ScenarioError
 from aros_sim.objects import OBJECT_KINDS, PRIMITIVE_KINDS
 
-MOVEMENT_TYPES = ("request", "reach_to_grasp", "transport", "return_home")
+MOVEMENT_TYPES = ("request", "reach_to_grasp", "transport", "return_home", "reach")
 GRIPS = ("precision", "full")
 AUTO = "auto"  # a movement's arm: the planner chooses (the cheapest grasp and placement)
 SOLVERS = ("ours", "paper")
+CONCURRENT_TYPES = ("reach_to_grasp", "transport", "return_home", "reach")  # may move with another
 
 
 @dataclass(frozen=True)
@@ -75,6 +81,9 @@ class Settings:
     # false: a grasp takes the first feasible candidate, with no placement in view and no
     # regrasp (fault injection, and the paper's fixed grips)
     grasp_choice: bool = True
+    # false: of two movements run together, the second is planned as if alone (the other arm
+    # where it stands); the two-arm check still runs (fault injection)
+    coordination: bool = True
 
 
 @dataclass(frozen=True)
@@ -110,6 +119,9 @@ class MovementSpec:
     panels: tuple[str, ...] = ()
     duration_s: float | None = None  # this movement's T; None: the settings' duration_s
     squeeze_deg: float | None = None  # this grasp's squeeze; None: the settings' squeeze_deg
+    # ``with`` in the file: the name of the movement just before, of the other arm, that this
+    # one starts together with (both arms move at once); None: after everything before it
+    with_: str | None = None
 
 
 @dataclass(frozen=True)
@@ -192,7 +204,7 @@ def _settings(table: Any) -> Settings:
         where = f"settings.{key}"
         if key == "solver":
             out[key] = _choice(value, SOLVERS, where)
-        elif key in ("bounce", "grasp_choice"):
+        elif key in ("bounce", "grasp_choice", "coordination"):
             out[key] = _bool(value, where)
         elif key == "n_t":
             if isinstance(value, bool) or not isinstance(value, int) or not 2 <= value <= 100:
@@ -265,7 +277,8 @@ def _movement(table: Any, i: int) -> MovementSpec:
     where = f"movements[{i}]"
     if not isinstance(table, dict):
         raise ScenarioError(f"{where} must be a table")
-    _check_keys(table, tuple(MovementSpec.__dataclass_fields__), where)
+    _check_keys(table, (*(k for k in MovementSpec.__dataclass_fields__ if k != "with_"), "with"),
+                where)
     if "type" not in table:
         raise ScenarioError(f"{where}.type is missing; allowed: {', '.join(MOVEMENT_TYPES)}")
     mtype = _choice(table["type"], MOVEMENT_TYPES, f"{where}.type")
@@ -286,12 +299,19 @@ def _movement(table: Any, i: int) -> MovementSpec:
         else:
             pos = _vector(pos, 3, f"{where}.pos")
             euler = _vector(euler if euler is not None else [0, 0, 0], 3, f"{where}.euler_deg")
+    elif mtype == "reach":
+        if pos is None or slot is not None:
+            raise ScenarioError(f"{where}: a reach needs pos (where the palm centre goes, "
+                                f"[m]) and no slot; euler_deg (the palm's orientation) is "
+                                f"optional")
+        pos = _vector(pos, 3, f"{where}.pos")
+        euler = None if euler is None else _vector(euler, 3, f"{where}.euler_deg")
     elif mtype == "request" and slot is None and pos is not None and euler is None:
         pos = _vector(pos, 3, f"{where}.pos")  # the hand-over place of the object's centre
     elif slot is not None or pos is not None or euler is not None:
-        raise ScenarioError(f"{where}: slot and euler_deg are only for transport movements, "
-                            f"pos for transport (the placement) and request (the hand-over "
-                            f"place)")
+        raise ScenarioError(f"{where}: slot is only for transport movements, euler_deg for "
+                            f"transport and reach, pos for transport (the placement), reach "
+                            f"(the palm's place) and request (the hand-over place)")
     panels = table.get("panels", [])
     if not isinstance(panels, list) or not all(isinstance(p, str) and p.strip() for p in panels):
         raise ScenarioError(f"{where}.panels must be a list of strings like \"A request\"")
@@ -306,13 +326,63 @@ def _movement(table: Any, i: int) -> MovementSpec:
         if mtype != "reach_to_grasp":
             raise ScenarioError(f"{where}.squeeze_deg is only for reach_to_grasp movements")
         squeeze = _number(squeeze, f"{where}.squeeze_deg", minimum=0.0, maximum=45.0)
+    together = table.get("with")
+    if together is not None:
+        together = _string(together, f"{where}.with")
+        if mtype == "request":
+            raise ScenarioError(f"{where}.with: a request runs alone (the partner serves one arm "
+                                f"at a time); with is for {', '.join(CONCURRENT_TYPES)}")
     return MovementSpec(
         type=mtype, arm=arm, object=obj,
         grip=None if table.get("grip") is None else _choice(table["grip"], GRIPS,
                                                              f"{where}.grip"),
         slot=slot, pos=pos, euler_deg=euler, name=name or f"{mtype}_{obj or arm}",
-        panels=tuple(panels), duration_s=duration, squeeze_deg=squeeze,
+        panels=tuple(panels), duration_s=duration, squeeze_deg=squeeze, with_=together,
     )
+
+
+def _pairs(movements: tuple[MovementSpec, ...]) -> tuple[MovementSpec, ...]:
+    """Check every ``with`` (it names the movement just before, of the other arm, which is in
+    no other pair) and give an ``auto`` arm in a pair the other arm."""
+    out = list(movements)
+    partnered: set[int] = set()
+    for i, mv in enumerate(movements):
+        if mv.with_ is None:
+            continue
+        where = f"movements[{i}].with"
+        named = [k for k, m in enumerate(movements) if m.name == mv.with_]
+        if not named:
+            raise ScenarioError(f"{where} = '{mv.with_}' is not the name of a movement; names: "
+                                f"{', '.join(m.name for m in movements[:i]) or '(none)'}")
+        if len(named) > 1:
+            raise ScenarioError(f"{where} = '{mv.with_}' names {len(named)} movements; give "
+                                f"them distinct names")
+        k = named[0]
+        if k != i - 1:
+            raise ScenarioError(f"{where} = '{mv.with_}': a movement starts together with the "
+                                f"movement just before it, and '{mv.with_}' is movements[{k}]")
+        other = out[k]
+        if other.with_ is not None or k in partnered:
+            raise ScenarioError(f"{where} = '{mv.with_}': that movement already moves together "
+                                f"with another (two arms, two movements at once)")
+        if other.type == "request":
+            raise ScenarioError(f"{where} = '{mv.with_}': a request runs alone (the partner "
+                                f"serves one arm at a time)")
+        if other.arm == AUTO:
+            raise ScenarioError(f"movements[{k}].arm: a movement another starts with needs its "
+                                f"arm named ({', '.join(names.SIDES)}), not {AUTO}")
+        if mv.object is not None and mv.object == other.object:
+            raise ScenarioError(f"{where} = '{mv.with_}': both movements handle "
+                                f"'{mv.object}'; two arms at once handle two objects")
+        arm = mv.arm
+        if arm == AUTO:
+            arm = names.SIDES[1 - names.SIDES.index(other.arm)]
+            out[i] = replace(mv, arm=arm)
+        if arm == other.arm:
+            raise ScenarioError(f"{where} = '{mv.with_}': both movements use the {arm} arm; a "
+                                f"movement moves together with one of the other arm")
+        partnered.add(k)
+    return tuple(out)
 
 
 def parse_scenario(data: dict, name: str) -> Scenario:
@@ -331,6 +401,7 @@ def parse_scenario(data: dict, name: str) -> Scenario:
     movements = tuple(_movement(t, i) for i, t in enumerate(lists["movements"]))
     if not movements:
         raise ScenarioError("movements: a scenario needs at least one [[movements]] entry")
+    movements = _pairs(movements)
     seen: set[str] = set()
     for kind, items in (("objects", objects), ("obstacles", obstacles)):
         for item in items:

@@ -61,11 +61,31 @@ class ContactMonitor:
         self._allowed_list = self._allowed_hand.tolist()
         self._hand_list = self.hand_of.tolist()
         self.movement = ""
+        # Two arms at once: per hand index (0 right, 1 left) the movement of that arm; a
+        # contact goes to the movement of the arm it touches (both: to both).
+        self.by_arm: dict[int, str] | None = None
+        side_of = np.full(model.ngeom, -1)
+        for k, side in enumerate(names.SIDES):
+            arm = aros_model.ArmIndex.build(model, side)
+            bodies = set(arm.arm_bodies.tolist()) | set(arm.hand_bodies.tolist())
+            side_of[[g for g in range(model.ngeom) if body[g] in bodies]] = k
+        self._side_of = side_of.tolist()
         self._seen: dict[tuple[str, int, int], Collision] = {}
         self.events: list[Collision] = []
 
-    def begin(self, movement: str) -> None:
+    def begin(self, movement: str, arm: int | None = None) -> None:
+        """Contacts from now on belong to ``movement`` (of the arm with hand index ``arm``:
+        while two arms move at once, only that arm's)."""
         self.movement = movement
+        if self.by_arm is not None and arm is not None:
+            self.by_arm[arm] = movement
+
+    def pair(self, by_arm: dict[int, str]) -> None:
+        """Two movements at once: each contact goes to the movement of the arm it involves."""
+        self.by_arm = dict(by_arm)
+
+    def unpair(self) -> None:
+        self.by_arm = None
 
     def allow(self, obj_body: int, hand: int) -> None:
         """Let ``hand`` (0 right, 1 left) touch ``obj_body`` (reaching for it or holding it)."""
@@ -136,17 +156,31 @@ class ContactMonitor:
         return bool(hand >= 0 and self._allowed_hand[other] == hand)
 
     def _record(self, t: float, a: int, b: int, depth: float) -> None:
-        key = (self.movement, min(a, b), max(a, b))
-        event = self._seen.get(key)
-        if event is None:
-            event = Collision(self.movement, round(float(t), 4), self.names[a], self.names[b],
-                              depth)
-            self._seen[key] = event
-            self.events.append(event)
-        else:
-            event.depth_m = max(event.depth_m, depth)
+        for movement in self._movements(a, b):
+            key = (movement, min(a, b), max(a, b))
+            event = self._seen.get(key)
+            if event is None:
+                event = Collision(movement, round(float(t), 4), self.names[a], self.names[b],
+                                  depth)
+                self._seen[key] = event
+                self.events.append(event)
+            else:
+                event.depth_m = max(event.depth_m, depth)
+
+    def _movements(self, a: int, b: int) -> list[str]:
+        """The movements a colliding pair belongs to: the current one; while two arms move at
+        once, that of each arm in the pair, else that of the hand that carries the object in
+        it, else both."""
+        if self.by_arm is None:
+            return [self.movement]
+        arms = {self._side_of[g] for g in (a, b)} - {-1}
+        if not arms:
+            arms = {self.allowed_object.get(self._body[g], -1) for g in (a, b)} - {-1}
+        out = [self.by_arm[k] for k in sorted(arms) if k in self.by_arm]
+        return out or sorted(set(self.by_arm.values()))
 
     def for_movement(self, movement: str) -> list[Collision]:
+        """The collisions of ``movement`` (two arms at once: those of its arm)."""
         return [e for e in self.events if e.movement == movement]
 
 

@@ -9,7 +9,7 @@ collide (contype/conaffinity, body excludes) and whose bounding spheres come wit
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -220,3 +220,56 @@ class PlanVerifier:
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, rot.ravel())
         return d.xpos[palm_body] + rp @ rel[0], quat
+
+
+def clearance_between(model: mujoco.MjModel, data: mujoco.MjData, geoms_a: Sequence[int],
+                      geoms_b: Sequence[int], pose: Callable[[mujoco.MjData, float], None],
+                      times: np.ndarray, margin: float = 0.0) -> tuple[float, tuple]:
+    """The smallest distance between two sets of moving geoms over ``times``: two arms
+    moving at once, each along its own plan, with whatever each carries.
+
+    ``pose(data, t)`` sets ``data``'s ``qpos`` to the state at ``t`` [s] (both movers and
+    anything they carry); this function runs ``mj_kinematics`` and measures, with
+    ``mj_geomDistance``, every pair (a in ``geoms_a``, b in ``geoms_b``) that MuJoCo would let
+    collide and whose bounding spheres come within :data:`RANGE`. Where a sample comes within
+    ``max(REFINE, margin)``, :data:`REFINE_STEPS` more samples go on both sides of it.
+
+    Returns (clearance [m], capped at RANGE; ``(t, geom a, geom b)`` of the minimum, names).
+    """
+    m = model
+    a, b = (np.asarray(g, dtype=int) for g in (geoms_a, geoms_b))
+    g1, g2 = (x.ravel() for x in np.meshgrid(a, b, indexing="ij"))
+    ok = ((m.geom_contype[g1] & m.geom_conaffinity[g2]) != 0) | (
+        (m.geom_contype[g2] & m.geom_conaffinity[g1]) != 0)
+    g1, g2 = g1[ok], g2[ok]
+    reach2 = (m.geom_rbound[g1] + m.geom_rbound[g2] + RANGE) ** 2
+    fromto = np.zeros(6)
+    best = [RANGE, (0.0, "", "")]
+
+    def at(t: float) -> float:
+        pose(data, t)
+        mujoco.mj_kinematics(m, data)
+        diff = data.geom_xpos[g1] - data.geom_xpos[g2]
+        near = np.flatnonzero(np.einsum("ij,ij->i", diff, diff) < reach2)
+        nearest = RANGE
+        for i in near.tolist():
+            dist = mujoco.mj_geomDistance(m, data, int(g1[i]), int(g2[i]), RANGE, fromto)
+            if dist < nearest:
+                nearest = dist
+                if dist < best[0]:
+                    best[:] = [dist, (float(t), m.geom(int(g1[i])).name or f"geom{g1[i]}",
+                                      m.geom(int(g2[i])).name or f"geom{g2[i]}")]
+        return nearest
+
+    times = np.asarray(times, dtype=float)
+    near = np.array([at(t) for t in times])
+    close = np.flatnonzero(near < max(REFINE, margin))
+    if len(close) and len(times) > 1:
+        dt = float(np.min(np.diff(times)))
+        fine = np.unique(np.concatenate([
+            times[i] + dt * np.arange(-REFINE_STEPS + 1, REFINE_STEPS) / REFINE_STEPS
+            for i in close]))
+        fine = np.setdiff1d(fine[(fine > times[0]) & (fine < times[-1])], times)
+        for t in fine:
+            at(t)
+    return float(best[0]), tuple(best[1])

@@ -6,15 +6,17 @@ result)`` runs them and judges the movement.
 - :mod:`~aros_sim.movements.reach_to_grasp`: reach, close, squeeze, take the weight;
 - :mod:`~aros_sim.movements.transport`: lift, carry, insert, release, withdraw, settle;
 - :mod:`~aros_sim.movements.return_home`: back to the park posture;
+- :mod:`~aros_sim.movements.reach`: the hand to a pose in space;
 - :mod:`~aros_sim.movements.choice`: the arm and the grasp chosen with the placement in
   view, and the regrasp.
 """
 
-from aros_sim.movements import reach_to_grasp, request, return_home, transport
+from aros_sim.movements import reach, reach_to_grasp, request, return_home, transport
 
 MOVEMENTS = {
     "request": request,
     "reach_to_grasp": reach_to_grasp,
     "transport": transport,
     "return_home": return_home,
+    "reach": reach,
 }

@@ -101,8 +101,8 @@ def grasp_for(ex, mv: MovementSpec, chosen: tuple | None) -> tuple:
     ``cpu_s`` counts the search."""
     side = mv.arm
     grasp, doc = chosen or choose_grasp(ex, mv, side)
-    if grasp is not None or not doc.get("placement") or not _can_pick(doc):
-        return grasp, doc
+    if grasp is not None or not doc.get("placement") or not _can_pick(doc) or not ex.alone:
+        return grasp, doc  # (a movement planned to run with another: no regrasp first)
     search_cpu = doc["cpu_s"]
     stood, cpu = regrasp(ex, mv, side)
     grasp, doc = stood or (grasp, doc)

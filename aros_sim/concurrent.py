@@ -1,0 +1,500 @@
+"""Both arms at once: two movements planned together, checked together, run in one simulation.
+
+A scenario movement with ``with = "<name>"`` starts together with the movement just before
+it, of the other arm (see :mod:`aros_sim.scenario`). :func:`run_pair` plans the pair whole
+before anything moves:
+
+1. The first movement is planned as usual (the other arm where it stands, an obstacle).
+2. The second is planned in the world the first leaves behind: the first arm at its final
+   posture, the object it handles where it leaves it (in its hand, or placed). The first
+   arm's final posture is then an obstacle of the second's Pa and Pb, like the torso.
+3. The two-arm check: both movements sampled at the same times (each arm's :class:`Timeline`
+   along its planned steps, with the object it handles), every pair of their collision geoms
+   measured by MuJoCo (:func:`planners.verification.clearance_between`). Clear by
+   :data:`PAIR_MARGIN`: both start together. Not clear: the second starts later, by the first
+   delay (in steps of :data:`DELAY_STEP_S`) that clears; if none does before the first ends,
+   or the second could not be planned in that world (step 2), the second runs after the
+   first, planned from the state then. The delay and its reason go to ``result.json``.
+4. :class:`LockStep` runs both movements' execute steps, each in its own thread that only
+   runs while the other waits: whenever both have handed in their next stretch of physics
+   steps (a phase, a hold), one loop runs the shorter stretch with both arms' references, and
+   hands each its tracking errors once its stretch is done. The simulation is one; the
+   contact monitor judges each contact for the movement of the arm it touches.
+
+With ``settings.coordination = false`` (a fault) the second movement is planned as if alone
+(the first arm where it stands) and the two-arm check still runs: it reports the collision
+and neither movement runs.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from aros_sim import names
+from aros_sim.planning import VERIFY_MARGIN, body_geoms
+from aros_sim.scenario import MovementSpec
+from planners.trajectory import minjerk
+from planners.verification import clearance_between
+
+LOG = logging.getLogger(__name__)
+
+PAIR_MARGIN = VERIFY_MARGIN + 0.007  # the two arms' clearance the two-arm check asks [m]
+PAIR_DT = 0.02  # the two-arm check's sample interval [s]
+DELAY_STEP_S = 0.25  # a second movement's start is put off in steps of this [s]
+GRAB_STEPS = ("close",)  # after these steps the hand carries the object it reached for
+RELEASE_STEPS = ("release",)  # from these on the hand carries it no longer
+
+
+@dataclass
+class _Span:
+    """One step of a timeline: from ``t0`` to ``t1`` [s] (movement time), the ``phase`` it
+    tracks or (None) a hold whose hand servo joints go from ``hand0`` to ``hand1``."""
+
+    t0: float
+    t1: float
+    phase: object | None
+    adr: np.ndarray  # qpos addresses the span drives
+    hand0: np.ndarray | None = None
+    hand1: np.ndarray | None = None
+    frozen: int = 0  # a phase run with the fingers kept: its last ``frozen`` joints stay
+
+
+class Timeline:
+    """Where one arm, its hand and the object its movement handles are at each moment of a
+    planned movement (its steps run back to back from ``delay`` [s] on), for the two-arm
+    check: arm and hand joints from the planned phases and holds, the object on its support
+    until the hand closes on it, carried rigidly with the palm until a release, then where
+    the release leaves it.
+
+    Args:
+        ex: The executor (model, arm indices, the state now).
+        side: The arm.
+        steps: The movement's planned steps (:class:`aros_sim.movements.steps.Step`).
+        obj: The object the movement handles (grasps, carries or holds), or None.
+        delay: The movement starts this late [s].
+    """
+
+    def __init__(self, ex, side: str, steps, obj: int | None, delay: float = 0.0) -> None:
+        m, d = ex.model, ex.data
+        self.model, self.side, self.obj, self.delay = m, side, obj, delay
+        arm = ex.arms[side]
+        self.palm = arm.palm_site
+        self._scratch = mujoco.MjData(m)
+        self._scratch.qpos[:] = d.qpos
+        self._scratch.mocap_pos[:] = d.mocap_pos
+        self._scratch.mocap_quat[:] = d.mocap_quat
+        self._fingers = ex._fingers[side]  # (proximal adr, distal adr, ratio, geoms)
+        servo = np.asarray(arm.servo_qpos)
+        lo, hi = m.jnt_range[ex.model.actuator_trnid[arm.hand_act, 0]].T
+        now = d.qpos.copy()
+        self.spans: list[_Span] = []
+        t = 0.0
+        grab_end = None if obj is None or ex.held.get(side) == obj else np.inf
+        release_at = np.inf
+        for step in steps:
+            if step.partner is not None:
+                raise ValueError("a step of the partner's hand has no place in a pair")
+            if step.phase is not None:
+                ph = step.phase
+                adr = np.array([m.joint(j).qposadr[0] for j in ph.joints])
+                n_hand = ph.hand_a.shape[0]
+                span = _Span(t, t + ph.T, ph, adr, frozen=n_hand if step.keep_hand else 0)
+                if span.frozen:
+                    span.hand0 = now[adr[len(adr) - n_hand:]].copy()
+                t += ph.T
+                end = ph.sample(np.array([ph.T])).q[0]
+                now[adr[:len(adr) - span.frozen]] = end[:len(adr) - span.frozen]
+            else:
+                hand0 = now[servo].copy()
+                hand1 = hand0 if step.hand_to is None else np.clip(step.hand_to, lo, hi)
+                span = _Span(t, t + step.seconds, None, servo, hand0, hand1)
+                t += step.seconds
+                now[servo] = hand1
+            if step.name in GRAB_STEPS and grab_end == np.inf:
+                grab_end = t
+            if step.name in RELEASE_STEPS and release_at == np.inf:
+                release_at = span.t0
+            self.spans.append(span)
+        self.duration = t
+        self._qpos0 = d.qpos.copy()
+        # The object: where it is (until a grasp closes) / carried / where a release left it.
+        self._obj_adr = None
+        self._grab, self._release = grab_end, release_at
+        if obj is not None:
+            self._obj_adr = m.jnt_qposadr[m.body_jntadr[obj]]
+            self._obj0 = d.qpos[self._obj_adr:self._obj_adr + 7].copy()
+            start = 0.0 if grab_end is None else grab_end
+            self._rel = None if start == np.inf else self._relative(start)
+            self._placed = None if release_at == np.inf or self._rel is None else \
+                self._carried(release_at)
+
+    # -------------------------------------------------------------------- sampling
+
+    def write(self, qpos: np.ndarray, t: float) -> None:
+        """Set this arm's arm and hand joints in ``qpos`` to where they are at time ``t`` [s]
+        (time of the pair: the movement started ``delay`` earlier)."""
+        t = min(max(t - self.delay, 0.0), self.duration)
+        if not self.spans:
+            return
+        k = next((i for i, s in enumerate(self.spans) if t <= s.t1), len(self.spans) - 1)
+        for s in self.spans[:k + 1]:  # earlier spans set what later ones do not drive
+            self._write_span(qpos, s, min(t, s.t1) - s.t0)
+
+    def _write_span(self, qpos: np.ndarray, s: _Span, tau: float) -> None:
+        if s.phase is None:
+            u = 1.0 if s.t1 <= s.t0 else float(minjerk(np.array([tau / (s.t1 - s.t0)]))[0])
+            qpos[s.adr] = s.hand0 + (s.hand1 - s.hand0) * u
+            for prox, dist, ratio, _ in self._fingers:
+                qpos[dist] = ratio * qpos[prox]
+            return
+        q = s.phase.sample(np.array([max(tau, 0.0)])).q[0]
+        n = len(s.adr) - s.frozen
+        qpos[s.adr[:n]] = q[:n]
+        if s.frozen:
+            qpos[s.adr[n:]] = s.hand0
+
+    def place(self, data: mujoco.MjData, t: float) -> None:
+        """Set the object's pose in ``data`` for time ``t`` (``data``'s kinematics current
+        for this arm at ``t``)."""
+        if self._obj_adr is None:
+            return
+        t = min(max(t - self.delay, 0.0), self.duration)
+        a = self._obj_adr
+        if self._rel is None or t < self._grab:
+            data.qpos[a:a + 7] = self._obj0
+        elif t >= self._release and self._placed is not None:
+            data.qpos[a:a + 7] = self._placed
+        else:
+            data.qpos[a:a + 7] = self._pose_from_palm(data)
+
+    def _relative(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The object's pose in the palm frame at ``t``, the object where it is now."""
+        d = self._scratch
+        d.qpos[:] = self._qpos0
+        self.write(d.qpos, t + self.delay)
+        mujoco.mj_kinematics(self.model, d)
+        r = d.site_xmat[self.palm].reshape(3, 3)
+        q = self._obj0[3:]
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, q)
+        return r.T @ (self._obj0[:3] - d.site_xpos[self.palm]), r.T @ rot.reshape(3, 3)
+
+    def _carried(self, t: float) -> np.ndarray:
+        d = self._scratch
+        d.qpos[:] = self._qpos0
+        self.write(d.qpos, t + self.delay)
+        mujoco.mj_kinematics(self.model, d)
+        return self._pose_from_palm(d)
+
+    def _pose_from_palm(self, data: mujoco.MjData) -> np.ndarray:
+        r = data.site_xmat[self.palm].reshape(3, 3)
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, (r @ self._rel[1]).ravel())
+        return np.concatenate([data.site_xpos[self.palm] + r @ self._rel[0], quat])
+
+
+def pose_pair(model: mujoco.MjModel, qpos0: np.ndarray, timelines: list[Timeline]
+              ) -> Callable[[mujoco.MjData, float], None]:
+    """``pose(data, t)``: the state at time ``t`` of the pair, everything else as in
+    ``qpos0``."""
+
+    def pose(data: mujoco.MjData, t: float) -> None:
+        data.qpos[:] = qpos0
+        for tl in timelines:
+            tl.write(data.qpos, t)
+        mujoco.mj_kinematics(model, data)
+        for tl in timelines:
+            tl.place(data, t)
+
+    return pose
+
+
+def movers(ex, side: str, obj: int | None) -> list[int]:
+    """The collision geoms of an arm (its links and hand) and the object it handles."""
+    m = ex.model
+    bodies = ex.planner.arm(side).verifier.arm_bodies
+    geoms = [g for b in bodies for g in body_geoms(m, b)]
+    if obj is not None:
+        geoms += body_geoms(m, obj)
+    return [g for g in geoms if m.geom_contype[g] or m.geom_conaffinity[g]]
+
+
+def pair_clearance(ex, first: Timeline, second: Timeline) -> tuple[float, tuple]:
+    """The two-arm check: the smallest distance between the two arms (and what they
+    handle) over the pair's time, and where (t [s], geom, geom)."""
+    end = max(first.duration + first.delay, second.duration + second.delay)
+    times = np.arange(0.0, end + PAIR_DT, PAIR_DT)
+    data = mujoco.MjData(ex.model)
+    data.mocap_pos[:] = ex.data.mocap_pos
+    data.mocap_quat[:] = ex.data.mocap_quat
+    pose = pose_pair(ex.model, ex.data.qpos.copy(), [first, second])
+    return clearance_between(ex.model, data, movers(ex, first.side, first.obj),
+                             movers(ex, second.side, second.obj), pose, times, PAIR_MARGIN)
+
+
+def world_after(ex, tl: Timeline) -> mujoco.MjData:
+    """A copy of the state with ``tl``'s arm, hand and object where its movement leaves them
+    (everything else where it is now)."""
+    copy = ex.planner.moved(ex.data, {})
+    pose_pair(ex.model, ex.data.qpos.copy(), [tl])(copy, tl.delay + tl.duration)
+    mujoco.mj_kinematics(ex.model, copy)
+    return copy
+
+
+def handled(ex, planned) -> int | None:
+    """The object a planned movement grasps, carries or keeps in its hand."""
+    return planned.obj if planned.obj is not None else ex.held.get(planned.side)
+
+
+# --------------------------------------------------------------------------- lock-step
+
+
+@dataclass
+class _Stretch:
+    """Physics steps one arm handed in: its references and hand commands per step."""
+
+    q: np.ndarray
+    qd: np.ndarray | None
+    qdd: np.ndarray | None
+    hand: np.ndarray | None
+    partner: tuple | None
+    q_start: np.ndarray
+    done: int = 0
+    first: int = -1  # the recording's row of its first step
+    errs: list[float] | None = None
+
+
+class _Lane:
+    def __init__(self, side: str, job: Callable[[], object]) -> None:
+        self.side, self.job = side, job
+        self.go = threading.Event()
+        self.stretch: _Stretch | None = None
+        self.done = False
+        self.result = None
+        self.error: BaseException | None = None
+        self.thread: threading.Thread | None = None
+
+
+class LockStep:
+    """Runs one job per arm (a movement's execute steps) in one simulation; see the module
+    docstring. While it runs, the executor's :meth:`~aros_sim.execute.Executor._run_steps`
+    in a lane's thread hands its steps in here (:meth:`submit`) instead of stepping. Only one
+    thread runs at a time: the main thread steps while both lanes wait, a lane runs (its
+    Python between stretches) while the main thread waits for it."""
+
+    def __init__(self, ex) -> None:
+        self.ex = ex
+        self._back = threading.Event()
+        self._lanes: dict[int, _Lane] = {}  # thread ident -> lane
+        self._stopping = False
+
+    def active(self) -> bool:
+        """Whether the calling thread is one of the lanes."""
+        return threading.get_ident() in self._lanes
+
+    def run(self, jobs: dict[str, Callable[[], object]]) -> dict[str, object]:
+        """Run ``jobs`` (arm -> callable) to the end; their return values by arm."""
+        lanes = [_Lane(side, job) for side, job in jobs.items()]
+        self._stopping = False
+        for lane in lanes:
+            lane.thread = threading.Thread(target=self._lane_main, args=(lane,), daemon=True,
+                                           name=f"arm-{lane.side}")
+            lane.thread.start()
+            self._lanes[lane.thread.ident] = lane
+        try:
+            while True:
+                for lane in lanes:  # new, or its stretch has run: on to its next one
+                    if not lane.done and (lane.stretch is None or lane.stretch.errs is not None):
+                        self._resume(lane)
+                live = [lane for lane in lanes if not lane.done]
+                if not live:
+                    break
+                self._advance(live)
+        finally:
+            self._stopping = True
+            for lane in lanes:  # a lane still waiting (the loop raised) stops there
+                if not lane.done:
+                    self._resume(lane)
+            self._lanes.clear()
+        for lane in lanes:
+            if lane.error is not None and not isinstance(lane.error, _Stopped):
+                raise lane.error
+        return {lane.side: lane.result for lane in lanes}
+
+    def _lane_main(self, lane: _Lane) -> None:
+        lane.go.wait()
+        lane.go.clear()
+        try:
+            if self._stopping:
+                raise _Stopped
+            lane.result = lane.job()
+        except BaseException as e:  # noqa: BLE001 - handed to the main thread, re-raised
+            lane.error = e
+        lane.done = True
+        self._back.set()
+
+    def _resume(self, lane: _Lane) -> None:
+        """Let ``lane`` run until it hands in steps or ends."""
+        self._back.clear()
+        lane.go.set()
+        self._back.wait()
+
+    def submit(self, side: str, q: np.ndarray, qd, qdd, hand, partner) -> list[float]:
+        """A lane's stretch of ``len(q)`` steps; returns its tracking errors once it ran."""
+        lane = self._lanes[threading.get_ident()]
+        ex = self.ex
+        lane.stretch = _Stretch(q, qd, qdd, hand, partner,
+                                ex.data.qpos[ex.arms[side].qpos].copy())
+        self._back.set()
+        lane.go.wait()
+        lane.go.clear()
+        if self._stopping:
+            raise _Stopped
+        errs = lane.stretch.errs
+        lane.stretch = None
+        return errs
+
+    def _advance(self, live: list[_Lane]) -> None:
+        """Run the shortest remaining stretch of the live lanes with both arms' references
+        (an arm without one holds ``hold_ref``); hand each finished stretch its errors."""
+        ex = self.ex
+        n = min(len(lane.stretch.q) - lane.stretch.done for lane in live)
+        partners = [lane for lane in live if lane.stretch.partner is not None]
+        if len(partners) > 1:
+            raise RuntimeError("both arms' steps move the partner's hand at once")
+        ref = np.tile(np.concatenate([ex.hold_ref[s] for s in names.SIDES]), (n, 1))
+        vel, acc = np.zeros_like(ref), np.zeros_like(ref)
+        controls = np.tile(ex._ctrl, (n, 1))
+        for s in names.SIDES:
+            controls[:, ex._hand_ctrl[s]] = ex.hand_cmd[s]
+        partner = None
+        for lane in live:
+            st, k = lane.stretch, ex._slots[lane.side]
+            rows = slice(st.done, st.done + n)
+            ref[:, k] = st.q[rows]
+            if st.qd is not None:
+                vel[:, k] = st.qd[rows]
+            if st.qdd is not None:
+                acc[:, k] = st.qdd[rows]
+            if st.hand is not None:
+                controls[:, ex._hand_ctrl[lane.side]] = st.hand[rows]
+            if st.partner is not None:
+                partner = (st.partner[0], st.partner[1][rows], st.partner[2][rows])
+            if st.first < 0:
+                st.first = ex.recording.n
+        controls[:, ex._arm_ctrl] = ex.servo.targets(ex.data, ref, vel, acc)
+        ex._loop(controls, partner)
+        for lane in live:
+            st = lane.stretch
+            st.done += n
+            if st.done == len(st.q):
+                arm_q = ex.arms[lane.side].qpos
+                rows = ex.recording.qpos[st.first:st.first + len(st.q) - 1][:, arm_q]
+                errs = np.abs(st.q - np.vstack([st.q_start, rows])).max(axis=1)
+                ex.recording.set_err(st.first, errs)
+                st.errs = errs.tolist()
+
+
+class _Stopped(Exception):
+    """A lane stopped because the pair's loop ended early (another error is the cause)."""
+
+
+# --------------------------------------------------------------------------- the pair
+
+
+def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
+    """Plan ``first`` and ``second`` (its ``with``) together, check them together and run
+    them at once (see the module docstring). Returns their results (and those of movements a
+    plan added, a regrasp of the first), in the order they started."""
+    results = []
+    mv_a, res_a, mod_a, plan_a = ex.plan_movement(first)
+    results += ex.take_inserted()
+    if plan_a is None:
+        res_b = ex.skipped(second, f"skipped: '{first.name}', which it moves with, failed")
+        return [*results, ex.finish(res_a, []), res_b]
+    tl_a = Timeline(ex, mv_a.arm, plan_a.steps, handled(ex, plan_a))
+    why = _why_apart(ex, plan_a)
+    plan_b = res_b = None
+    if why is None:
+        world = world_after(ex, tl_a) if ex.scenario.settings.coordination else ex.data
+        ex.alone = False  # no regrasp inside a pair (it would move the arm now)
+        ex.index += 1
+        try:
+            with ex.state_as(world):
+                mv_b, res_b, mod_b, plan_b = ex.plan_movement(second)
+        finally:
+            ex.alone = True
+            ex.index -= 1
+        if plan_b is None:
+            world = f"the world '{first.name}' leaves" if ex.scenario.settings.coordination \
+                else "the world as it is (coordination off)"
+            why = f"'{second.name}' has no plan in {world}: {res_b.message or 'planning failed'}"
+    delay = None
+    clearance, where = None, None
+    if why is None:
+        tl_b = Timeline(ex, mv_b.arm, plan_b.steps, handled(ex, plan_b))
+        delays = [0.0] if not ex.scenario.settings.coordination else \
+            np.arange(0.0, tl_a.duration, DELAY_STEP_S)
+        for d in delays:
+            tl_b.delay = float(d)
+            clearance, where = pair_clearance(ex, tl_a, tl_b)
+            if clearance >= PAIR_MARGIN:
+                delay = float(d)
+                break
+        if delay is None and not ex.scenario.settings.coordination:
+            res_b.plan_success = False
+            res_b.message = (f"two-arm check: clearance {clearance:.4f} m at t = "
+                             f"{where[0]:.2f} s between {where[1]} and {where[2]} (planned "
+                             f"apart: settings.coordination = false)")
+            res_b.pair_clearance_m = clearance
+            res_a.message = f"not run: '{second.name}', which moves with it, failed its " \
+                            f"two-arm check"
+            res_a.skipped = True
+            return [*results, ex.finish(res_a, []), ex.finish(res_b, [])]
+        if delay is None:
+            why = f"no start of '{second.name}' before '{first.name}' ends keeps the arms " \
+                  f"{PAIR_MARGIN * 1000:.0f} mm apart (closest {clearance * 1000:.1f} mm " \
+                  f"at t = {where[0]:.2f} s, {where[1]} - {where[2]})"
+    if why is not None:
+        LOG.info("%s runs after %s: %s", second.name, first.name, why)
+        results.append(ex.execute_planned(mod_a, plan_a, res_a))
+        res_b = _after(ex, second, first, why)
+        return [*results, *ex.take_inserted(), res_b]
+    res_b.with_movement = first.name
+    res_b.delay_s = delay
+    res_b.pair_clearance_m = clearance
+    res_a.pair_clearance_m = clearance
+    LOG.info("%s starts with %s, %.2f s later (two-arm clearance %.1f mm)", second.name,
+             first.name, delay, clearance * 1000)
+    ex.monitor.pair({ex.hand_index(mv_a.arm): mv_a.name, ex.hand_index(mv_b.arm): mv_b.name})
+    try:
+        done = ex.lockstep.run({
+            mv_a.arm: lambda: ex.execute_lane(mod_a, plan_a, res_a, 0.0),
+            mv_b.arm: lambda: ex.execute_lane(mod_b, plan_b, res_b, delay)})
+    finally:
+        ex.monitor.unpair()
+    return [*results, done[mv_a.arm], done[mv_b.arm]]
+
+
+def _why_apart(ex, planned) -> str | None:
+    """Why the first movement's plan cannot have a second one moving with it, or None."""
+    if planned.deferred:
+        return f"'{planned.mv.name}' is planned only up to its lift (the rest once lifted)"
+    if any(s.partner is not None or s.handover is not None for s in planned.steps):
+        return f"'{planned.mv.name}' moves with the partner's hand"
+    return None
+
+
+def _after(ex, second: MovementSpec, first: MovementSpec, why: str):
+    """``second`` run after ``first``, planned from the state then; the reason kept."""
+    res = ex.run_movement(second)
+    res.with_movement = first.name
+    res.delay_s = None
+    res.apart = why
+    return res

@@ -1,0 +1,175 @@
+"""Both arms at once (issue 17): the scenario's ``with``, the two-arm check, the pair's loop.
+
+The planted crossing: the right hand reaches to the left of the torso's midline, low and far,
+the left hand to the right of it, high and near; planned apart, their fingers meet on the
+way. Planned together, the left arm's movement avoids where the right arm ends up and the
+two-arm check over the pair's time clears, and physics agrees: both run at once with no
+contact, and an independent replay of the recorded states measures the arms apart.
+"""
+
+from __future__ import annotations
+
+import tomllib
+
+import mujoco
+import numpy as np
+import pytest
+
+from aros_sim.concurrent import PAIR_MARGIN, Timeline
+from aros_sim.errors import ScenarioError
+from aros_sim.execute import Executor
+from aros_sim.scenario import parse_scenario
+
+CROSSING = """
+name = "crossing"
+[settings]
+coordination = {coordination}
+
+[[movements]]
+name = "reach_r"
+type = "reach"
+arm = "right"
+pos = [-0.55, -0.05, 1.25]
+
+[[movements]]
+name = "reach_l"
+type = "reach"
+arm = "left"
+pos = [-0.30, 0.05, 1.40]
+with = "reach_r"
+"""
+
+
+def _scenario(text: str, name: str = "t"):
+    return parse_scenario(tomllib.loads(text), name)
+
+
+def _arm_gap(ex: Executor, qpos: np.ndarray) -> float:
+    """The smallest distance between the two arms' collision geoms at ``qpos`` [m]."""
+    m, d = ex.model, mujoco.MjData(ex.model)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    geoms = {}
+    for side in ("right", "left"):
+        bodies = ex.planner.arm(side).verifier.arm_bodies
+        geoms[side] = [g for g in range(m.ngeom) if m.geom_bodyid[g] in bodies
+                       and (m.geom_contype[g] or m.geom_conaffinity[g])]
+    fromto = np.zeros(6)
+    return min(mujoco.mj_geomDistance(m, d, a, b, 0.2, fromto)
+               for a in geoms["right"] for b in geoms["left"])
+
+
+def test_crossing_planned_together_runs_at_once_without_contact() -> None:
+    ex = Executor(_scenario(CROSSING.format(coordination="true")))
+    run = ex.run()
+    right, left = run.movements
+    assert run.success, [(m.name, m.message) for m in run.movements]
+    assert left.with_movement == "reach_r" and left.delay_s is not None
+    assert left.pair_clearance_m >= PAIR_MARGIN
+    assert not run.collisions
+    # Both arms move in the same stretch of simulated time (not one after the other).
+    assert right.t_start == pytest.approx(0.0) and left.t_start == pytest.approx(0.0)
+    rec = ex.recording
+    speeds = {s: np.abs(rec.qvel[:, ex.arms[s].dof]).max(axis=1) for s in ("right", "left")}
+    both = (speeds["right"] > 0.05) & (speeds["left"] > 0.05)
+    assert both.sum() * ex.model.opt.timestep > 1.0, "the arms did not move at the same time"
+    # An independent replay of the recorded states: the arms never come within the margin
+    # that verification asks of any plan (3 mm).
+    gaps = [_arm_gap(ex, q) for q in rec.qpos[::25]]
+    assert min(gaps) > 0.003, min(gaps)
+    # Each arm's tracking stays within the usual bound while the other moves.
+    assert right.max_tracking_error_deg <= 1.0 and left.max_tracking_error_deg <= 1.0
+
+
+def test_crossing_planned_apart_is_caught_by_the_two_arm_check() -> None:
+    ex = Executor(_scenario(CROSSING.format(coordination="false")))
+    run = ex.run()
+    right, left = run.movements
+    assert not run.success
+    assert "two-arm check" in left.message and not left.plan_success
+    assert left.pair_clearance_m < 0.0  # the fingers would pass through each other
+    assert right.skipped and "reach_l" in right.message
+    assert ex.data.time == 0.0  # nothing moved
+
+
+def test_timeline_follows_what_ran() -> None:
+    """The two-arm check's timeline of a planned movement is where the arm then was."""
+    ex = Executor(_scenario(CROSSING.format(coordination="true")))
+    mv = ex.scenario.movements[0]
+    mv, res, module, planned = ex.plan_movement(mv)
+    tl = Timeline(ex, "right", planned.steps, None)
+    qpos = ex.data.qpos.copy()
+    ex.execute_planned(module, planned, res)
+    adr = ex.arms["right"].qpos
+    for t in (0.5, 1.0, 1.5, 2.0):
+        row = int(round(t / ex.model.opt.timestep)) - 1
+        planned_q = qpos.copy()
+        tl.write(planned_q, t)
+        err = np.abs(planned_q[adr] - ex.recording.qpos[row][adr]).max()
+        assert np.degrees(err) < 1.0, (t, np.degrees(err))
+
+
+VALID = """
+[[objects]]
+name = "box1"
+kind = "box"
+pos = [-0.58, 0.50, 0.93]
+size = [0.05, 0.05, 0.06]
+
+[[objects]]
+name = "box2"
+kind = "box"
+pos = [-0.58, -0.50, 0.93]
+size = [0.05, 0.05, 0.06]
+
+[[movements]]
+name = "a"
+type = "reach_to_grasp"
+arm = "right"
+object = "box1"
+
+[[movements]]
+name = "b"
+type = "reach_to_grasp"
+arm = "{arm}"
+object = "{obj}"
+with = "{with_}"
+"""
+
+
+def test_with_pairs_a_movement_with_the_one_before() -> None:
+    scn = _scenario(VALID.format(arm="auto", obj="box2", with_="a"))
+    assert scn.movements[1].with_ == "a" and scn.movements[1].arm == "left"
+
+
+@pytest.mark.parametrize(("arm", "obj", "with_", "says"), [
+    ("left", "box2", "nobody", "is not the name of a movement"),
+    ("right", "box2", "a", "both movements use the right arm"),
+    ("left", "box1", "a", "both movements handle 'box1'"),
+    ("left", "box2", "b", "just before"),
+])
+def test_bad_with_is_rejected_naming_the_field(arm, obj, with_, says) -> None:
+    with pytest.raises(ScenarioError, match="movements\\[1\\].with") as e:
+        _scenario(VALID.format(arm=arm, obj=obj, with_=with_))
+    assert says in str(e.value)
+
+
+def test_with_on_a_request_or_its_partner_is_rejected() -> None:
+    text = """
+[[movements]]
+name = "ask"
+type = "request"
+arm = "right"
+
+[[movements]]
+type = "return_home"
+arm = "left"
+with = "ask"
+"""
+    with pytest.raises(ScenarioError, match="request runs alone"):
+        _scenario(text)
+
+
+def test_a_reach_needs_a_place() -> None:
+    with pytest.raises(ScenarioError, match="movements\\[0\\]: a reach needs pos"):
+        _scenario('[[movements]]\ntype = "reach"\narm = "left"\n')
