@@ -548,20 +548,24 @@ class Executor:
                         float(m.eq_data[coupling, 1]), geoms))
         return out
 
-    def release_angles(self, side: str, obj: int, data: mujoco.MjData) -> np.ndarray:
+    def release_angles(self, side: str, obj: int, data: mujoco.MjData,
+                       other_hand: bool = False) -> np.ndarray:
         """Proximal commands that let go of ``obj``: each finger opens from where it stopped
         by the largest step (up to ``RELEASE_OPEN``) whose swing keeps the finger
         ``RELEASE_CLEARANCE`` from everything but the object (or no closer than it is now).
         A finger with no room is relaxed in place: no squeeze, no swing. ``data``: the
-        state to release in (now, or the state a plan leaves behind)."""
+        state to release in (now, or the state a plan leaves behind). ``other_hand``: the
+        other arm's geoms count too (the hand that has taken the object)."""
         m = self.model
         scratch = self._scratch
         scratch.qpos[:] = data.qpos
         scratch.mocap_pos[:] = data.mocap_pos
         scratch.mocap_quat[:] = data.mocap_quat
         robot = self.monitor.is_robot
-        scene = [g for g in range(m.ngeom) if not robot[g] and m.geom_bodyid[g] != obj
-                 and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        other = set(self.hand_geoms[names.SIDES[1 - names.SIDES.index(side)]].tolist()) \
+            if other_hand else set()
+        scene = [g for g in range(m.ngeom) if (not robot[g] or g in other)
+                 and m.geom_bodyid[g] != obj and (m.geom_contype[g] or m.geom_conaffinity[g])]
         now = self._finger_angles(side, data)
         steps = np.linspace(0.0, RELEASE_OPEN, 8)
         out = now.copy()

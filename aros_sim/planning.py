@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
 import mujoco
@@ -137,11 +138,13 @@ def scene_obstacles(
     side: str,
     object_kinds: dict[int, str],
     exclude: set[int],
+    hand_box: bool = True,
 ) -> list[Obstacle]:
     """Obstacles for the ``side`` arm: table, base, human, objects, torso, the other arm.
 
     Sockets (rings of boxes) and objects are one primitive each; the other arm is its
-    link geoms and one box around its hand.
+    link geoms and one box around its hand, or (``hand_box`` false: the hands work together,
+    a handover) its hand's own geoms.
     """
     mujoco.mj_kinematics(model, data)
     out: list[Obstacle] = []
@@ -183,6 +186,8 @@ def scene_obstacles(
         for g in body_geoms(model, int(b)):
             out.append(from_geom(model, data, g))
     hand_geoms = [g for b in other_hand for g in body_geoms(model, b)]
+    if not hand_box:
+        return out + [from_geom(model, data, g) for g in hand_geoms]
     pts = np.array([data.geom_xpos[g] for g in hand_geoms])
     centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     half = 0.5 * (pts.max(axis=0) - pts.min(axis=0)) + 0.03
@@ -413,6 +418,7 @@ class MotionPlanner:
         self._request: dict[str, np.ndarray] = {}
         # Grasp postures (Pa) solved so far, by their exact inputs (see :meth:`_grasp_pa`).
         self._grasp_pas: dict[bytes, SubproblemResult] = {}
+        self.hands_close = False  # see hands_together
 
     def arm(self, side: str) -> ArmPlanner:
         if side not in self._arms:
@@ -425,7 +431,41 @@ class MotionPlanner:
         return float(np.linalg.norm(self.model.body(f"{side}_f1_base").pos[:2]))
 
     def obstacles(self, data: mujoco.MjData, side: str, exclude: set[int]) -> list[Obstacle]:
-        return scene_obstacles(self.model, data, side, self.object_kinds, exclude)
+        return scene_obstacles(self.model, data, side, self.object_kinds, exclude,
+                               hand_box=not self.hands_close)
+
+    @contextmanager
+    def hands_together(self):
+        """While the two hands work on one object (a handover), each plans around the other
+        hand's own geoms, not the box around it (the object sits inside that box)."""
+        before, self.hands_close = self.hands_close, True
+        try:
+            yield
+        finally:
+            self.hands_close = before
+
+    def present(self, side, data, q0, hand0, obj: int, kind: str, pos, rot, direction,
+                obstacles, T=None, T_present: float = 1.0, distance: float = 0.10
+                ) -> PlanResult:
+        """Carry the held ``obj`` to the pose (``pos``, ``rot``) where the other hand takes
+        it: Pb to a pose ``distance`` [m] behind it against ``direction``, then one direct
+        movement along ``direction`` onto it (the hand offers the object), as a transport's
+        approach and insertion; phases ``carry`` and ``present``."""
+        planner = self.arm(side)
+        held = HeldObject.from_data(self.model, data, self.model.body(obj).name,
+                                    f"{side}_palm", held_spheres(self.model, obj, kind),
+                                    finger=hand0[1], spread=hand0[0])
+        placement = Placement(np.asarray(pos, float), np.asarray(rot, float),
+                              np.asarray(direction, float),
+                              symmetric=kind in ("wheel", "nut", "column", "cylinder", "sphere"))
+        plan = planner.transport(np.concatenate([q0, hand0]), placement, held, obstacles, data,
+                                 T=T, T_insert=T_present, approach_distance=distance)
+        result = _result(self._direct(plan))
+        if result.success:
+            names_ = ("carry", "present")
+            result.phases = [replace(p, name=names_[min(k, 1)])
+                             for k, p in enumerate(result.phases)]
+        return result
 
     def without(self, data: mujoco.MjData, bodies: set[int]) -> mujoco.MjData:
         """A copy of the state with ``bodies`` (free objects) moved far away: the plan's

@@ -33,6 +33,8 @@ A scenario is a TOML file::
     [[movements]]
     type = "reach_to_grasp"              # request | reach_to_grasp | transport | return_home
                                          # | reach (the palm to pos, optional euler_deg)
+                                         # | handover (arm gives object to the other arm)
+    # to = "left"                        # handover: the receiving arm (default: the other)
     arm = "right"                        # right | left | auto (grasps, transports, returns)
     object = "wheel2"                    # reach_to_grasp, transport
     grip = "precision"                   # precision | full; omitted: the planner chooses
@@ -60,7 +62,7 @@ from aros_sim import names
 from aros_sim.errors import ScenarioError
 from aros_sim.objects import OBJECT_KINDS, PRIMITIVE_KINDS
 
-MOVEMENT_TYPES = ("request", "reach_to_grasp", "transport", "return_home", "reach")
+MOVEMENT_TYPES = ("request", "reach_to_grasp", "transport", "return_home", "reach", "handover")
 GRIPS = ("precision", "full")
 AUTO = "auto"  # a movement's arm: the planner chooses (the cheapest grasp and placement)
 SOLVERS = ("ours", "paper")
@@ -122,6 +124,7 @@ class MovementSpec:
     # ``with`` in the file: the name of the movement just before, of the other arm, that this
     # one starts together with (both arms move at once); None: after everything before it
     with_: str | None = None
+    to: str | None = None  # a handover's receiving arm (None: the other arm)
 
 
 @dataclass(frozen=True)
@@ -282,11 +285,11 @@ def _movement(table: Any, i: int) -> MovementSpec:
     if "type" not in table:
         raise ScenarioError(f"{where}.type is missing; allowed: {', '.join(MOVEMENT_TYPES)}")
     mtype = _choice(table["type"], MOVEMENT_TYPES, f"{where}.type")
-    arms = (*names.SIDES, AUTO) if mtype in ("reach_to_grasp", "transport", "return_home") \
-        else names.SIDES
+    arms = (*names.SIDES, AUTO) if mtype in ("reach_to_grasp", "transport", "return_home",
+                                             "handover") else names.SIDES
     arm = _choice(table.get("arm", "right"), arms, f"{where}.arm")
     obj = table.get("object")
-    if mtype in ("reach_to_grasp", "transport") and obj is None:
+    if mtype in ("reach_to_grasp", "transport", "handover") and obj is None:
         raise ScenarioError(f"{where}.object is missing (a {mtype} needs the object's name)")
     if obj is not None:
         obj = _string(obj, f"{where}.object")
@@ -306,12 +309,16 @@ def _movement(table: Any, i: int) -> MovementSpec:
                                 f"optional")
         pos = _vector(pos, 3, f"{where}.pos")
         euler = None if euler is None else _vector(euler, 3, f"{where}.euler_deg")
+    elif mtype == "handover" and slot is None and euler is None:
+        if pos is not None:  # where the object's centre meets the receiving hand
+            pos = _vector(pos, 3, f"{where}.pos")
     elif mtype == "request" and slot is None and pos is not None and euler is None:
         pos = _vector(pos, 3, f"{where}.pos")  # the hand-over place of the object's centre
     elif slot is not None or pos is not None or euler is not None:
         raise ScenarioError(f"{where}: slot is only for transport movements, euler_deg for "
                             f"transport and reach, pos for transport (the placement), reach "
-                            f"(the palm's place) and request (the hand-over place)")
+                            f"(the palm's place), request (the hand-over place) and handover "
+                            f"(where the hands meet)")
     panels = table.get("panels", [])
     if not isinstance(panels, list) or not all(isinstance(p, str) and p.strip() for p in panels):
         raise ScenarioError(f"{where}.panels must be a list of strings like \"A request\"")
@@ -323,21 +330,32 @@ def _movement(table: Any, i: int) -> MovementSpec:
         duration = _number(duration, f"{where}.duration_s", positive=True)
     squeeze = table.get("squeeze_deg")
     if squeeze is not None:
-        if mtype != "reach_to_grasp":
-            raise ScenarioError(f"{where}.squeeze_deg is only for reach_to_grasp movements")
+        if mtype not in ("reach_to_grasp", "handover"):
+            raise ScenarioError(f"{where}.squeeze_deg is only for reach_to_grasp and handover "
+                                f"movements (the grasping hand's squeeze)")
         squeeze = _number(squeeze, f"{where}.squeeze_deg", minimum=0.0, maximum=45.0)
+    to = table.get("to")
+    if to is not None:
+        if mtype != "handover":
+            raise ScenarioError(f"{where}.to is only for handover movements (the arm that "
+                                f"takes the object)")
+        to = _choice(to, names.SIDES, f"{where}.to")
+        if to == arm:
+            raise ScenarioError(f"{where}.to = '{to}': a handover passes the object to the "
+                                f"other arm; arm is '{arm}'")
     together = table.get("with")
     if together is not None:
         together = _string(together, f"{where}.with")
-        if mtype == "request":
-            raise ScenarioError(f"{where}.with: a request runs alone (the partner serves one arm "
-                                f"at a time); with is for {', '.join(CONCURRENT_TYPES)}")
+        if mtype in ("request", "handover"):
+            raise ScenarioError(f"{where}.with: a {mtype} runs alone (the partner serves one arm "
+                                f"at a time; a handover uses both arms); with is for "
+                                f"{', '.join(CONCURRENT_TYPES)}")
     return MovementSpec(
         type=mtype, arm=arm, object=obj,
         grip=None if table.get("grip") is None else _choice(table["grip"], GRIPS,
                                                              f"{where}.grip"),
         slot=slot, pos=pos, euler_deg=euler, name=name or f"{mtype}_{obj or arm}",
-        panels=tuple(panels), duration_s=duration, squeeze_deg=squeeze, with_=together,
+        panels=tuple(panels), duration_s=duration, squeeze_deg=squeeze, with_=together, to=to,
     )
 
 
@@ -365,9 +383,9 @@ def _pairs(movements: tuple[MovementSpec, ...]) -> tuple[MovementSpec, ...]:
         if other.with_ is not None or k in partnered:
             raise ScenarioError(f"{where} = '{mv.with_}': that movement already moves together "
                                 f"with another (two arms, two movements at once)")
-        if other.type == "request":
-            raise ScenarioError(f"{where} = '{mv.with_}': a request runs alone (the partner "
-                                f"serves one arm at a time)")
+        if other.type in ("request", "handover"):
+            raise ScenarioError(f"{where} = '{mv.with_}': a {other.type} runs alone (the "
+                                f"partner serves one arm at a time; a handover uses both)")
         if other.arm == AUTO:
             raise ScenarioError(f"movements[{k}].arm: a movement another starts with needs its "
                                 f"arm named ({', '.join(names.SIDES)}), not {AUTO}")

@@ -20,6 +20,8 @@ import numpy as np
 from aros_sim import model as aros_model
 from aros_sim import names
 
+BOTH_HANDS = 2  # ContactMonitor.allow: either hand may touch the object (a handover)
+
 
 @dataclass
 class Collision:
@@ -88,7 +90,8 @@ class ContactMonitor:
         self.by_arm = None
 
     def allow(self, obj_body: int, hand: int) -> None:
-        """Let ``hand`` (0 right, 1 left) touch ``obj_body`` (reaching for it or holding it)."""
+        """Let ``hand`` (0 right, 1 left, :data:`BOTH_HANDS`: both, a handover) touch
+        ``obj_body`` (reaching for it or holding it)."""
         self.allowed_object[obj_body] = hand
         self._watch()
 
@@ -140,7 +143,8 @@ class ContactMonitor:
             a, b = int(pairs[i, 0]), int(pairs[i, 1])
             if robot[a] or robot[b]:  # allowed: a hand on the object it may touch
                 ha, hb = hand_of[a], hand_of[b]
-                if (ha >= 0 and allowed[b] == ha) or (hb >= 0 and allowed[a] == hb):
+                if (ha >= 0 and allowed[b] in (ha, BOTH_HANDS)) or (
+                        hb >= 0 and allowed[a] in (hb, BOTH_HANDS)):
                     continue
             else:  # no robot geom: only a carried object's contacts are judged
                 ok_a, ok_b = carried.get(body[a]), carried.get(body[b])
@@ -153,7 +157,7 @@ class ContactMonitor:
     def _robot_contact_ok(self, robot_geom: int, other: int) -> bool:
         """The first rule for one pair: a hand geom touching the object it may touch."""
         hand = self.hand_of[robot_geom]
-        return bool(hand >= 0 and self._allowed_hand[other] == hand)
+        return bool(hand >= 0 and self._allowed_hand[other] in (hand, BOTH_HANDS))
 
     def _record(self, t: float, a: int, b: int, depth: float) -> None:
         for movement in self._movements(a, b):

@@ -76,7 +76,7 @@ def resolve_arm(ex, mv: MovementSpec) -> tuple[MovementSpec, tuple | None]:
     the object, anything else the arm that moved last."""
     if mv.arm != AUTO:
         return mv, None
-    if mv.type == "transport":
+    if mv.type in ("transport", "handover"):
         obj = ex.model.body(mv.object).id
         side = next((s for s, b in ex.held.items() if b == obj), names.SIDES[0])
         return replace(mv, arm=side), None
