@@ -19,6 +19,7 @@ from aros_sim.concurrent import PAIR_MARGIN, Timeline
 from aros_sim.errors import ScenarioError
 from aros_sim.execute import Executor
 from aros_sim.scenario import parse_scenario
+from aros_sim.verdicts import hand_contacts
 
 CROSSING = """
 name = "crossing"
@@ -173,3 +174,82 @@ with = "ask"
 def test_a_reach_needs_a_place() -> None:
     with pytest.raises(ScenarioError, match="movements\\[0\\]: a reach needs pos"):
         _scenario('[[movements]]\ntype = "reach"\narm = "left"\n')
+
+
+WHEEL_HANDOVER = """
+name = "wheel_handover"
+
+[[objects]]
+name = "wheel1"
+kind = "wheel"
+pos = [-0.80, 0.25, 1.20]
+euler_deg = [90, 0, -133.9]
+held_by_human = true
+
+[[movements]]
+type = "request"
+arm = "right"
+
+[[movements]]
+type = "reach_to_grasp"
+arm = "right"
+object = "wheel1"
+
+[[movements]]
+name = "pass"
+type = "handover"
+arm = "right"
+object = "wheel1"
+duration_s = 3.0
+
+[[movements]]
+type = "return_home"
+arm = "right"
+"""
+
+
+@pytest.mark.slow
+def test_a_wheel_passes_from_hand_to_hand() -> None:
+    """The partner hands the wheel to the right hand, which passes it to the left: the wheel
+    never touches the table or falls, the right hand opens only once the left grip has
+    closed, and the wheel ends in the left hand with at least 3 contacts."""
+    ex = Executor(_scenario(WHEEL_HANDOVER))
+    run = ex.run()
+    assert run.success, [(m.name, m.message, m.collisions) for m in run.movements]
+    handover = next(m for m in run.movements if m.name == "pass")
+    wheel = ex.model.body("wheel1").id
+    assert ex.held == {"left": wheel}
+    assert hand_contacts(ex.model, ex.data, ex.hand_geoms["left"], wheel) >= 3
+    assert hand_contacts(ex.model, ex.data, ex.hand_geoms["right"], wheel) == 0
+    # never on the table (its top is at 0.9 m), never dropped: from the hand-over to the end
+    # the wheel's centre stays well above it
+    rec = ex.recording
+    adr = ex.model.jnt_qposadr[ex.model.body_jntadr[wheel]]
+    during = rec.time >= handover.t_start
+    assert rec.qpos[during, adr + 2].min() > 1.0
+    assert not run.collisions
+    # the order of the phases: the right hand offers, the left takes and closes, and only
+    # then the right hand opens
+    names = [p["name"] for p in handover.phases]
+    assert names.index("close") < names.index("release") < names.index("withdraw")
+    assert names.index("present") < names.index("reach") < names.index("close")
+    assert handover.grasp_choice["chosen"] is not None
+    chosen = handover.grasp_choice["meetings"][handover.grasp_choice["chosen"]]
+    assert chosen["cost"] == pytest.approx(chosen["giver_cost"] + chosen["receiver_cost"])
+    assert chosen["cost"] == min(m["cost"] for m in handover.grasp_choice["meetings"]
+                                 if m["cost"] is not None)
+
+
+def test_handover_fields() -> None:
+    scn = _scenario(WHEEL_HANDOVER)
+    assert scn.movements[2].type == "handover" and scn.movements[2].to is None
+    bad = WHEEL_HANDOVER.replace('name = "pass"', 'name = "pass"\nto = "right"')
+    with pytest.raises(ScenarioError, match="movements\\[2\\].to = 'right'"):
+        _scenario(bad)
+    bad = WHEEL_HANDOVER.replace('name = "pass"', 'name = "pass"\nwith = "x"')
+    with pytest.raises(ScenarioError, match="handover runs alone"):
+        _scenario(bad)
+    bad = WHEEL_HANDOVER.replace('type = "request"\narm = "right"',
+                                 'type = "request"\narm = "right"\nto = "left"')
+    with pytest.raises(ScenarioError, match="to is only for handover"):
+        _scenario(bad)
