@@ -37,6 +37,11 @@ Public API
 - :mod:`planners.obstacles`: :class:`Obstacle` (box, cylinder, sphere, ellipsoid, plane),
   ``from_geom``, ``from_body`` (merge a body's geoms into one box), ``from_names``; poses
   are read from an ``MjData`` and passed to the NLPs as parameters.
+- :class:`MovingSpheres` (:mod:`planners.moving`): spheres along a known motion (``times``,
+  ``centres``, ``radii``; ``at(t)`` interpolates), e.g. another arm's plan from
+  ``ArmPlanner.sweep(phases)`` (its body spheres, ``ArmPlanner.spheres(x)``). Every
+  movement takes ``moving=[...]``: Pb keeps clear of them at each sample time, Pa where
+  they are when its phase ends.
 - :mod:`planners.targets`: :class:`Grasp`, :class:`PalmTarget`, :class:`HeldObject`
   (``from_data``, spheres from ``disc_spheres``), :class:`Placement` (``from_site``).
 - :class:`FingerClosure` (the closure angle by Newton-Raphson), :class:`PlannerSettings`,
@@ -73,6 +78,7 @@ from planners.hands import (
     NoHand,
     ParallelJawGripper,
 )
+from planners.moving import MovingSpheres
 from planners.nlp import SubproblemResult, SubproblemStats
 from planners.obstacles import Obstacle, from_body, from_geom, from_names
 from planners.plan import MovementPlan, Phase, Verification
@@ -83,7 +89,7 @@ from planners.targets import Grasp, HeldObject, PalmTarget, Placement, disc_sphe
 __all__ = [
     "ArmDescription", "ArmPlanner", "BarrettLikeHand", "BodyModelSettings", "FingerClosure",
     "FingerDescription", "Grasp", "GraspClosure", "Hand", "HandCoupling", "HeldObject",
-    "InvalidInputError", "MovementPlan", "NoHand", "Obstacle", "PalmTarget",
+    "InvalidInputError", "MovementPlan", "MovingSpheres", "NoHand", "Obstacle", "PalmTarget",
     "ParallelJawGripper", "Phase", "Placement", "PlannerError", "PlannerSettings",
     "SolverSettings", "SubproblemResult", "SubproblemStats", "UnknownNameError", "Verification",
     "disc_spheres", "from_body", "from_geom", "from_names",

@@ -6,6 +6,8 @@
          obstacle avoidance    g_obstacle(spheres(theta(t_i)), r + c sin(pi t_i / T)) >= 0
          target avoidance      g_target(hand spheres(theta(t_i)), r + eps(t_i)) >= 0,
                                eps(t_i) = eps0 (1 - t_i / T)
+         moving spheres        g_sphere(spheres(theta(t_i)), r + c sin(pi t_i / T)) >= 0,
+                               each moving sphere at its position at t_i
          bounds on thetab      joint limits widened by a margin
 
 The end samples are not constrained: theta(0) = theta0 and theta(T) = thetaf do not depend
@@ -29,6 +31,8 @@ import casadi as ca
 import numpy as np
 
 from planners.arm_model import ArmModel
+from planners.errors import InvalidInputError
+from planners.moving import SphereSamples
 from planners.nlp import NlpStructure, Parameters, SubproblemResult, scene_values
 from planners.obstacles import N_PARAMS, Obstacle, implicit, softmin
 from planners.settings import PlannerSettings
@@ -52,11 +56,15 @@ class BouncePostureProblem:
         settings: Planner settings (tb, solver).
         n_t: Trajectory samples N_T (default ``settings.n_t``).
         name: Label for statistics.
+        moving: Number of moving spheres M (:mod:`planners.moving`): sphere obstacles
+            whose centres and radii are parameters of each sample.
+        moving_pairs: The sphere indices checked against every moving sphere.
     """
 
     def __init__(self, arm: ArmModel, nj: int, obstacle_kinds: tuple[str, ...],
                  pairs: tuple[tuple[int, ...], ...], target_kind: str | None, held: int,
-                 settings: PlannerSettings, n_t: int | None = None, name: str = "Pb") -> None:
+                 settings: PlannerSettings, n_t: int | None = None, name: str = "Pb",
+                 moving: int = 0, moving_pairs: tuple[int, ...] = ()) -> None:
         self.arm, self.nj, self.settings = arm, nj, settings
         self.n_t = n_t = n_t or settings.n_t
         self.target_kind, self.held = target_kind, held
@@ -69,7 +77,10 @@ class BouncePostureProblem:
         held_p = P.add("held", 4 * held) if held else ca.MX.zeros(0)
         tgt = P.add("target", N_PARAMS) if target_kind else ca.MX.zeros(N_PARAMS)
         obs = [P.add(f"obs{i}", N_PARAMS) for i in range(len(obstacle_kinds))]
-        clear = self._sample_function(arm, obstacle_kinds, pairs, target_kind, held, settings)
+        self.moving = moving
+        mov = P.add("moving", 4 * moving * (n_t - 1)) if moving else ca.MX.zeros(0)
+        clear = self._sample_function(arm, obstacle_kinds, pairs, target_kind, held, settings,
+                                      moving, moving_pairs)
         obs_all = ca.vertcat(*obs) if obs else ca.MX.zeros(0)
         rows_joint, rows_obs = [], []
         for i in range(1, n_t):
@@ -78,7 +89,9 @@ class BouncePostureProblem:
             rows_joint.append(q)
             hand = q[na:na + arm.n_hand] if nj > na else hand_fixed
             margin = settings.body.clearance * np.sin(np.pi * tau)
-            rows_obs.append(clear(q[:na], hand, margin, eps0 * (1 - tau), held_p, tgt, obs_all))
+            mov_i = mov[4 * moving * (i - 1):4 * moving * i]
+            rows_obs.append(clear(q[:na], hand, margin, eps0 * (1 - tau), held_p, tgt, obs_all,
+                                  mov_i))
         g = ca.vertcat(*rows_joint, *rows_obs)
         self.n_joint_rows = nj * (n_t - 1)
         self.n_g = g.shape[0]
@@ -90,14 +103,18 @@ class BouncePostureProblem:
     @staticmethod
     def _sample_function(arm: ArmModel, kinds: tuple[str, ...],
                          pairs: tuple[tuple[int, ...], ...], target_kind: str | None,
-                         held: int, settings: PlannerSettings) -> ca.Function:
+                         held: int, settings: PlannerSettings, moving: int = 0,
+                         moving_pairs: tuple[int, ...] = ()) -> ca.Function:
         """Avoidance rows at one sample as one SX function, called at every t_i: its
-        derivatives are generated once, not once per sample."""
+        derivatives are generated once, not once per sample. A moving sphere's row is a
+        sphere obstacle's, its centre and radius (``mov``: ``[c1, r1, ...]``) those of the
+        sample."""
         na = arm.n_arm
         q, hand = ca.SX.sym("q", na), ca.SX.sym("hand", arm.n_hand)
         margin, eps = ca.SX.sym("margin"), ca.SX.sym("eps")
         held_p, tgt = ca.SX.sym("held", 4 * held), ca.SX.sym("target", N_PARAMS)
         obs = ca.SX.sym("obs", N_PARAMS * len(kinds))
+        mov = ca.SX.sym("moving", 4 * moving)
         exp, k = settings.body.exponent, settings.body.sharpness
         hand_idx = arm.part_index(("finger",)) + [
             i for i, s in enumerate(arm.spheres) if s.part == "arm"][-2:]
@@ -112,14 +129,22 @@ class BouncePostureProblem:
         if target_kind:
             rows.append(softmin(implicit(target_kind, tgt, geo.centres[:, hand_idx],
                                          [radii[j] + eps for j in hand_idx], exp), k))
-        return ca.Function("clear", [q, hand, margin, eps, held_p, tgt, obs],
+        if moving_pairs:
+            idx = list(moving_pairs)
+            for m in range(moving):
+                r = mov[4 * m + 3]
+                op = ca.vertcat(mov[4 * m:4 * m + 3], ca.DM(np.eye(3).ravel()), r, r, r)
+                rows.append(softmin(implicit("sphere", op, geo.centres[:, idx],
+                                             [radii[j] for j in idx], exp), k))
+        return ca.Function("clear", [q, hand, margin, eps, held_p, tgt, obs, mov],
                            [ca.vertcat(*rows) if rows else ca.SX(0, 1)])
 
     def solve(self, theta0: np.ndarray, thetaf: np.ndarray, obstacles: list[Obstacle],
               target_obstacle: Obstacle | None = None, hand: np.ndarray | None = None,
               held: np.ndarray | None = None, v0: np.ndarray | None = None,
               a0: np.ndarray | None = None, eps0: float | None = None,
-              x0: np.ndarray | None = None) -> SubproblemResult:
+              x0: np.ndarray | None = None,
+              moving: SphereSamples | None = None) -> SubproblemResult:
         """Solve Pb; starts from the direct movement (thetab = theta0) unless ``x0``.
 
         Args:
@@ -127,6 +152,8 @@ class BouncePostureProblem:
             hand: Hand variables for nj = arm joints [rad or m].
             v0, a0: Initial velocities [rad/s] and accelerations [rad/s^2].
             eps0: Target clearance at t = 0 [m] (default from the settings).
+            moving: The moving spheres at the interior samples (as many as the structure's
+                ``moving``).
         """
         s, nj = self.settings, self.nj
         zeros = np.zeros(nj)
@@ -137,6 +164,12 @@ class BouncePostureProblem:
                       eps0=s.target_clearance if eps0 is None else eps0)
         values.update(scene_values(obstacles, target_obstacle if self.target_kind else None,
                                    held if self.held else None))
+        if self.moving:
+            if moving is None or moving.centres.shape[:2] != (self.n_t - 1, self.moving):
+                got = None if moving is None else moving.centres.shape[:2]
+                raise InvalidInputError(f"Pb built for {self.moving} moving spheres at "
+                                        f"{self.n_t - 1} samples; got {got}")
+            values["moving"] = moving.packed()
         p = self.params.pack(**values)
         lo, hi = self.arm.var_lower[:nj], self.arm.var_upper[:nj]
         nrep = self.n_t - 1

@@ -36,7 +36,9 @@ A slot is a fixed-size block of parameters: a sphere entry (which arm, finger or
 held-object sphere, and its inflated radius, see :mod:`planners.slots`) and the obstacle's
 15 parameters. The structure therefore depends only on the number of slots per obstacle
 kind and sample, rounded up to a few sizes (unused slots face an obstacle 1 km away), so
-new poses, held objects and obstacle sets reuse built solvers.
+new poses, held objects and obstacle sets reuse built solvers. A moving sphere
+(:mod:`planners.moving`) is a sphere obstacle whose parameters differ per sample: its slots
+at t_i carry its position at t_i, in the same ``"sphere"`` slots as a static sphere's.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ import casadi as ca
 import numpy as np
 
 from planners.arm_model import ArmModel
+from planners.moving import SphereSamples
 from planners.nlp import NlpStructure, Parameters, SubproblemResult, summed
 from planners.obstacles import N_PARAMS, Obstacle, distance_lower_bounds, implicit, softmin
 from planners.settings import PlannerSettings
@@ -292,7 +295,8 @@ class ScreenedBounceSolver:
               held: np.ndarray | None = None, v0: np.ndarray | None = None,
               a0: np.ndarray | None = None, eps0: float | None = None,
               x0: np.ndarray | None = None,
-              fallback: Callable[[np.ndarray | None], SubproblemResult] | None = None
+              fallback: Callable[[np.ndarray | None], SubproblemResult] | None = None,
+              moving: SphereSamples | None = None, moving_pairs: tuple[int, ...] = ()
               ) -> SubproblemResult:
         """Pb from the direct movement. Arguments as :meth:`BouncePostureProblem.solve`;
         ``pairs``: per obstacle, the spheres the reach pruning keeps; ``fallback(x0)``
@@ -300,7 +304,9 @@ class ScreenedBounceSolver:
         relaxed solve fails or the checks keep failing (without one, the last relaxed
         solution is returned, as not converged if its checks failed). The statistics add
         up the CPU time and iterations of all the solves. ``x0``: screen along, and start
-        from, that bounce posture instead of the direct movement."""
+        from, that bounce posture instead of the direct movement. ``moving``: spheres at
+        the interior samples, kept clear of the spheres ``moving_pairs`` (arm and held
+        object indices) as sphere obstacles at their sample's position."""
         s, arm = self.settings, self.arm
         nh = 0 if held is None else len(held) // 4
         zeros = np.zeros(nj)
@@ -314,10 +320,22 @@ class ScreenedBounceSolver:
         radii = np.concatenate([arm.radii, [] if held is None else held[3::4]])
         obs = list(obstacles) + ([target] if target is not None else [])
         allowed = [list(p) for p in pairs] + ([self.hand_idx] if target is not None else [])
-        extra = np.zeros((len(obs), len(tau)))  # eps(t_i) for the target
-        if target is not None:
-            extra[-1] = eps0 * (1 - tau)
         params = [o.params() for o in obs]
+        kinds = [o.kind for o in obs]
+        n_static = len(obs)
+        # Moving spheres follow the static obstacles: sphere obstacles, per-sample params.
+        mov_params = moving.params() if moving is not None and moving_pairs else None
+        if mov_params is not None:
+            kinds += ["sphere"] * moving.n
+            allowed += [list(moving_pairs)] * moving.n
+        extra = np.zeros((len(kinds), len(tau)))  # eps(t_i) for the target
+        if target is not None:
+            extra[n_static - 1] = eps0 * (1 - tau)
+
+        def obstacle_params(k: int, i: int) -> np.ndarray:
+            """Obstacle ``k``'s parameters at sample ``i``."""
+            return params[k] if k < n_static else mov_params[i, k - n_static]
+
         centre_fn = self._centre_function(nh).map(len(tau))
         held_v = np.zeros(0) if held is None else np.asarray(held, dtype=float)
         entries = self.frames.entries(radii, held_v)
@@ -329,12 +347,16 @@ class ScreenedBounceSolver:
                 hand[:, None], (1, len(tau)))
             c = np.array(centre_fn(q[:, :arm.n_arm].T, hands, held_v))
             pts = c.reshape(3, len(tau), -1).transpose(1, 2, 0)  # (samples, spheres, 3)
-            out = np.full((len(tau), len(obs), pts.shape[1]), np.inf)
+            out = np.full((len(tau), len(kinds), pts.shape[1]), np.inf)
             for k, o in enumerate(obs):
                 idx = allowed[k]
                 if idx:
                     d = distance_lower_bounds(o, pts[:, idx])
                     out[:, k, idx] = d - radii[idx] - margins[:, None] - extra[k][:, None]
+            if mov_params is not None:  # moving spheres: exact distances at each t_i
+                idx = list(moving_pairs)
+                d = moving.distances(pts[:, idx])
+                out[:, n_static:, idx] = d - radii[idx] - margins[:, None, None]
             return out
 
         lo, hi = arm.var_lower[:nj], arm.var_upper[:nj]
@@ -362,7 +384,7 @@ class ScreenedBounceSolver:
                 for k, j in zip(*np.nonzero(sel[i]), strict=True):
                     entry = entries[j].copy()
                     entry[-1] += margins[i] + extra[k, i]
-                    per.setdefault(obs[k].kind, []).append((entry, params[k]))
+                    per.setdefault(kinds[k], []).append((entry, obstacle_params(k, i)))
                 for key, items in per.items():
                     counts[key] = max(counts.get(key, 0), len(items))
                 chosen.append(per)

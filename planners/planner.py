@@ -14,6 +14,13 @@ planner is built per (model, arm, settings) and reused: every NLP structure is b
 cached (paper mode: obstacle kinds and which spheres face which obstacle; fast mode: slot
 counts per obstacle kind, see :mod:`planners.final_screened` and
 :mod:`planners.bounce_screened`); poses, targets, held objects and postures are parameters.
+
+Moving obstacles (:class:`~planners.moving.MovingSpheres`, e.g. another arm's body along its
+plan; ``moving=`` on every movement, times from the movement's start): Pb keeps the arm's
+spheres (and a held object's) clear of them at every interior sample t_i, as sphere
+obstacles at their positions at t_i with the static obstacles' clearance; each Pa keeps
+the final posture clear of them where they are when its phase ends. :meth:`ArmPlanner.sweep`
+gives this arm's own plan as such spheres, for the next arm's planning.
 """
 
 from __future__ import annotations
@@ -33,8 +40,9 @@ from planners.errors import InvalidInputError
 from planners.final_posture import FinalPostureProblem
 from planners.final_screened import ScreenedFinalSolver, SlotFinalProblem
 from planners.kinematics import name_to_id
+from planners.moving import MovingSpheres, SphereSamples, obstacles_at
 from planners.nlp import SubproblemResult, SubproblemStats, summed
-from planners.obstacles import Obstacle
+from planners.obstacles import Obstacle, colliding_geoms, distance_lower_bounds
 from planners.plan import MovementPlan, Phase
 from planners.settings import PlannerSettings
 from planners.targets import Grasp, HeldObject, PalmTarget, Placement
@@ -101,6 +109,88 @@ class ArmPlanner:
                 f"({', '.join(self.variables)})")
         return q
 
+    def spheres(self, x: np.ndarray, held: HeldObject | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """The arm's body-model spheres (those of its own avoidance constraints: links,
+        fingers, then ``held``'s if given) at posture ``x`` (planner variables), world
+        frame: centres (S, 3) [m] and radii (S,) [m]."""
+        x = self._check_posture("x", x)
+        return self._sphere_centres(x[None], held)[0], self._sphere_radii(held)
+
+    def _sphere_radii(self, held: HeldObject | None) -> np.ndarray:
+        return self.arm.radii if held is None else np.concatenate(
+            [self.arm.radii, held.palm_spheres()[3::4]])
+
+    def _sphere_centres(self, xs: np.ndarray, held: HeldObject | None) -> np.ndarray:
+        """Sphere centres (m, S, 3) at postures ``xs`` (m, planner variables)."""
+        held_v = np.zeros(0) if held is None else held.palm_spheres()
+        n, nh = self.arm.n_arm, self.arm.n_hand
+        hands = xs[:, n:n + nh] if xs.shape[1] >= n + nh else np.zeros((len(xs), nh))
+        fn = self._screened._centre_function(len(held_v) // 4).map(len(xs))
+        c = np.array(fn(xs[:, :n].T, hands.T, held_v))  # 3 x (m S), sample-major
+        return c.reshape(3, len(xs), -1).transpose(1, 2, 0)
+
+    def sweep(self, phases: Sequence[Phase], t0: float = 0.0, dt: float = 0.02,
+              held: HeldObject | None = None, name: str = "arm") -> MovingSpheres:
+        """This arm's spheres (:meth:`spheres`) along consecutive ``phases`` (phase k starts
+        when phase k - 1 ends, the first at ``t0`` [s]), sampled every ``dt`` [s] or less
+        and at every phase boundary (there: the end posture of the phase that ends), as
+        moving spheres for the planning of another arm. ``held``: an object held throughout.
+        Its ``geoms``: the arm's colliding geoms (and the held body's)."""
+        if not phases:
+            raise InvalidInputError("sweep needs at least one phase")
+        if not (np.isfinite(dt) and dt > 0 and np.isfinite(t0)):
+            raise InvalidInputError(f"sweep: dt = {dt} s must be > 0 and t0 = {t0} s finite")
+        times, xs, start = [], [], float(t0)
+        for k, ph in enumerate(phases):
+            if tuple(ph.variables) != tuple(self.variables):
+                raise InvalidInputError(
+                    f"phase {ph.name!r} is over {', '.join(ph.variables)}; this planner's "
+                    f"variables are {', '.join(self.variables)}")
+            n = max(int(np.ceil(ph.T / dt - 1e-9)), 1)
+            local = np.linspace(0.0, ph.T, n + 1)[0 if k == 0 else 1:]
+            xs.append(ph.trajectory.sample(local).q)
+            times.append(start + local)
+            start += ph.T
+        centres = self._sphere_centres(np.vstack(xs), held)
+        geoms = [int(g) for g in self.verifier.robot]
+        if held is not None:
+            geoms += colliding_geoms(self.model, self._body_id(held.body), subtree=True)
+        return MovingSpheres(name, np.concatenate(times), centres, self._sphere_radii(held),
+                             geoms)
+
+    def _moving_samples(self, moving: Sequence[MovingSpheres], times: np.ndarray, held: int
+                        ) -> tuple[SphereSamples | None, tuple[int, ...]]:
+        """The moving spheres at ``times`` and the spheres (arm, then held-object) that face
+        them: those the reach pruning keeps for the one that comes nearest the arm
+        (:meth:`ArmModel.pairs`); (None, ()) when none can come near."""
+        samples = SphereSamples.of(self._check_moving(moving), times)
+        if samples is None:
+            return None, ()
+        box = Obstacle("anchor", "box", self.arm.anchor, np.eye(3), np.zeros(3))
+        gap = distance_lower_bounds(box, samples.centres) - samples.radii  # (t, M)
+        i, m = np.unravel_index(np.argmin(gap), gap.shape)
+        nearest = Obstacle("nearest", "sphere", samples.centres[i, m], np.eye(3),
+                           np.full(3, samples.radii[m]))
+        pairs = self._pairs([nearest], held)[0]
+        return (samples, pairs) if pairs else (None, ())
+
+    def _moving_obstacles(self, moving: Sequence[MovingSpheres], t: float
+                          ) -> list[Obstacle]:
+        """The moving spheres at time ``t`` [s] as sphere obstacles, those the reach pruning
+        leaves any arm sphere for (the others cannot come near)."""
+        obs = obstacles_at(self._check_moving(moving), t)
+        return [o for o, p in zip(obs, self.arm.pairs(obs), strict=True) if p]
+
+    @staticmethod
+    def _check_moving(moving: Sequence[MovingSpheres]) -> tuple[MovingSpheres, ...]:
+        moving = tuple(moving)
+        for m in moving:
+            if not isinstance(m, MovingSpheres):
+                raise InvalidInputError(f"moving obstacles must be MovingSpheres; got "
+                                        f"{type(m).__name__}")
+        return moving
+
     def phase(self, name: str, theta0: np.ndarray, thetaf: np.ndarray,
               thetab: np.ndarray | None = None, T: float | None = None) -> Phase:
         """An Eq. (1) phase over the planner variables (``thetab = None``: direct; ``T``
@@ -131,11 +221,16 @@ class ArmPlanner:
     def _solve_final(self, name: str, q0: np.ndarray, target: PalmTarget, hand: np.ndarray,
                      obstacles: Sequence[Obstacle], target_obstacle: Obstacle | None = None,
                      held: np.ndarray | None = None, delta: float | None = None,
-                     start: SubproblemResult | None = None) -> SubproblemResult:
+                     start: SubproblemResult | None = None,
+                     moving: Sequence[MovingSpheres] = (), at: float = 0.0
+                     ) -> SubproblemResult:
         """Pa: in fast mode by screening (:mod:`planners.final_screened`, the full
         transcription as its fallback; ``start``: warm-start from that nearby answer), in
-        paper mode with all the reach-pruned pairs, cold as in the paper."""
+        paper mode with all the reach-pruned pairs, cold as in the paper. ``moving``: kept
+        clear of as sphere obstacles where they are at time ``at`` [s] (the phase's end)."""
         nh = 0 if held is None else len(held) // 4
+        if moving:
+            obstacles = list(obstacles) + self._moving_obstacles(moving, at)
         out_of_reach = self._out_of_reach(name, q0, target)
         if out_of_reach is not None:
             return out_of_reach
@@ -169,34 +264,45 @@ class ArmPlanner:
                                 np.zeros(n), stats)
 
     def _bounce_problem(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
-                        held: int, n_t: int) -> BouncePostureProblem:
+                        held: int, n_t: int, moving: int = 0,
+                        moving_pairs: tuple[int, ...] = ()) -> BouncePostureProblem:
         kinds = tuple(o.kind for o in obstacles)
         pairs = self._pairs(obstacles, held)
-        key = (nj, kinds, pairs, target.kind if target else None, held, n_t)
+        key = (nj, kinds, pairs, target.kind if target else None, held, n_t, moving,
+               moving_pairs)
         if key not in self._bounce_cache:
             self._bounce_cache[key] = BouncePostureProblem(
-                self.arm, nj, kinds, pairs, key[3], held, self.settings, n_t)
+                self.arm, nj, kinds, pairs, key[3], held, self.settings, n_t,
+                moving=moving, moving_pairs=moving_pairs)
         return self._bounce_cache[key]
 
     def _solve_bounce(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
                       n_t: int, theta0: np.ndarray, thetaf: np.ndarray,
                       hand: np.ndarray | None = None,
                       held: np.ndarray | None = None,
-                      x0: np.ndarray | None = None) -> SubproblemResult:
+                      x0: np.ndarray | None = None,
+                      moving: Sequence[MovingSpheres] = (), t0: float = 0.0,
+                      T: float | None = None) -> SubproblemResult:
         """Pb: in fast mode by screening (:mod:`planners.bounce_screened`, the full
         transcription as its fallback), in paper mode with all the reach-pruned pairs.
-        ``x0``: start there instead of at the direct movement."""
+        ``x0``: start there instead of at the direct movement. ``moving``: kept clear of at
+        each interior sample, the phase starting at ``t0`` [s] and lasting ``T`` [s]
+        (default the settings')."""
         nh = 0 if held is None else len(held) // 4
+        T = T or self.settings.T
+        samples, mpairs = self._moving_samples(moving, t0 + T * np.arange(1, n_t) / n_t, nh)
+        m = 0 if samples is None else samples.n
 
         def full(start: np.ndarray | None = None) -> SubproblemResult:
-            return self._bounce_problem(nj, obstacles, target, nh, n_t).solve(
-                theta0, thetaf, obstacles, target, hand=hand, held=held, x0=start)
+            return self._bounce_problem(nj, obstacles, target, nh, n_t, m, mpairs).solve(
+                theta0, thetaf, obstacles, target, hand=hand, held=held, x0=start,
+                moving=samples)
 
         if self.settings.solver.mode == "paper":
             return full(x0)
         return self._screened.solve(nj, n_t, theta0, thetaf, obstacles,
                                     self._pairs(obstacles, nh), target, hand=hand, held=held,
-                                    x0=x0, fallback=full)
+                                    x0=x0, fallback=full, moving=samples, moving_pairs=mpairs)
 
     def _bounce(self, kind: str, build, data: mujoco.MjData | None, earlier: list,
                 **verify_kw) -> MovementPlan:
@@ -267,7 +373,9 @@ class ArmPlanner:
                       name: str = "Pa", delta: float | None = None,
                       start: SubproblemResult | None = None,
                       held: np.ndarray | None = None,
-                      target_obstacle: Obstacle | None = None) -> SubproblemResult:
+                      target_obstacle: Obstacle | None = None,
+                      moving: Sequence[MovingSpheres] = (),
+                      at: float | None = None) -> SubproblemResult:
         """Pa alone: the arm posture nearest ``q0`` that puts the palm at ``target``, with the
         hand variables ``hand`` (default those of ``q0``); ``delta``
         overrides the orientation tolerance (e.g. the settings' ``place_delta``).
@@ -278,52 +386,66 @@ class ArmPlanner:
         waypoint of a chain); fast mode starts IPOPT there, with its multipliers and
         warm-start options, then cold from there, and falls back to the IK seeds if both
         fail. The paper setting ignores it (cold start). ``held``: the spheres of an object
-        the hand holds (:meth:`HeldObject.palm_spheres`), kept clear of the obstacles too."""
+        the hand holds (:meth:`HeldObject.palm_spheres`), kept clear of the obstacles too.
+        ``moving``: moving spheres, kept clear of where they are at time ``at`` [s] (default
+        the settings' ``T``: the end of a movement from ``q0``)."""
         q0 = self._check_posture("q0", q0)
         hand = q0[self.arm.n_arm:] if hand is None else np.asarray(hand, dtype=float)
         obstacles = list(obstacles)
         return self._solve_final(name, q0, target, hand, obstacles, target_obstacle,
-                                 delta=delta, start=start, held=held)
+                                 delta=delta, start=start, held=held, moving=moving,
+                                 at=self.settings.T if at is None else at)
 
     def reach(self, q0: np.ndarray, target: PalmTarget, obstacles: Sequence[Obstacle] = (),
-              data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:
+              data: mujoco.MjData | None = None, T: float | None = None, *,
+              moving: Sequence[MovingSpheres] = ()) -> MovementPlan:
         """Reach a palm target, for any arm, with or without a hand: Pa (the final posture
         nearest ``q0``, the hand as it is in ``q0``) then Pb (nj = arm + hand) around
-        ``obstacles``; verified in ``data``'s scene when given. Phase ``reach``."""
+        ``obstacles``; verified in ``data``'s scene when given. Phase ``reach``.
+        ``moving``: moving spheres (times from this movement's start), kept clear of at
+        the end (Pa) and at every interior sample (Pb)."""
         q0 = self._check_posture("q0", q0)
         obstacles = list(obstacles)
         hand = q0[self.arm.n_arm:]
-        res = self._solve_final("Pa", q0, target, hand, obstacles)
+        T_end = T or self.settings.T
+        res = self._solve_final("Pa", q0, target, hand, obstacles, moving=moving, at=T_end)
         if not res.success:
             return self._finish("reach", [res], [], None, palm_targets=(target,))
         qf = np.concatenate([res.x, hand])
 
         def build(n_t: int, x0: np.ndarray | None):  # noqa: ANN202
-            rb = self._solve_bounce(self.arm.n_vars, obstacles, None, n_t, q0, qf, x0=x0)
+            rb = self._solve_bounce(self.arm.n_vars, obstacles, None, n_t, q0, qf, x0=x0,
+                                    moving=moving, T=T)
             return rb, [self.phase("reach", q0, qf, rb.x, T)]
 
         return self._bounce("reach", build, data, [res], palm_targets=(target,))
 
     def request(self, q0: np.ndarray, qf: np.ndarray, obstacles: Sequence[Obstacle] = (),
-                data: mujoco.MjData | None = None, T: float | None = None) -> MovementPlan:
-        """Request gesture (or any movement to a given posture): Pb only, nj = arm + hand."""
-        return self._to_posture("request", q0, qf, obstacles, data, T)
+                data: mujoco.MjData | None = None, T: float | None = None, *,
+                moving: Sequence[MovingSpheres] = ()) -> MovementPlan:
+        """Request gesture (or any movement to a given posture): Pb only, nj = arm + hand.
+        ``moving``: kept clear of at every interior sample (the final posture is given)."""
+        return self._to_posture("request", q0, qf, obstacles, data, T, moving=moving)
 
     def return_home(self, q0: np.ndarray, q_home: np.ndarray,
                     obstacles: Sequence[Obstacle] = (), data: mujoco.MjData | None = None,
-                    T: float | None = None) -> MovementPlan:
-        """Return to the home posture: its final posture is given, so Pb decides the path."""
-        return self._to_posture("return_home", q0, q_home, obstacles, data, T)
+                    T: float | None = None, *,
+                    moving: Sequence[MovingSpheres] = ()) -> MovementPlan:
+        """Return to the home posture: its final posture is given, so Pb decides the path.
+        ``moving``: kept clear of at every interior sample."""
+        return self._to_posture("return_home", q0, q_home, obstacles, data, T, moving=moving)
 
     def _to_posture(self, kind: str, q0: np.ndarray, qf: np.ndarray,
                     obstacles: Sequence[Obstacle], data: mujoco.MjData | None,
-                    T: float | None) -> MovementPlan:
+                    T: float | None, *,
+                    moving: Sequence[MovingSpheres] = ()) -> MovementPlan:
         q0, qf = self._check_posture("q0", q0), self._check_posture("qf", qf)
         obstacles = list(obstacles)
         name = "home" if kind == "return_home" else "request"
 
         def build(n_t: int, x0: np.ndarray | None):  # noqa: ANN202
-            res = self._solve_bounce(self.arm.n_vars, obstacles, None, n_t, q0, qf, x0=x0)
+            res = self._solve_bounce(self.arm.n_vars, obstacles, None, n_t, q0, qf, x0=x0,
+                                     moving=moving, T=T)
             return res, [self.phase(name, q0, qf, res.x, T)]
 
         return self._bounce(kind, build, data, [])
@@ -332,7 +454,8 @@ class ArmPlanner:
                        target: Obstacle, obstacles: Sequence[Obstacle] = (),
                        data: mujoco.MjData | None = None, target_body: str | None = None,
                        T: float | None = None,
-                       final: SubproblemResult | None = None) -> MovementPlan:
+                       final: SubproblemResult | None = None, *,
+                       moving: Sequence[MovingSpheres] = ()) -> MovementPlan:
         """Reach-to-grasp: Pa (final posture, hand open to the grasp) then Pb (nj = arm +
         hand).
 
@@ -347,7 +470,10 @@ class ArmPlanner:
             T: Duration [s] (default from the settings).
             final: Pa's answer for the first grasp, solved already (e.g. by a grasp choice
                 that scored it: :meth:`final_posture` with the same ``q0``, target,
-                obstacles and ``target``): taken as it is, its CPU time not counted again.
+                obstacles, ``target`` and ``moving``): taken as it is, its CPU time not
+                counted again.
+            moving: Moving spheres (times from this movement's start), kept clear of at
+                the end (Pa) and at every interior sample (Pb).
         """
         if self.closure is None:
             raise InvalidInputError(f"arm {self.description.name!r} has no hand to grasp with")
@@ -374,7 +500,8 @@ class ArmPlanner:
                 res = replace(final, stats=replace(final.stats, cpu_s=0.0, wall_s=0.0))
             else:
                 res = self._solve_final("Pa", q0, palm, hand, obstacles, target,
-                                        delta=self.settings.grasp_delta)
+                                        delta=self.settings.grasp_delta, moving=moving,
+                                        at=T or self.settings.T)
             results.append(res)
             if res.success:
                 best = (res, hand, closure, palm)
@@ -387,7 +514,8 @@ class ArmPlanner:
         qf = np.concatenate([res.x, hand])
 
         def build(n_t: int, x0: np.ndarray | None):  # noqa: ANN202
-            rb = self._solve_bounce(self.arm.n_vars, obstacles, target, n_t, q0, qf, x0=x0)
+            rb = self._solve_bounce(self.arm.n_vars, obstacles, target, n_t, q0, qf, x0=x0,
+                                    moving=moving, T=T)
             return rb, [self.phase("reach", q0, qf, rb.x, T)]
 
         return self._bounce("reach_to_grasp", build, data, [res], closure=closure,
@@ -398,7 +526,8 @@ class ArmPlanner:
     def transport(self, q0: np.ndarray, placement: Placement, held: HeldObject,
                   obstacles: Sequence[Obstacle] = (), data: mujoco.MjData | None = None,
                   T: float | None = None, T_insert: float | None = None,
-                  approach_distance: float | None = None) -> MovementPlan:
+                  approach_distance: float | None = None, *,
+                  moving: Sequence[MovingSpheres] = ()) -> MovementPlan:
         """Transport-and-place: Pa1 (insertion pose), Pa2 (approach pose behind it), Pb
         (nj = arm, hand locked) to the approach pose, then a direct movement to insert.
 
@@ -409,6 +538,11 @@ class ArmPlanner:
         ``approach_distance`` [m] overrides the settings' distance of the approach pose.
         ``obstacles`` should not contain the held object. Its spheres are checked against
         them on the way (Pb) and at the approach pose (Pa2), not at the insertion pose.
+
+        ``moving``: moving spheres (times from this movement's start), kept clear of by Pb
+        (arm and held object) at its samples, by Pa2 where they are when the approach ends
+        and by Pa1 when the insertion ends. The insertion itself (a direct movement, no
+        Pb) is not checked against them on the way.
         """
         q0 = self._check_posture("q0", q0)
         obstacles = [o for o in obstacles if o.name != held.body]
@@ -425,8 +559,10 @@ class ArmPlanner:
         back = placement.position - dist * placement.direction
         approach = PalmTarget(back, **common)
         spheres = held.palm_spheres()
+        t_approach = T or self.settings.T
+        t_insert = t_approach + (T_insert or self.settings.T)
         r1 = self._solve_final("Pa1", q0, insert, hand, obstacles,
-                               delta=self.settings.place_delta)
+                               delta=self.settings.place_delta, moving=moving, at=t_insert)
         results = [r1]
         if not r1.success:
             return self._finish("transport", results, [], None)
@@ -434,7 +570,8 @@ class ArmPlanner:
         # the insertion posture (warm), Pa2 stays on its branch; from the IK seed it could
         # land on another (a 150 deg wrist swing that sweeps the hand through the base).
         r2 = self._solve_final("Pa2", r1.x, approach, hand, obstacles, held=spheres,
-                               delta=self.settings.place_delta, start=r1)
+                               delta=self.settings.place_delta, start=r1, moving=moving,
+                               at=t_approach)
         results.append(r2)
         if not r2.success:
             return self._finish("transport", results, [], None)
@@ -443,7 +580,8 @@ class ArmPlanner:
             # another branch: the insertion posture again, from the approach's, so the short
             # insertion is not a swing of the whole arm.
             r1b = self._solve_final("Pa1", r2.x, insert, hand, obstacles,
-                                    delta=self.settings.place_delta, start=r2)
+                                    delta=self.settings.place_delta, start=r2, moving=moving,
+                                    at=t_insert)
             if r1b.success and np.max(np.abs(r1b.x - r2.x)) < np.max(np.abs(r1.x - r2.x)):
                 results[0] = r1 = summed(r1b, [r1, r1b])
         qa = np.concatenate([r2.x, hand])
@@ -451,7 +589,7 @@ class ArmPlanner:
 
         def build(n_t: int, x0: np.ndarray | None):  # noqa: ANN202
             rb = self._solve_bounce(n, obstacles, None, n_t, q0[:n], r2.x, hand=hand,
-                                    held=spheres, x0=x0)
+                                    held=spheres, x0=x0, moving=moving, T=T)
             thetab = np.concatenate([rb.x, hand])
             return rb, [self.phase("approach", q0, qa, thetab, T),
                         self.phase("insert", qa, qi, None, T_insert)]
