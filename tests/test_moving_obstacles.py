@@ -1,0 +1,259 @@
+"""Moving obstacles (planners.moving): MovingSpheres interpolates and validates; an arm's
+spheres and sweep agree with MuJoCo; a sphere that crosses the direct path as the hand
+passes is avoided (checked densely, independently of Pb's samples) in both solver modes,
+and the same sphere passing earlier changes nothing; Pa sees a moving sphere only where it
+is when the movement ends."""
+
+import mujoco
+import numpy as np
+import pytest
+from test_planner_models import aros_like_xml
+
+from aros_sim.robot import arm_description
+from planners import MovingSpheres
+from planners.errors import InvalidInputError
+from planners.planner import ArmPlanner
+from planners.settings import PlannerSettings, SolverSettings
+from planners.targets import HeldObject, PalmTarget
+
+Q0 = np.radians([-137.5, -77.94, 106.59, -95.42, -43.28, -64, 47.97, 0, 70])  # park
+QF = np.radians([-60.0, -40.0, 40.0, -70.0, 0.0, -30.0, 0.0, 0, 20])
+RADIUS = 0.06  # the planted moving sphere [m]
+# A held object: two spheres in the palm frame (x, y, z, r) [m], the body only names it.
+HELD = HeldObject("world", np.array([0.0, 0.0, 0.08]), np.eye(3),
+                  np.array([[0.0, 0.0, 0.0, 0.03], [0.0, 0.0, 0.05, 0.02]]), 0.5)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+
+
+def _planner(model, mode="fast"):
+    return ArmPlanner(model, arm_description(model, "right"),
+                      PlannerSettings(solver=SolverSettings(mode=mode)), verify=False)
+
+
+@pytest.fixture(scope="module")
+def fast(model):
+    return _planner(model)
+
+
+def _data_at(model, planner, x):
+    d = mujoco.MjData(model)
+    d.qpos[[model.joint(j).qposadr[0] for j in planner.description.driven_joints]] = \
+        planner.arm.model_q_numeric(x)[0]
+    mujoco.mj_kinematics(model, d)
+    return d
+
+
+def _target(model, planner):
+    site = _data_at(model, planner, QF).site(planner.description.palm_site)
+    return PalmTarget(site.xpos.copy(), site.xmat.reshape(3, 3)[:, 2].copy())
+
+
+def _crossing(p, t_pass, velocity, name="ball"):
+    """A sphere moving at ``velocity`` [m/s] that is at ``p`` at time ``t_pass`` [s]."""
+    times = np.array([-5.0, 5.0])
+    centres = (p + (times - t_pass)[:, None] * np.asarray(velocity))[:, None, :]
+    return MovingSpheres(name, times, centres, np.array([RADIUS]))
+
+
+def _dense_clearance(planner, plan, moving, n=500):
+    """Smallest gap [m] between the plan's spheres (sampled ``n`` times, far denser than
+    Pb's N_T) and the moving spheres where they are at the same times."""
+    sw = planner.sweep(plan.phases, dt=plan.duration / n)
+    c = moving.at(sw.times)
+    gap = (np.linalg.norm(sw.centres[:, :, None] - c[:, None], axis=-1)
+           - sw.radii[None, :, None] - moving.radii[None, None, :])
+    return float(gap.min())
+
+
+# ---------------------------------------------------------------- MovingSpheres
+
+
+def test_moving_spheres_interpolate_linearly_and_clamp_outside_their_times():
+    times = np.array([0.0, 1.0, 3.0])
+    centres = np.array([[[0, 0, 0], [1, 1, 1]], [[1, 0, 0], [1, 1, 2]], [[3, 2, 0], [1, 1, 0]]],
+                       dtype=float)
+    m = MovingSpheres("m", times, centres, np.array([0.1, 0.2]))
+    np.testing.assert_array_equal(m.at(1.0), centres[1])
+    np.testing.assert_allclose(m.at(0.25), [[0.25, 0, 0], [1, 1, 1.25]], atol=1e-15)
+    np.testing.assert_allclose(m.at(2.0), [[2, 1, 0], [1, 1, 1]], atol=1e-15)
+    np.testing.assert_array_equal(m.at(-4.0), centres[0])  # clamped before ...
+    np.testing.assert_array_equal(m.at(7.0), centres[-1])  # ... and after
+    many = m.at(np.array([-1.0, 0.25, 2.0, 9.0]))
+    assert many.shape == (4, 2, 3)
+    np.testing.assert_allclose(many[1:3], [m.at(0.25), m.at(2.0)], atol=1e-15)
+    still = MovingSpheres("still", [0.5], centres[:1], [0.1, 0.2])  # one row: it stays
+    np.testing.assert_array_equal(still.at(np.array([0.0, 3.0])), np.repeat(centres[:1], 2, 0))
+    obs = m.obstacles(2.0)
+    assert [o.kind for o in obs] == ["sphere", "sphere"] and obs[1].name == "m[1]"
+    np.testing.assert_allclose(obs[1].half_sizes, 0.2)
+
+
+@pytest.mark.parametrize("times, centres, radii, what", [
+    ([0.0, 1.0, 1.0], np.zeros((3, 1, 3)), [0.1], "increase strictly"),
+    ([1.0, 0.0], np.zeros((2, 1, 3)), [0.1], "increase strictly"),
+    ([0.0, np.nan], np.zeros((2, 1, 3)), [0.1], "NaN"),
+    ([0.0, 1.0], np.full((2, 1, 3), np.inf), [0.1], "NaN or inf"),
+    ([0.0, 1.0], np.zeros((2, 2, 3)), [0.1], "shape (2, 2, 3), expected (2, 1, 3)"),
+    ([0.0, 1.0], np.zeros((2, 1, 2)), [0.1], "expected (2, 1, 3)"),
+    ([0.0, 1.0], np.zeros((2, 1, 3)), [-0.1], ">= 0"),
+    ([[0.0, 1.0]], np.zeros((2, 1, 3)), [0.1], "times has shape"),
+    ([], np.zeros((0, 1, 3)), [0.1], "no sample times"),
+])
+def test_moving_spheres_reject_bad_input(times, centres, radii, what):
+    with pytest.raises(InvalidInputError, match="moving spheres 'bad'") as err:
+        MovingSpheres("bad", times, centres, radii)
+    assert what in str(err.value)
+
+
+def test_movements_reject_moving_obstacles_of_another_type(fast):
+    with pytest.raises(InvalidInputError, match="MovingSpheres"):
+        fast.request(Q0, QF, moving=[np.zeros((2, 3))])
+
+
+# ---------------------------------------------------------------- spheres and sweep
+
+
+def test_spheres_sit_where_mujoco_puts_the_frames_they_model(model, fast):
+    # Each body sphere is (1 - s) a + s b for two body-fixed frames (link sites, finger
+    # joint anchors, fingertips): MuJoCo's body poses at the same qpos give the same
+    # centres (1e-9 m: rounding). The link spheres lie on MuJoCo's segments between
+    # consecutive link sites, held-object spheres where the palm site carries them.
+    rng = np.random.default_rng(4)
+    arm = fast.arm
+    for x in (Q0, QF, np.concatenate([rng.uniform(-1, 1, 7), [0.3, 0.9]])):
+        centres, radii = fast.spheres(x)
+        d = _data_at(model, fast, x)
+        np.testing.assert_array_equal(radii, arm.radii)
+
+        def world(f, d=d):
+            return d.xpos[f.body] + d.xmat[f.body].reshape(3, 3) @ f.offset
+
+        expected = np.array([(1 - sp.s) * world(sp.a) + sp.s * world(sp.b)
+                             for sp in arm.spheres])
+        np.testing.assert_allclose(centres, expected, atol=1e-9)
+        sites = [d.site(s).xpos for s in fast.description.link_sites]
+        for c, sp in zip(centres, arm.spheres, strict=True):
+            if sp.part != "finger":
+                k = fast.description.link_sites.index(sp.label.split("+")[0])
+                a, b = sites[k], sites[k + 1]
+                s = np.clip(np.dot(c - a, b - a) / np.dot(b - a, b - a), 0, 1)
+                assert np.linalg.norm(a + s * (b - a) - c) < 1e-9
+        with_held, held_r = fast.spheres(x, HELD)
+        palm = d.site(fast.description.palm_site)
+        rot = palm.xmat.reshape(3, 3)
+        np.testing.assert_array_equal(with_held[:len(arm.spheres)], centres)
+        np.testing.assert_allclose(with_held[len(arm.spheres):],
+                                   palm.xpos + (HELD.position + HELD.spheres[:, :3]) @ rot.T,
+                                   atol=1e-9)
+        np.testing.assert_array_equal(held_r, np.r_[arm.radii, HELD.spheres[:, 3]])
+
+
+def test_sweep_samples_every_dt_and_its_boundary_rows_are_the_phase_end_spheres(fast):
+    reach = fast.phase("reach", Q0, QF, Q0 + 0.2, T=1.3)
+    back = fast.phase("back", QF, Q0, None, T=0.7)
+    sw = fast.sweep([reach, back], t0=0.4, dt=0.05, held=HELD, name="right")
+    assert sw.name == "right" and sw.centres.shape == (len(sw.times), len(sw.radii), 3)
+    assert np.all(np.diff(sw.times) > 0) and np.diff(sw.times).max() <= 0.05 + 1e-12
+    np.testing.assert_array_equal(sw.radii, fast.spheres(Q0, HELD)[1])
+    for t, x in ((0.4, Q0), (1.7, QF), (2.4, Q0)):  # start, boundary, end
+        k = int(np.argmin(np.abs(sw.times - t)))
+        assert abs(sw.times[k] - t) < 1e-12
+        np.testing.assert_allclose(sw.centres[k], fast.spheres(x, HELD)[0], atol=1e-12)
+    mid = reach.trajectory.sample(0.65).q[0]  # an interior time of the first phase
+    np.testing.assert_allclose(sw.at(0.4 + 0.65), fast.spheres(mid, HELD)[0], atol=2e-3)
+    assert set(fast.verifier.robot) <= set(sw.geoms)
+
+
+def test_sweep_rejects_another_arm_s_phases(model, fast):
+    left = ArmPlanner(model, arm_description(model, "left"), verify=False)
+    with pytest.raises(InvalidInputError, match="variables"):
+        fast.sweep([left.phase("reach", np.zeros(9), np.zeros(9))])
+
+
+# ---------------------------------------------------------------- Pb
+
+
+@pytest.mark.parametrize("mode", ["fast", "paper"])
+def test_a_sphere_crossing_the_path_as_the_hand_passes_is_avoided(model, fast, mode):
+    planner = fast if mode == "fast" else _planner(model, mode)
+    target = _target(model, planner)
+    free = planner.reach(Q0, target)
+    assert free.success and free.stats[-1].obj < 1e-8  # nothing in the way: direct
+    # The sphere rises through the palm's path at 0.2 m/s, at the palm when it is there.
+    palm_mid = planner.sweep(free.phases).at(0.5 * free.duration)[12]
+    ball = _crossing(palm_mid, 0.5 * free.duration, [0, 0, 0.2])
+    assert _dense_clearance(planner, free, ball) < -0.1  # the direct movement hits it
+    plan = planner.reach(Q0, target, moving=[ball])
+    assert plan.success, plan.message
+    assert plan.stats[-1].obj > 1e-3  # a bounce
+    # Pa as before (the sphere is far from the end posture then; paper mode's IPOPT sees one
+    # more row, so the same optimum to its tolerance, not to the bit).
+    np.testing.assert_allclose(plan.phases[0].thetaf, free.phases[0].thetaf, atol=1e-6)
+    # Pb's constraints hold at its samples; densely, the sample clearance (1.5 cm sin) keeps
+    # the gap positive in between too (measured 9-13 mm at its smallest).
+    assert _dense_clearance(planner, plan, ball) > 0.0
+
+
+def test_the_same_sphere_passing_earlier_leaves_the_direct_movement(model, fast):
+    target = _target(model, fast)
+    free = fast.reach(Q0, target)
+    palm_mid = fast.sweep(free.phases).at(0.5 * free.duration)[12]
+    early = _crossing(palm_mid, -3.0, [0, 0, 0.2])  # gone up 0.7 m when the movement starts
+    assert _dense_clearance(fast, free, early) > 0.3
+    plan = fast.reach(Q0, target, moving=[early])
+    assert plan.success and plan.stats[-1].obj < 1e-8
+    np.testing.assert_array_equal(plan.phases[0].thetab, free.phases[0].thetab)
+    np.testing.assert_array_equal(plan.phases[0].thetaf, free.phases[0].thetaf)
+
+
+def test_moving_spheres_elsewhere_reuse_the_built_structures(model):
+    planner = _planner(model)
+    target = _target(model, planner)
+    free = planner.reach(Q0, target)
+    palm_mid = planner.sweep(free.phases).at(0.5)[12]
+    planner.reach(Q0, target, moving=[_crossing(palm_mid, 0.5, [0, 0, 0.2])])
+    built = (len(planner._bounce_cache), len(planner._final_cache))
+    for shift in ([0.01, 0, 0], [0, -0.01, 0.01]):
+        plan = planner.reach(Q0, target, moving=[_crossing(palm_mid + shift, 0.55, [0, 0, 0.2])])
+        assert plan.success, plan.message
+    assert (len(planner._bounce_cache), len(planner._final_cache)) == built
+
+
+# ---------------------------------------------------------------- Pa
+
+
+def _elbow_ball(fast, x, times, end_time):
+    """A sphere at rest 3 m above the shoulder that jumps onto the forearm of posture ``x``
+    between ``times`` (it sits there from ``end_time`` on)."""
+    forearm = fast.spheres(x)[0][6]
+    far = fast.arm.anchor + [0.0, 0.0, 3.0]
+    rows = np.array([far if t < end_time else forearm + [0.0, 0.03, 0.0] for t in times])
+    return MovingSpheres("elbow", times, rows[:, None, :], np.array([RADIUS]))
+
+
+def test_pa_sees_a_moving_sphere_where_it_is_when_the_movement_ends(model, fast):
+    target = _target(model, fast)
+    T = fast.settings.T
+    free = fast.final_posture(Q0, target)
+    assert free.success
+    x_free = np.concatenate([free.x, Q0[7:]])
+    later = _elbow_ball(fast, x_free, np.array([0.0, T + 0.2, T + 0.3]), T + 0.3)
+    after = fast.final_posture(Q0, target, moving=[later], at=T)
+    np.testing.assert_array_equal(after.x, free.x)  # there only after the end: no effect
+    plan = fast.reach(Q0, target, moving=[later])  # the whole reach: identical too
+    np.testing.assert_array_equal(plan.phases[0].thetaf[:7], free.x)
+
+    there = _elbow_ball(fast, x_free, np.array([0.0, T - 0.3, T]), T)
+    c, r = fast.spheres(x_free)
+    gap_free = np.linalg.norm(c - there.at(T)[0], axis=1) - r - RADIUS
+    assert gap_free.min() < -0.05  # the unconstrained final posture overlaps it
+    pushed = fast.final_posture(Q0, target, moving=[there], at=T)
+    assert pushed.success, pushed.stats.status
+    assert np.abs(pushed.x - free.x).max() > 0.05 and pushed.stats.obj > free.stats.obj
+    c, r = fast.spheres(np.concatenate([pushed.x, Q0[7:]]))
+    gap = np.linalg.norm(c - there.at(T)[0], axis=1) - r - RADIUS
+    assert gap.min() >= -1e-6  # Pa's rows are exact for spheres (IPOPT's tolerance)
