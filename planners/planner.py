@@ -305,10 +305,14 @@ class ArmPlanner:
                                     x0=x0, fallback=full, moving=samples, moving_pairs=mpairs)
 
     def _bounce(self, kind: str, build, data: mujoco.MjData | None, earlier: list,
+                moving: Sequence[MovingSpheres] = (), held: HeldObject | None = None,
                 **verify_kw) -> MovementPlan:
-        """Solve Pb (``build(n_t, x0) -> (result, phases)``) and verify; when the dense check
-        finds a collision between the samples, solve again with twice the samples (the
-        paper's P3b uses N_T = 20), in fast mode from the first solution."""
+        """Solve Pb (``build(n_t, x0) -> (result, phases)``, its phase first) and verify;
+        when the dense check finds a collision between the samples, solve again with twice
+        the samples (the paper's P3b uses N_T = 20), in fast mode from the first solution.
+        With ``moving`` spheres the Pb phase's spheres (``held``'s too) are also checked
+        against them densely (:meth:`moving_gap`): an overlap between the samples asks for
+        more samples the same way."""
         plan, x0 = None, None
         for n_t in (self.settings.n_t, 2 * self.settings.n_t, 4 * self.settings.n_t):
             rb, phases = build(n_t, x0)
@@ -318,11 +322,32 @@ class ArmPlanner:
             if plan is not None and not rb.success:
                 break  # keep the first answer: its NLP converged, its check explains why not
             plan = retry
+            if rb.success and moving:
+                gap = self.moving_gap(phases[:1], moving, held, samples=10 * n_t)
+                if gap < 0:
+                    LOG.info("%s: a moving sphere overlaps between samples (%.4f m) at "
+                             "N_T = %d, retrying", kind, gap, n_t)
+                    continue
             v = plan.verification
             if plan.success or not rb.success or v is None or v.collision_free:
                 break
             LOG.info("%s: collision between samples at N_T = %d, retrying", kind, n_t)
         return plan
+
+    def moving_gap(self, phases: Sequence[Phase], moving: Sequence[MovingSpheres],
+                   held: HeldObject | None = None, t0: float = 0.0, samples: int = 100
+                   ) -> float:
+        """The smallest gap between this arm's spheres (``held``'s too) along ``phases``
+        (from ``t0`` [s], ``samples`` per phase) and the ``moving`` spheres at the same
+        times [m] (negative: they overlap); inf without moving spheres."""
+        moving = self._check_moving(moving)
+        if not moving or not phases:
+            return float("inf")
+        dt = min(p.T for p in phases) / max(int(samples), 1)
+        sw = self.sweep(phases, t0=t0, dt=dt, held=held)
+        gaps = [np.linalg.norm(sw.centres[:, :, None] - m.at(sw.times)[:, None], axis=-1)
+                - sw.radii[None, :, None] - m.radii[None, None, :] for m in moving]
+        return float(min(g.min() for g in gaps))
 
     def _finish(self, kind: str, results: list[SubproblemResult], phases: list[Phase],
                 data: mujoco.MjData | None, message: str = "", n_t: int | None = None,
@@ -418,7 +443,7 @@ class ArmPlanner:
                                     moving=moving, T=T)
             return rb, [self.phase("reach", q0, qf, rb.x, T)]
 
-        return self._bounce("reach", build, data, [res], palm_targets=(target,))
+        return self._bounce("reach", build, data, [res], moving, palm_targets=(target,))
 
     def request(self, q0: np.ndarray, qf: np.ndarray, obstacles: Sequence[Obstacle] = (),
                 data: mujoco.MjData | None = None, T: float | None = None, *,
@@ -448,7 +473,7 @@ class ArmPlanner:
                                      moving=moving, T=T)
             return res, [self.phase(name, q0, qf, res.x, T)]
 
-        return self._bounce(kind, build, data, [])
+        return self._bounce(kind, build, data, [], moving)
 
     def reach_to_grasp(self, q0: np.ndarray, grasps: Grasp | Sequence[Grasp],
                        target: Obstacle, obstacles: Sequence[Obstacle] = (),
@@ -518,7 +543,7 @@ class ArmPlanner:
                                     moving=moving, T=T)
             return rb, [self.phase("reach", q0, qf, rb.x, T)]
 
-        return self._bounce("reach_to_grasp", build, data, [res], closure=closure,
+        return self._bounce("reach_to_grasp", build, data, [res], moving, closure=closure,
                             grip_angle=self.description.hand.grip_value(closure),
                             palm_targets=(palm,),
                             target_body=self._body_id(target_body))
@@ -594,6 +619,6 @@ class ArmPlanner:
             return rb, [self.phase("approach", q0, qa, thetab, T),
                         self.phase("insert", qa, qi, None, T_insert)]
 
-        return self._bounce("transport", build, data, results,
+        return self._bounce("transport", build, data, results, moving, held,
                             held_body=self._body_id(held.body), contact_window=1.0,
                             palm_targets=(insert, approach))

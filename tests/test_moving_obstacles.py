@@ -198,6 +198,20 @@ def test_a_sphere_crossing_the_path_as_the_hand_passes_is_avoided(model, fast, m
     assert _dense_clearance(planner, plan, ball) > 0.0
 
 
+def test_an_overlap_between_the_samples_asks_for_more_samples(model, fast):
+    # Rising at 2 m/s the sphere moves 0.2 m between Pb's samples (N_T = 10): a plan that
+    # clears it at the samples overlaps it in between, so Pb is solved again at N_T = 20.
+    target = _target(model, fast)
+    free = fast.reach(Q0, target)
+    palm_mid = fast.sweep(free.phases).at(0.5 * free.duration)[12]
+    fastball = _crossing(palm_mid, 0.5 * free.duration, [0, 0, 2.0])
+    plan = fast.reach(Q0, target, moving=[fastball])
+    assert plan.success, plan.message
+    assert plan.stats[-1].N_T == 2 * fast.settings.n_t
+    assert fast.moving_gap(plan.phases, [fastball], samples=400) > 0
+    assert _dense_clearance(fast, plan, fastball) > 0
+
+
 def test_the_same_sphere_passing_earlier_leaves_the_direct_movement(model, fast):
     target = _target(model, fast)
     free = fast.reach(Q0, target)
