@@ -7,14 +7,15 @@ is when the movement ends."""
 import mujoco
 import numpy as np
 import pytest
-from test_planner_models import aros_like_xml
+from test_planner_models import SCENE, aros_like_xml
 
+from aros_sim import bench
 from aros_sim.robot import arm_description
 from planners import MovingSpheres
 from planners.errors import InvalidInputError
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings, SolverSettings
-from planners.targets import HeldObject, PalmTarget
+from planners.targets import HeldObject, PalmTarget, Placement, disc_spheres
 
 Q0 = np.radians([-137.5, -77.94, 106.59, -95.42, -43.28, -64, 47.97, 0, 70])  # park
 QF = np.radians([-60.0, -40.0, 40.0, -70.0, 0.0, -30.0, 0.0, 0, 20])
@@ -59,14 +60,19 @@ def _crossing(p, t_pass, velocity, name="ball"):
     return MovingSpheres(name, times, centres, np.array([RADIUS]))
 
 
-def _dense_clearance(planner, plan, moving, n=500):
-    """Smallest gap [m] between the plan's spheres (sampled ``n`` times, far denser than
-    Pb's N_T) and the moving spheres where they are at the same times."""
-    sw = planner.sweep(plan.phases, dt=plan.duration / n)
+def _gaps(planner, phases, moving, held=None, n=500):
+    """Gaps [m] between the spheres of ``phases`` (sampled ``n`` times, far denser than
+    Pb's N_T) and the moving spheres where they are at the same times, shape (n + 1,
+    spheres, moving spheres)."""
+    sw = planner.sweep(phases, dt=sum(p.T for p in phases) / n, held=held)
     c = moving.at(sw.times)
-    gap = (np.linalg.norm(sw.centres[:, :, None] - c[:, None], axis=-1)
-           - sw.radii[None, :, None] - moving.radii[None, None, :])
-    return float(gap.min())
+    return (np.linalg.norm(sw.centres[:, :, None] - c[:, None], axis=-1)
+            - sw.radii[None, :, None] - moving.radii[None, None, :])
+
+
+def _dense_clearance(planner, plan, moving, n=500):
+    """The smallest of :func:`_gaps` over the whole plan [m]."""
+    return float(_gaps(planner, plan.phases, moving, n=n).min())
 
 
 # ---------------------------------------------------------------- MovingSpheres
@@ -235,6 +241,42 @@ def test_moving_spheres_elsewhere_reuse_the_built_structures(model):
         plan = planner.reach(Q0, target, moving=[_crossing(palm_mid + shift, 0.55, [0, 0, 0.2])])
         assert plan.success, plan.message
     assert (len(planner._bounce_cache), len(planner._final_cache)) == built
+
+
+@pytest.mark.skipif(not SCENE.exists(), reason="assets/scene.xml not built")
+def test_a_transport_keeps_the_held_wheel_clear_of_a_moving_sphere():
+    # The paper's P3 in the ARoS scene (grasp the wheel, carry it to the axle): a 3 cm
+    # sphere rises slowly past the wheel's far rim half way through the approach. The
+    # direct approach runs the wheel (not the arm) into it; Pb with the held object's
+    # spheres clears it, densely too.
+    sc = bench.scenario()
+    p = sc.planner
+    wheel = bench.cylinder(sc.model, sc.data, "wheel1")
+    grasp = p.reach_to_grasp(sc.q_home, bench.wheel_grasps(sc), wheel, bench.obstacles(sc),
+                             sc.data, target_body="wheel1")
+    assert grasp.success, grasp.message
+    state = bench.end_state(sc, grasp, grasp.grip_angle)
+    held = HeldObject.from_data(sc.model, state, "wheel1", p.description.palm_site,
+                                disc_spheres(0.07, 0.04), grasp.grip_angle)
+    q = grasp.phases[-1].thetaf.copy()
+    q[-1] = grasp.grip_angle
+    place = Placement.from_site(sc.model, state, "wheel1_slot")
+    kw = dict(approach_distance=bench.APPROACH)
+    free = p.transport(q, place, held, bench.obstacles(sc), state, **kw)
+    assert free.success, free.message
+    T, na = free.phases[0].T, len(p.arm.spheres)
+    c = p.sweep(free.phases[:1], held=held).at(0.5 * T)
+    rim = int(np.argmax(np.linalg.norm(c[na:] - c[12], axis=1)))  # furthest from the palm
+    out = (c[na + rim] - c[12]) / np.linalg.norm(c[na + rim] - c[12])
+    times = np.array([-5.0, 5.0])
+    centres = c[na + rim] + 0.03 * out + (times - 0.5 * T)[:, None] * [0.0, 0.0, 0.1]
+    ball = MovingSpheres("ball", times, centres[:, None, :], np.array([0.03]))
+    gap = _gaps(p, free.phases[:1], ball, held)
+    assert gap[:, :na].min() > 0.01 and gap[:, na:].min() < -0.03  # the wheel hits it
+    plan = p.transport(q, place, held, bench.obstacles(sc), state, **kw, moving=[ball])
+    assert plan.success, plan.message
+    assert plan.stats[-1].obj > free.stats[-1].obj + 1e-3  # a larger bounce
+    assert _gaps(p, plan.phases[:1], ball, held).min() > 0
 
 
 # ---------------------------------------------------------------- Pa
