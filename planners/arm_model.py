@@ -60,6 +60,7 @@ class ArmModel:
         self.var_lower, self.var_upper = self._variable_limits()
         self.anchor, self.reach = self._reach()
         self.palm_reach = self._palm_reach()
+        self._centre_functions: dict[int, ca.Function] = {}
 
     def _reach(self, samples: int = 256) -> tuple[np.ndarray, np.ndarray]:
         """A world point fixed for the arm (its first link site, or without link sites its
@@ -162,6 +163,17 @@ class ArmModel:
             centres = ca.horzcat(centres, *cols)
             radii = list(self.radii) + [held[4 * i + 3] for i in range(k)]
         return Geometry(pos, rot, centres, radii)
+
+    def centre_function(self, held: int = 0) -> ca.Function:
+        """``(q, hand, held) -> centres`` (3 x k) of the body spheres and ``held`` held-object
+        spheres (``[c1, r1, ...]`` in the palm frame), built once per ``held``."""
+        if held not in self._centre_functions:
+            q, hand = ca.SX.sym("q", self.n_arm), ca.SX.sym("hand", self.n_hand)
+            held_p = ca.SX.sym("held", 4 * held)
+            geo = self.geometry(q, hand, held_p if held else None)
+            self._centre_functions[held] = ca.Function("centres", [q, hand, held_p],
+                                                       [geo.centres])
+        return self._centre_functions[held]
 
     def pairs(self, obstacles: Sequence[Obstacle], idx: Sequence[int] | None = None,
               margin: float = 0.1, extra_radius: float = 0.0) -> tuple[tuple[int, ...], ...]:

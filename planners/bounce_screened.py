@@ -266,20 +266,13 @@ class ScreenedBounceSolver:
 
     def __init__(self, arm: ArmModel, settings: PlannerSettings, cache: dict) -> None:
         self.arm, self.settings, self.cache = arm, settings, cache
-        self._centres: dict[int, ca.Function] = {}
         self.frames = SphereFrames(arm)
         self.pieces = SlotPieces(self.frames, settings.body.exponent)
         self.hand_idx = arm.part_index(("finger",)) + [
             i for i, s in enumerate(arm.spheres) if s.part == "arm"][-2:]
 
     def _centre_function(self, held: int) -> ca.Function:
-        if held not in self._centres:
-            arm = self.arm
-            q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", arm.n_hand)
-            held_p = ca.SX.sym("held", 4 * held)
-            geo = arm.geometry(q, hand, held_p if held else None)
-            self._centres[held] = ca.Function("centres", [q, hand, held_p], [geo.centres])
-        return self._centres[held]
+        return self.arm.centre_function(held)
 
     def _structure(self, nj: int, slots: tuple[tuple[str, int], ...],
                    n_t: int) -> SlotBounceProblem:

@@ -42,7 +42,7 @@ from planners.final_screened import ScreenedFinalSolver, SlotFinalProblem
 from planners.kinematics import name_to_id
 from planners.moving import MovingSpheres, SphereSamples, obstacles_at
 from planners.nlp import SubproblemResult, SubproblemStats, summed
-from planners.obstacles import Obstacle, colliding_geoms, distance_lower_bounds
+from planners.obstacles import Obstacle, colliding_geoms
 from planners.plan import MovementPlan, Phase
 from planners.settings import PlannerSettings
 from planners.targets import Grasp, HeldObject, PalmTarget, Placement
@@ -57,6 +57,9 @@ BRANCH_JUMP = 0.5
 #: A final-posture target this much beyond the palm's reach is refused without a solve [m]
 #: (IPOPT meets its position rows to ~1e-8 m; the margin keeps rounding out of the call).
 REACH_MARGIN = 1e-6
+#: Moving spheres overlapping this arm's by more than this between Pb's samples ask for more
+#: samples [m] (less is rounding: Pa's and Pb's rows hold to IPOPT's tolerance).
+OVERLAP_TOL = 1e-6
 
 
 class ArmPlanner:
@@ -126,7 +129,7 @@ class ArmPlanner:
         held_v = np.zeros(0) if held is None else held.palm_spheres()
         n, nh = self.arm.n_arm, self.arm.n_hand
         hands = xs[:, n:n + nh] if xs.shape[1] >= n + nh else np.zeros((len(xs), nh))
-        fn = self._screened._centre_function(len(held_v) // 4).map(len(xs))
+        fn = self.arm.centre_function(len(held_v) // 4).map(len(xs))
         c = np.array(fn(xs[:, :n].T, hands.T, held_v))  # 3 x (m S), sample-major
         return c.reshape(3, len(xs), -1).transpose(1, 2, 0)
 
@@ -167,9 +170,11 @@ class ArmPlanner:
         samples = SphereSamples.of(self._check_moving(moving), times)
         if samples is None:
             return None, ()
-        box = Obstacle("anchor", "box", self.arm.anchor, np.eye(3), np.zeros(3))
-        gap = distance_lower_bounds(box, samples.centres) - samples.radii  # (t, M)
-        i, m = np.unravel_index(np.argmin(gap), gap.shape)
+        # The pruning's bound (obstacle_distance_bound: the sphere's bounding box) for
+        # every sphere and time; the nearest one's pairs hold every other one's.
+        y = np.abs(samples.centres - self.arm.anchor) - samples.radii[None, :, None]
+        bound = np.linalg.norm(np.maximum(y, 0.0), axis=-1)  # (t, M)
+        i, m = np.unravel_index(np.argmin(bound), bound.shape)
         nearest = Obstacle("nearest", "sphere", samples.centres[i, m], np.eye(3),
                            np.full(3, samples.radii[m]))
         pairs = self._pairs([nearest], held)[0]
@@ -323,8 +328,8 @@ class ArmPlanner:
                 break  # keep the first answer: its NLP converged, its check explains why not
             plan = retry
             if rb.success and moving:
-                gap = self.moving_gap(phases[:1], moving, held, samples=10 * n_t)
-                if gap < 0:
+                gap = self.moving_gap(phases[:1], moving, held, samples=10 * n_t, ends=False)
+                if gap < -OVERLAP_TOL:
                     LOG.info("%s: a moving sphere overlaps between samples (%.4f m) at "
                              "N_T = %d, retrying", kind, gap, n_t)
                     continue
@@ -335,16 +340,21 @@ class ArmPlanner:
         return plan
 
     def moving_gap(self, phases: Sequence[Phase], moving: Sequence[MovingSpheres],
-                   held: HeldObject | None = None, t0: float = 0.0, samples: int = 100
-                   ) -> float:
+                   held: HeldObject | None = None, t0: float = 0.0, samples: int = 100,
+                   ends: bool = True) -> float:
         """The smallest gap between this arm's spheres (``held``'s too) along ``phases``
-        (from ``t0`` [s], ``samples`` per phase) and the ``moving`` spheres at the same
-        times [m] (negative: they overlap); inf without moving spheres."""
+        (from ``t0`` [s], ``samples`` or more per phase) and the ``moving`` spheres at the
+        same times [m] (negative: they overlap); inf without moving spheres. ``ends=False``
+        leaves out the first and last posture (given, or Pa's)."""
         moving = self._check_moving(moving)
         if not moving or not phases:
             return float("inf")
         dt = min(p.T for p in phases) / max(int(samples), 1)
         sw = self.sweep(phases, t0=t0, dt=dt, held=held)
+        if not ends:
+            if len(sw.times) <= 2:
+                return float("inf")
+            sw = MovingSpheres(sw.name, sw.times[1:-1], sw.centres[1:-1], sw.radii)
         gaps = [np.linalg.norm(sw.centres[:, :, None] - m.at(sw.times)[:, None], axis=-1)
                 - sw.radii[None, :, None] - m.radii[None, None, :] for m in moving]
         return float(min(g.min() for g in gaps))
