@@ -162,11 +162,13 @@ class ArmPlanner:
         return MovingSpheres(name, np.concatenate(times), centres, self._sphere_radii(held),
                              geoms)
 
-    def _moving_samples(self, moving: Sequence[MovingSpheres], times: np.ndarray, held: int
+    def _moving_samples(self, moving: Sequence[MovingSpheres], times: np.ndarray
                         ) -> tuple[SphereSamples | None, tuple[int, ...]]:
-        """The moving spheres at ``times`` and the spheres (arm, then held-object) that face
-        them: those the reach pruning keeps for the one that comes nearest the arm
-        (:meth:`ArmModel.pairs`); (None, ()) when none can come near."""
+        """The moving spheres at ``times`` and the arm's spheres that face every one of them:
+        those the reach pruning keeps for the one that comes nearest the arm
+        (:meth:`ArmModel.pairs`); (None, ()) when none can come near. One pair set for all
+        keeps the NLP structures few (they depend on the count of moving spheres and this
+        set, not on which of them are near)."""
         samples = SphereSamples.of(self._check_moving(moving), times)
         if samples is None:
             return None, ()
@@ -177,15 +179,8 @@ class ArmPlanner:
         i, m = np.unravel_index(np.argmin(bound), bound.shape)
         nearest = Obstacle("nearest", "sphere", samples.centres[i, m], np.eye(3),
                            np.full(3, samples.radii[m]))
-        pairs = self._pairs([nearest], held)[0]
+        pairs = self.arm.pairs([nearest])[0]
         return (samples, pairs) if pairs else (None, ())
-
-    def _moving_obstacles(self, moving: Sequence[MovingSpheres], t: float
-                          ) -> list[Obstacle]:
-        """The moving spheres at time ``t`` [s] as sphere obstacles, those the reach pruning
-        leaves any arm sphere for (the others cannot come near)."""
-        obs = obstacles_at(self._check_moving(moving), t)
-        return [o for o, p in zip(obs, self.arm.pairs(obs), strict=True) if p]
 
     @staticmethod
     def _check_moving(moving: Sequence[MovingSpheres]) -> tuple[MovingSpheres, ...]:
@@ -209,14 +204,21 @@ class ArmPlanner:
                      self.arm.hand_a, self.arm.hand_b)
 
     def _pairs(self, obstacles: Sequence[Obstacle], held: int) -> tuple[tuple[int, ...], ...]:
-        pairs = self.arm.pairs(obstacles)
+        return tuple(self._pairs_for(p, held)[0] for p in self.arm.pairs(obstacles))
+
+    def _pairs_for(self, arm_pairs: tuple[int, ...], held: int) -> tuple[tuple[int, ...]]:
+        """``(arm_pairs + the held object's sphere indices,)``."""
         n = len(self.arm.spheres)
-        return tuple(p + tuple(range(n, n + held)) for p in pairs)
+        return (tuple(arm_pairs) + tuple(range(n, n + held)),)
 
     def _final_problem(self, obstacles: Sequence[Obstacle], target: Obstacle | None,
-                       held: int, name: str) -> FinalPostureProblem:
+                       held: int, name: str, moving: int = 0,
+                       moving_pairs: tuple[int, ...] = ()) -> FinalPostureProblem:
+        """The full Pa for ``obstacles``, the last ``moving`` of them moving spheres (all
+        facing ``moving_pairs``)."""
         kinds = tuple(o.kind for o in obstacles)
-        pairs = self._pairs(obstacles, held)
+        static = list(obstacles)[:len(obstacles) - moving]
+        pairs = self._pairs(static, held) + self._pairs_for(moving_pairs, held) * moving
         key = (kinds, pairs, target.kind if target else None, held, name)
         if key not in self._final_cache:
             self._final_cache[key] = FinalPostureProblem(
@@ -234,22 +236,26 @@ class ArmPlanner:
         paper mode with all the reach-pruned pairs, cold as in the paper. ``moving``: kept
         clear of as sphere obstacles where they are at time ``at`` [s] (the phase's end)."""
         nh = 0 if held is None else len(held) // 4
-        if moving:
-            obstacles = list(obstacles) + self._moving_obstacles(moving, at)
+        pairs = self.arm.pairs(obstacles)
+        samples, mpairs = self._moving_samples(moving, np.array([at]))
+        m = 0 if samples is None else samples.n
+        if m:
+            obstacles = list(obstacles) + obstacles_at(moving, at)
+            pairs += (mpairs,) * m
         out_of_reach = self._out_of_reach(name, q0, target)
         if out_of_reach is not None:
             return out_of_reach
 
         def full(x0: np.ndarray | None = None) -> SubproblemResult:
-            return self._final_problem(obstacles, target_obstacle, nh, name).solve(
-                q0, target, hand, obstacles, target_obstacle, held=held, x0=x0, delta=delta)
+            prob = self._final_problem(obstacles, target_obstacle, nh, name, m, mpairs)
+            return prob.solve(q0, target, hand, obstacles, target_obstacle, held=held, x0=x0,
+                              delta=delta)
 
         if self.settings.solver.mode == "paper":
             return full()
-        return self._screened_final.solve(name, q0, target, hand, obstacles,
-                                          self.arm.pairs(obstacles), target_obstacle,
-                                          held=held, delta=delta, fallback=full,
-                                          start=start)
+        return self._screened_final.solve(name, q0, target, hand, obstacles, pairs,
+                                          target_obstacle, held=held, delta=delta,
+                                          fallback=full, start=start)
 
     def _out_of_reach(self, name: str, q0: np.ndarray, target: PalmTarget
                       ) -> SubproblemResult | None:
@@ -295,7 +301,8 @@ class ArmPlanner:
         (default the settings')."""
         nh = 0 if held is None else len(held) // 4
         T = T or self.settings.T
-        samples, mpairs = self._moving_samples(moving, t0 + T * np.arange(1, n_t) / n_t, nh)
+        samples, mpairs = self._moving_samples(moving, t0 + T * np.arange(1, n_t) / n_t)
+        mpairs = self._pairs_for(mpairs, nh)[0] if samples is not None else ()
         m = 0 if samples is None else samples.n
 
         def full(start: np.ndarray | None = None) -> SubproblemResult:

@@ -282,6 +282,24 @@ def test_a_transport_keeps_the_held_wheel_clear_of_a_moving_sphere():
 # ---------------------------------------------------------------- Pa
 
 
+def test_pa_against_another_arm_in_many_postures_builds_few_structures(model):
+    # The paper setting's full Pa is built per structure: with one pair set for all the
+    # moving spheres (the nearest one's), it depends on their count and that set only, not
+    # on which of the other arm's spheres are near (per-sphere pruning: one build per
+    # posture: 179 of 200 random postures gave distinct ones).
+    paper = _planner(model, "paper")
+    left = ArmPlanner(model, arm_description(model, "left"), verify=False)
+    target = _target(model, paper)
+    rng = np.random.default_rng(0)
+    lo, hi = np.maximum(left.arm.var_lower, -3), np.minimum(left.arm.var_upper, 3)
+    for _ in range(12):
+        c, r = left.spheres(rng.uniform(lo, hi))
+        res = paper.final_posture(Q0, target, moving=[MovingSpheres("left", [0.0], c[None], r)])
+        assert res.success, res.stats.status
+    assert len(paper._final_cache) <= 4
+
+
+
 def _elbow_ball(fast, x, times, end_time):
     """A sphere at rest 3 m above the shoulder that jumps onto the forearm of posture ``x``
     between ``times`` (it sits there from ``end_time`` on)."""
