@@ -204,12 +204,12 @@ class ArmPlanner:
                      self.arm.hand_a, self.arm.hand_b)
 
     def _pairs(self, obstacles: Sequence[Obstacle], held: int) -> tuple[tuple[int, ...], ...]:
-        return tuple(self._pairs_for(p, held)[0] for p in self.arm.pairs(obstacles))
+        return tuple(self._with_held(p, held) for p in self.arm.pairs(obstacles))
 
-    def _pairs_for(self, arm_pairs: tuple[int, ...], held: int) -> tuple[tuple[int, ...]]:
-        """``(arm_pairs + the held object's sphere indices,)``."""
+    def _with_held(self, arm_pairs: tuple[int, ...], held: int) -> tuple[int, ...]:
+        """``arm_pairs`` and the indices of ``held`` held-object spheres (after the arm's)."""
         n = len(self.arm.spheres)
-        return (tuple(arm_pairs) + tuple(range(n, n + held)),)
+        return tuple(arm_pairs) + tuple(range(n, n + held))
 
     def _final_problem(self, obstacles: Sequence[Obstacle], target: Obstacle | None,
                        held: int, name: str, moving: int = 0,
@@ -218,7 +218,7 @@ class ArmPlanner:
         facing ``moving_pairs``)."""
         kinds = tuple(o.kind for o in obstacles)
         static = list(obstacles)[:len(obstacles) - moving]
-        pairs = self._pairs(static, held) + self._pairs_for(moving_pairs, held) * moving
+        pairs = self._pairs(static, held) + (self._with_held(moving_pairs, held),) * moving
         key = (kinds, pairs, target.kind if target else None, held, name)
         if key not in self._final_cache:
             self._final_cache[key] = FinalPostureProblem(
@@ -302,7 +302,7 @@ class ArmPlanner:
         nh = 0 if held is None else len(held) // 4
         T = T or self.settings.T
         samples, mpairs = self._moving_samples(moving, t0 + T * np.arange(1, n_t) / n_t)
-        mpairs = self._pairs_for(mpairs, nh)[0] if samples is not None else ()
+        mpairs = self._with_held(mpairs, nh) if samples is not None else ()
         m = 0 if samples is None else samples.n
 
         def full(start: np.ndarray | None = None) -> SubproblemResult:
