@@ -12,6 +12,7 @@ from test_planner_models import SCENE, aros_like_xml
 from aros_sim import bench
 from aros_sim.robot import arm_description
 from planners import MovingSpheres
+from planners import obstacles as ob
 from planners.errors import InvalidInputError
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings, SolverSettings
@@ -243,18 +244,59 @@ def test_moving_spheres_elsewhere_reuse_the_built_structures(model):
     assert (len(planner._bounce_cache), len(planner._final_cache)) == built
 
 
-@pytest.mark.skipif(not SCENE.exists(), reason="assets/scene.xml not built")
-def test_a_transport_keeps_the_held_wheel_clear_of_a_moving_sphere():
-    # The paper's P3 in the ARoS scene (grasp the wheel, carry it to the axle): a 3 cm
-    # sphere rises slowly past the wheel's far rim half way through the approach. The
-    # direct approach runs the wheel (not the arm) into it; Pb with the held object's
-    # spheres clears it, densely too.
+@pytest.fixture(scope="module")
+def aros():
+    """The ARoS scene and the paper's P2 (reach-to-grasp of the wheel) planned in it."""
+    if not SCENE.exists():
+        pytest.skip("assets/scene.xml not built")
     sc = bench.scenario()
-    p = sc.planner
     wheel = bench.cylinder(sc.model, sc.data, "wheel1")
-    grasp = p.reach_to_grasp(sc.q_home, bench.wheel_grasps(sc), wheel, bench.obstacles(sc),
-                             sc.data, target_body="wheel1")
+    grasp = sc.planner.reach_to_grasp(sc.q_home, bench.wheel_grasps(sc), wheel,
+                                      bench.obstacles(sc), sc.data, target_body="wheel1")
     assert grasp.success, grasp.message
+    return sc, wheel, grasp
+
+
+def _rising(p, t_pass, radius, speed=0.2):
+    """A sphere rising at ``speed`` [m/s] that is at ``p`` at time ``t_pass`` [s]."""
+    times = np.array([-5.0, 5.0])
+    centres = p + (times - t_pass)[:, None] * [0.0, 0.0, speed]
+    return MovingSpheres("ball", times, centres[:, None, :], np.array([radius]))
+
+
+def test_a_reach_to_grasp_keeps_clear_of_a_moving_sphere_and_of_its_target(aros):
+    # P2 with a 5 cm sphere rising through the palm's path as the palm passes: Pb keeps
+    # both the target's eps(t) (its own rows) and the moving sphere's.
+    sc, wheel, free = aros
+    p = sc.planner
+    c = p.sweep(free.phases).at(0.5 * free.duration)
+    ball = _rising(c[12], 0.5 * free.duration, 0.05)
+    assert p.moving_gap(free.phases, [ball], samples=500) < -0.05
+    plan = p.reach_to_grasp(sc.q_home, bench.wheel_grasps(sc), wheel, bench.obstacles(sc),
+                            sc.data, target_body="wheel1", moving=[ball])
+    assert plan.success, plan.message
+    assert plan.verification.collision_free and plan.verification.target_clearance > 0
+    assert _gaps(p, plan.phases, ball).min() > 0
+    # At Pb's samples the hand's target rows hold with eps(t_i) and the clearance margin,
+    # as without the moving sphere (each sphere's value >= the rows' smooth minimum >= 0;
+    # 1e-6: IPOPT's tolerance).
+    s, n_t, ph = p.settings, plan.stats[-1].N_T, plan.phases[0]
+    tau = np.arange(1, n_t) / n_t
+    need = s.target_clearance * (1 - tau) + s.body.clearance * np.sin(np.pi * tau)
+    hand = p._screened.hand_idx
+    for x, extra in zip(ph.trajectory.sample(tau * ph.T).q, need, strict=True):
+        c, r = p.spheres(x)
+        g = ob.implicit_values(wheel.kind, wheel.params(), c[hand], r[hand] + extra,
+                               s.body.exponent)
+        assert g.min() >= -1e-6
+
+
+def test_a_transport_keeps_the_held_wheel_clear_of_a_moving_sphere(aros):
+    # The paper's P3 (carry the grasped wheel to the axle): a 3 cm sphere rises slowly past
+    # the wheel's far rim half way through the approach. The direct approach runs the
+    # wheel (not the arm) into it; Pb with the held object's spheres clears it, densely too.
+    sc, _, grasp = aros
+    p = sc.planner
     state = bench.end_state(sc, grasp, grasp.grip_angle)
     held = HeldObject.from_data(sc.model, state, "wheel1", p.description.palm_site,
                                 disc_spheres(0.07, 0.04), grasp.grip_angle)
@@ -268,9 +310,7 @@ def test_a_transport_keeps_the_held_wheel_clear_of_a_moving_sphere():
     c = p.sweep(free.phases[:1], held=held).at(0.5 * T)
     rim = int(np.argmax(np.linalg.norm(c[na:] - c[12], axis=1)))  # furthest from the palm
     out = (c[na + rim] - c[12]) / np.linalg.norm(c[na + rim] - c[12])
-    times = np.array([-5.0, 5.0])
-    centres = c[na + rim] + 0.03 * out + (times - 0.5 * T)[:, None] * [0.0, 0.0, 0.1]
-    ball = MovingSpheres("ball", times, centres[:, None, :], np.array([0.03]))
+    ball = _rising(c[na + rim] + 0.03 * out, 0.5 * T, 0.03, speed=0.1)
     gap = _gaps(p, free.phases[:1], ball, held)
     assert gap[:, :na].min() > 0.01 and gap[:, na:].min() < -0.03  # the wheel hits it
     plan = p.transport(q, place, held, bench.obstacles(sc), state, **kw, moving=[ball])
