@@ -40,8 +40,9 @@ Public API
 - :class:`MovingSpheres` (:mod:`planners.moving`): spheres along a known motion (``times``,
   ``centres``, ``radii``; ``at(t)`` interpolates), e.g. another arm's plan from
   ``ArmPlanner.sweep(phases)`` (its body spheres, ``ArmPlanner.spheres(x)``). Every
-  movement takes ``moving=[...]``: Pb keeps clear of them at each sample time, Pa where
-  they are when its phase ends.
+  movement takes ``moving=[...]``: Pb keeps clear of them at each sample time (and is
+  solved again with more samples while ``ArmPlanner.moving_gap``, a dense check of the
+  spheres, finds them overlapping in between), Pa where they are when its phase ends.
 - :mod:`planners.targets`: :class:`Grasp`, :class:`PalmTarget`, :class:`HeldObject`
   (``from_data``, spheres from ``disc_spheres``), :class:`Placement` (``from_site``).
 - :class:`FingerClosure` (the closure angle by Newton-Raphson), :class:`PlannerSettings`,
