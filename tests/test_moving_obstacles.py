@@ -1,8 +1,10 @@
 """Moving obstacles (planners.moving): MovingSpheres interpolates and validates; an arm's
 spheres and sweep agree with MuJoCo; a sphere that crosses the direct path as the hand
 passes is avoided (checked densely, independently of Pb's samples) in both solver modes,
-and the same sphere passing earlier changes nothing; Pa sees a moving sphere only where it
-is when the movement ends."""
+a fast one by more samples, and the same sphere passing earlier changes nothing; a
+reach-to-grasp keeps its target rows and a transport keeps the held object clear too; Pa
+sees a moving sphere only where it is when the movement ends; moving spheres elsewhere
+reuse the built structures."""
 
 import mujoco
 import numpy as np
@@ -54,11 +56,11 @@ def _target(model, planner):
     return PalmTarget(site.xpos.copy(), site.xmat.reshape(3, 3)[:, 2].copy())
 
 
-def _crossing(p, t_pass, velocity, name="ball"):
+def _crossing(p, t_pass, velocity, radius=RADIUS):
     """A sphere moving at ``velocity`` [m/s] that is at ``p`` at time ``t_pass`` [s]."""
     times = np.array([-5.0, 5.0])
     centres = (p + (times - t_pass)[:, None] * np.asarray(velocity))[:, None, :]
-    return MovingSpheres(name, times, centres, np.array([RADIUS]))
+    return MovingSpheres("ball", times, centres, np.array([radius]))
 
 
 def _gaps(planner, phases, moving, held=None, n=500):
@@ -257,20 +259,13 @@ def aros():
     return sc, wheel, grasp
 
 
-def _rising(p, t_pass, radius, speed=0.2):
-    """A sphere rising at ``speed`` [m/s] that is at ``p`` at time ``t_pass`` [s]."""
-    times = np.array([-5.0, 5.0])
-    centres = p + (times - t_pass)[:, None] * [0.0, 0.0, speed]
-    return MovingSpheres("ball", times, centres[:, None, :], np.array([radius]))
-
-
 def test_a_reach_to_grasp_keeps_clear_of_a_moving_sphere_and_of_its_target(aros):
     # P2 with a 5 cm sphere rising through the palm's path as the palm passes: Pb keeps
     # both the target's eps(t) (its own rows) and the moving sphere's.
     sc, wheel, free = aros
     p = sc.planner
     c = p.sweep(free.phases).at(0.5 * free.duration)
-    ball = _rising(c[12], 0.5 * free.duration, 0.05)
+    ball = _crossing(c[12], 0.5 * free.duration, [0, 0, 0.2], radius=0.05)
     assert p.moving_gap(free.phases, [ball], samples=500) < -0.05
     plan = p.reach_to_grasp(sc.q_home, bench.wheel_grasps(sc), wheel, bench.obstacles(sc),
                             sc.data, target_body="wheel1", moving=[ball])
@@ -310,7 +305,7 @@ def test_a_transport_keeps_the_held_wheel_clear_of_a_moving_sphere(aros):
     c = p.sweep(free.phases[:1], held=held).at(0.5 * T)
     rim = int(np.argmax(np.linalg.norm(c[na:] - c[12], axis=1)))  # furthest from the palm
     out = (c[na + rim] - c[12]) / np.linalg.norm(c[na + rim] - c[12])
-    ball = _rising(c[na + rim] + 0.03 * out, 0.5 * T, 0.03, speed=0.1)
+    ball = _crossing(c[na + rim] + 0.03 * out, 0.5 * T, [0, 0, 0.1], radius=0.03)
     gap = _gaps(p, free.phases[:1], ball, held)
     assert gap[:, :na].min() > 0.01 and gap[:, na:].min() < -0.03  # the wheel hits it
     plan = p.transport(q, place, held, bench.obstacles(sc), state, **kw, moving=[ball])
