@@ -37,8 +37,9 @@ import mujoco
 import numpy as np
 
 from aros_sim import names
-from aros_sim.planning import VERIFY_MARGIN, body_geoms
+from aros_sim.planning import VERIFY_MARGIN, body_geoms, held_spheres
 from aros_sim.scenario import MovementSpec
+from planners.moving import MovingSpheres
 from planners.trajectory import minjerk
 from planners.verification import clearance_between
 
@@ -46,7 +47,7 @@ LOG = logging.getLogger(__name__)
 
 PAIR_MARGIN = VERIFY_MARGIN + 0.007  # the two arms' clearance the two-arm check asks [m]
 PAIR_DT = 0.02  # the two-arm check's sample interval [s]
-DELAY_STEP_S = 0.25  # a second movement's start is put off in steps of this [s]
+DELAY_STEP_S = 0.5  # a second movement's start is put off in steps of this [s]
 GRAB_STEPS = ("close",)  # after these steps the hand carries the object it reached for
 RELEASE_STEPS = ("release",)  # from these on the hand carries it no longer
 
@@ -421,33 +422,35 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
     tl_a = Timeline(ex, mv_a.arm, plan_a.steps, handled(ex, plan_a))
     why = _why_apart(ex, plan_a)
     plan_b = res_b = None
-    if why is None:
-        world = world_after(ex, tl_a) if ex.scenario.settings.coordination else ex.data
-        ex.alone = False  # no regrasp inside a pair (it would move the arm now)
-        ex.index += 1
-        try:
-            with ex.state_as(world):
-                mv_b, res_b, mod_b, plan_b = ex.plan_movement(second)
-        finally:
-            ex.alone = True
-            ex.index -= 1
-        if plan_b is None:
-            world = f"the world '{first.name}' leaves" if ex.scenario.settings.coordination \
-                else "the world as it is (coordination off)"
-            why = f"'{second.name}' has no plan in {world}: {res_b.message or 'planning failed'}"
     delay = None
     clearance, where = None, None
+    coordination = ex.scenario.settings.coordination
     if why is None:
-        tl_b = Timeline(ex, mv_b.arm, plan_b.steps, handled(ex, plan_b))
-        delays = [0.0] if not ex.scenario.settings.coordination else \
-            np.arange(0.0, tl_a.duration, DELAY_STEP_S)
+        # Coordinated: the second is planned in the world the first leaves, with the first's
+        # motion as moving spheres from the second's start on; started later only if the
+        # two-arm check asks it (and planned again for that start). Apart: as if alone.
+        world = world_after(ex, tl_a) if coordination else ex.data
+        delays = np.arange(0.0, tl_a.duration, DELAY_STEP_S) if coordination else [0.0]
+        spent = 0.0
         for d in delays:
-            tl_b.delay = float(d)
+            moving = {mv_b_arm(ex, first, second): (moving_of(ex, tl_a, float(d)),)} \
+                if coordination else {}
+            mv_b, res_b, mod_b, plan_b = _plan_second(ex, second, world, moving)
+            spent += res_b.plan_cpu_s
+            res_b.plan_cpu_s = spent
+            if plan_b is None:
+                continue
+            tl_b = Timeline(ex, mv_b.arm, plan_b.steps, handled(ex, plan_b), float(d))
             clearance, where = pair_clearance(ex, tl_a, tl_b)
             if clearance >= PAIR_MARGIN:
                 delay = float(d)
                 break
-        if delay is None and not ex.scenario.settings.coordination:
+        if plan_b is None:
+            world = f"the world '{first.name}' leaves" if coordination \
+                else "the world as it is (coordination off)"
+            why = f"'{second.name}' has no plan in {world}: {res_b.message or 'planning failed'}"
+    if why is None:
+        if delay is None and not coordination:
             res_b.plan_success = False
             res_b.message = (f"two-arm check: clearance {clearance:.4f} m at t = "
                              f"{where[0]:.2f} s between {where[1]} and {where[2]} (planned "
@@ -480,6 +483,63 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
     finally:
         ex.monitor.unpair()
     return [*results, done[mv_a.arm], done[mv_b.arm]]
+
+
+def mv_b_arm(ex, first: MovementSpec, second: MovementSpec) -> str:
+    """The arm of the second movement of a pair (the scenario gives it, or the other)."""
+    return second.arm if second.arm in names.SIDES else \
+        names.SIDES[1 - names.SIDES.index(first.arm)]
+
+
+def _plan_second(ex, second: MovementSpec, world, moving: dict):
+    """Plan the pair's second movement in ``world``, around ``moving`` (arm -> moving
+    spheres); no regrasp (it would move the arm now)."""
+    ex.alone = False
+    ex.index += 1
+    ex.planner.moving = moving
+    try:
+        with ex.state_as(world):
+            return ex.plan_movement(second)
+    finally:
+        ex.planner.moving = {}
+        ex.alone = True
+        ex.index -= 1
+
+
+MOVING_DT = 0.05  # the first arm's spheres are handed to the second's planner this often [s]
+
+
+def moving_of(ex, tl: Timeline, delay: float) -> MovingSpheres:
+    """The first movement of a pair as moving spheres for the second's planner: its arm's
+    body-model spheres (links, fingers) and those of the object it handles (on its support,
+    carried, or where it is put), at times measured from the second's start, which is
+    ``delay`` [s] after the first's."""
+    m = ex.model
+    planner = ex.planner.arm(tl.side)
+    times = np.arange(0.0, tl.duration + tl.delay + MOVING_DT, MOVING_DT)
+    data = mujoco.MjData(m)
+    data.mocap_pos[:] = ex.data.mocap_pos
+    data.mocap_quat[:] = ex.data.mocap_quat
+    pose = pose_pair(m, ex.data.qpos.copy(), [tl])
+    obj_spheres = None
+    if tl.obj is not None:
+        obj_spheres = held_spheres(m, tl.obj, ex.object_kinds.get(tl.obj, "box"))
+    centres, radii = [], None
+    for t in times:
+        pose(data, t)
+        mujoco.mj_kinematics(m, data)
+        c, r = planner.spheres(planner.variables_from_qpos(data.qpos))
+        if obj_spheres is not None:
+            rot = data.xmat[tl.obj].reshape(3, 3)
+            c = np.vstack([c, data.xpos[tl.obj] + obj_spheres[:, :3] @ rot.T])
+            r = np.concatenate([r, obj_spheres[:, 3]])
+        centres.append(c)
+        radii = r
+    keep = times - delay >= -MOVING_DT  # from the second's start on (its t = 0)
+    first = max(int(np.argmax(keep)) - 1, 0) if keep.any() else len(times) - 1
+    t_rel = times[first:] - delay
+    return MovingSpheres(f"{tl.side} arm", t_rel, np.array(centres[first:]), radii,
+                         tuple(movers(ex, tl.side, tl.obj)))
 
 
 def _why_apart(ex, planned) -> str | None:

@@ -419,6 +419,9 @@ class MotionPlanner:
         # Grasp postures (Pa) solved so far, by their exact inputs (see :meth:`_grasp_pa`).
         self._grasp_pas: dict[bytes, SubproblemResult] = {}
         self.hands_close = False  # see hands_together
+        # Per arm: another arm's plan as moving spheres (times from the start of the movement
+        # being planned), kept clear by that arm's Pa and Pb (see aros_sim.concurrent).
+        self.moving: dict[str, tuple] = {}
 
     def arm(self, side: str) -> ArmPlanner:
         if side not in self._arms:
@@ -459,7 +462,8 @@ class MotionPlanner:
                               np.asarray(direction, float),
                               symmetric=kind in ("wheel", "nut", "column", "cylinder", "sphere"))
         plan = planner.transport(np.concatenate([q0, hand0]), placement, held, obstacles, data,
-                                 T=T, T_insert=T_present, approach_distance=distance)
+                                 T=T, T_insert=T_present, approach_distance=distance,
+                                 moving=self.moving.get(side, ()))
         result = _result(self._direct(plan))
         if result.success:
             names_ = ("carry", "present")
@@ -500,13 +504,15 @@ class MotionPlanner:
     def request(self, side, data, q0, hand0, obstacles, T=None) -> PlanResult:
         planner = self.arm(side)
         qf = self.request_posture(side)
-        plan = planner.request(np.concatenate([q0, hand0]), qf, obstacles, data, T=T)
+        plan = planner.request(np.concatenate([q0, hand0]), qf, obstacles, data, T=T,
+                               moving=self.moving.get(side, ()))
         return _result(self._direct(plan))
 
     def reach(self, side, data, q0, hand0, target: PalmTarget, obstacles, T=None
               ) -> PlanResult:
         """Pa + Pb: the palm to ``target``, the hand as it is."""
-        plan = self.arm(side).reach(np.concatenate([q0, hand0]), target, obstacles, data, T=T)
+        plan = self.arm(side).reach(np.concatenate([q0, hand0]), target, obstacles, data, T=T,
+                                    moving=self.moving.get(side, ()))
         return _result(self._direct(plan))
 
     def return_home(self, side, data, q0, hand0, q_home, obstacles, T=None,
@@ -516,7 +522,8 @@ class MotionPlanner:
         planner = self.arm(side)
         hand = np.asarray(hand0, float) if keep_hand else np.array([0.0, HOME_FINGER])
         home = np.concatenate([q_home, hand])
-        plan = planner.return_home(np.concatenate([q0, hand0]), home, obstacles, data, T=T)
+        plan = planner.return_home(np.concatenate([q0, hand0]), home, obstacles, data, T=T,
+                                   moving=self.moving.get(side, ()))
         return _result(self._direct(plan))
 
     def _grasps(self, side: str, kind: str, pos: np.ndarray, rot: np.ndarray, grip: str,
@@ -698,9 +705,10 @@ class MotionPlanner:
         final = None if aim is None else self._grasp_pa(
             side, x0, aim[1], aim[2], target, [o for o in obstacles if o.name != target.name],
             solve=False)  # the grasp choice's answer for the first candidate, if it has one
+        moving = self.moving.get(side, ())
         plan = planner.reach_to_grasp(x0, grasps, target, obstacles, data,
                                       target_body=self.model.body(obj).name, T=T,
-                                      final=final)
+                                      final=None if moving else final, moving=moving)
         return _result(self._direct(plan))
 
     def handover_request(self, side, data, q0, hand0, obj: int, kind: str, grip: str,
@@ -871,7 +879,8 @@ class MotionPlanner:
         # Wheels and nuts start their insertion clear of the axle's end.
         approach = APPROACH_DISTANCE.get(kind)
         plan = planner.transport(np.concatenate([q0, hand0]), placement, held, obstacles, data,
-                                 T=T, T_insert=T, approach_distance=approach)
+                                 T=T, T_insert=T, approach_distance=approach,
+                                 moving=self.moving.get(side, ()))
         result = _result(self._direct(plan))
         if plan.success and len(plan.palm_targets) == 2:
             self._straight_insertion(side, planner, result, plan.palm_targets, obstacles, data,
