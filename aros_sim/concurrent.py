@@ -96,7 +96,8 @@ class Timeline:
         now = d.qpos.copy()
         self.spans: list[_Span] = []
         t = 0.0
-        grab_end = None if obj is None or ex.held.get(side) == obj else np.inf
+        # when the hand has the object: from the start, once a grasp closes, or never
+        grab_end = 0.0 if obj is not None and ex.held.get(side) == obj else np.inf
         release_at = np.inf
         for step in steps:
             if step.partner is not None:
@@ -130,8 +131,7 @@ class Timeline:
         if obj is not None:
             self._obj_adr = m.jnt_qposadr[m.body_jntadr[obj]]
             self._obj0 = d.qpos[self._obj_adr:self._obj_adr + 7].copy()
-            start = 0.0 if grab_end is None else grab_end
-            self._rel = None if start == np.inf else self._relative(start)
+            self._rel = None if grab_end == np.inf else self._relative(grab_end)
             self._placed = None if release_at == np.inf or self._rel is None else \
                 self._carried(release_at)
 
