@@ -125,7 +125,9 @@ class Timeline:
         self._qpos0 = d.qpos.copy()
         # The object: where it is (until a grasp closes) / carried / where a release left it.
         self._obj_adr = None
-        self._grab, self._release = grab_end, release_at
+        # held from the start (grab_end None): carried from t = 0
+        self._grab = 0.0 if grab_end is None else grab_end
+        self._release = release_at
         if obj is not None:
             self._obj_adr = m.jnt_qposadr[m.body_jntadr[obj]]
             self._obj0 = d.qpos[self._obj_adr:self._obj_adr + 7].copy()

@@ -173,3 +173,18 @@ with = "ask"
 def test_a_reach_needs_a_place() -> None:
     with pytest.raises(ScenarioError, match="movements\\[0\\]: a reach needs pos"):
         _scenario('[[movements]]\ntype = "reach"\narm = "left"\n')
+
+
+def test_timeline_carries_an_object_already_in_hand_from_the_start() -> None:
+    """A pair's transport starts with the object in the hand (no close step): the two-arm
+    check's timeline carries it with the palm from t = 0."""
+    ex = Executor(_scenario(VALID.format(arm="left", obj="box2", with_="a")))
+    box = ex.model.body("box1").id
+    ex.held["right"] = box  # as a grasp leaves it
+    tl = Timeline(ex, "right", [], box)
+    data = mujoco.MjData(ex.model)
+    data.qpos[:] = ex.data.qpos
+    mujoco.mj_kinematics(ex.model, data)
+    tl.place(data, 0.5)
+    adr = ex.model.jnt_qposadr[ex.model.body_jntadr[box]]
+    assert np.allclose(data.qpos[adr:adr + 7], ex.data.qpos[adr:adr + 7], atol=1e-9)
