@@ -204,7 +204,7 @@ def _sweep(args: argparse.Namespace) -> int:
     use_ray = args.ray is not None
     doc = run_sweep(args.n, seed=args.seed, workers=args.workers,
                     ray_address=args.ray or None, use_ray=use_ray,
-                    progress=_show_progress(args))
+                    progress=_show_progress(args), family=args.family)
     out = Path(args.out) if args.out else Path("out") / "sweep"
     write_sweep(out, doc)
     s = doc["summary"]
@@ -333,6 +333,9 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_INVALID)
 
 
+SWEEP_FAMILIES = ("single", "bimanual")  # aros_sim.sweep.FAMILIES (checked in a test)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="aros",
@@ -382,6 +385,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sweep seed: the same seed gives the same scenes (default: %(default)s)")
     p.add_argument("--workers", type=_positive_int, default=1,
                    help="local worker processes (default: %(default)s)")
+    p.add_argument("--family", choices=SWEEP_FAMILIES, default="single",
+                   help="which scenes: single (one arm: pick-and-place, hand-over from the "
+                        "partner, slot insertions) or bimanual (a pick-and-place for each arm "
+                        "at once, and columns passed from hand to hand across the table) "
+                        "(default: %(default)s)")
     p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
                    help="run the scenes as Ray tasks: on a local Ray instance, or on the "
                         "cluster at ADDRESS (default: local processes, see --workers)")

@@ -345,7 +345,8 @@ def _movement(table: Any, i: int) -> MovementSpec:
                                 f"other arm; arm is '{arm}'")
     together = table.get("with")
     if together is not None:
-        together = _string(together, f"{where}.with")
+        if not isinstance(together, str) or not together.strip():  # any movement's name
+            raise ScenarioError(f"{where}.with must be a movement's name, got {together!r}")
         if mtype in ("request", "handover"):
             raise ScenarioError(f"{where}.with: a {mtype} runs alone (the partner serves one arm "
                                 f"at a time; a handover uses both arms); with is for "

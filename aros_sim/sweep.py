@@ -104,6 +104,84 @@ def insertion_scenario(seed: int, index: int, rng: np.random.Generator) -> Scena
     return Scenario(f"sweep_{seed}_{index}", Settings(), (target,), (), movements)
 
 
+FAMILIES = ("single", "bimanual")
+#: Bimanual scenes: a transfer (a column across the table, hand to hand) one time in three,
+#: else a pair of pick-and-place tasks run at once, one per arm.
+TRANSFER_SHARE = 1.0 / 3.0
+#: A column lying on one side goes into a socket on the other: the arm of its side picks it
+#: up (a full grip: a pinch at one end does not hold its weight) and passes it over.
+TRANSFER_SOCKETS = {"right": "red_column_slot", "left": "green_column_slot"}
+TRANSFER_X, TRANSFER_Y = (-0.50, -0.42), (0.60, 0.68)  # the right side; mirrored for the left
+
+
+def _mirrored(obj: ObjectSpec, name: str) -> ObjectSpec:
+    """``obj`` mirrored to the other side of the table (y -> -y, yaw -> -yaw)."""
+    euler = (obj.euler_deg[0], obj.euler_deg[1], -obj.euler_deg[2])
+    return ObjectSpec(name, obj.kind, (obj.pos[0], -obj.pos[1], obj.pos[2]), euler, obj.size,
+                      obj.mass)
+
+
+def bimanual_scenario(seed: int, index: int) -> Scenario:
+    """Scene ``index`` of the bimanual family: one time in three a transfer (a column lying
+    on one side of the table, picked up by that side's arm, passed to the other hand and put
+    into a socket on the other side), else a pick-and-place for each arm at once (a target
+    on each half of the table, each put down on its own half; grasps, placements and the
+    returns home paired with ``with``)."""
+    rng = np.random.default_rng([seed, index, 2])
+    if rng.uniform() < TRANSFER_SHARE:
+        giver = names.SIDES[int(rng.integers(0, 2))]
+        taker = names.SIDES[1 - names.SIDES.index(giver)]
+        sign = 1.0 if giver == "right" else -1.0
+        x, y = rng.uniform(*TRANSFER_X), sign * rng.uniform(*TRANSFER_Y)
+        column = ObjectSpec("target", "column", (x, y, TABLE_TOP + COLUMN_RADIUS + 0.002),
+                            (90.0, 0.0, float(rng.uniform(-20, 20))))
+        movements = (
+            MovementSpec("reach_to_grasp", giver, "target", "full", name="grasp"),
+            MovementSpec("handover", giver, "target", name="pass", duration_s=INSERT_CARRY_S),
+            MovementSpec("transport", taker, "target", slot=TRANSFER_SOCKETS[giver],
+                         duration_s=INSERT_CARRY_S, name="insert"),
+            MovementSpec("return_home", giver, name="home_giver", with_="insert"),
+            MovementSpec("return_home", taker, name="home_taker"),
+        )
+        return Scenario(f"bimanual_{seed}_{index}", Settings(), (column,), (), movements)
+    objects, places = [], []
+    for side in names.SIDES:
+        target = _target(rng)
+        place_h = 0.5 * (target.size[2] if target.kind == "box" else
+                         target.size[1] if target.kind == "cylinder" else 0.04)
+        for _ in range(20):  # a free spot of that half, away from where the target starts
+            place = (rng.uniform(*PLACE_X), rng.uniform(*PLACE_Y), TABLE_TOP + place_h + 0.004)
+            if np.hypot(place[0] - target.pos[0], place[1] - target.pos[1]) > 0.10:
+                break
+        if side == "right":
+            objects.append(ObjectSpec("target_right", target.kind, target.pos,
+                                      target.euler_deg, target.size, target.mass))
+            places.append(place)
+        else:
+            objects.append(_mirrored(target, "target_left"))
+            places.append((place[0], -place[1], place[2]))
+    (right, left), (pr, pl) = objects, places
+    movements = (
+        MovementSpec("reach_to_grasp", "right", right.name, "precision", name="grasp_right"),
+        MovementSpec("reach_to_grasp", "left", left.name, "precision", name="grasp_left",
+                     with_="grasp_right"),
+        MovementSpec("transport", "right", right.name, pos=pr, euler_deg=(0.0, 0.0, 0.0),
+                     name="place_right"),
+        MovementSpec("transport", "left", left.name, pos=pl, euler_deg=(0.0, 0.0, 0.0),
+                     name="place_left", with_="place_right"),
+        MovementSpec("return_home", "right", name="home_right"),
+        MovementSpec("return_home", "left", name="home_left", with_="home_right"),
+    )
+    return Scenario(f"bimanual_{seed}_{index}", Settings(), tuple(objects), (), movements)
+
+
+def scene(family: str, seed: int, index: int) -> Scenario:
+    """Scene ``index`` of ``family`` (see :data:`FAMILIES`) for ``seed``."""
+    if family == "bimanual":
+        return bimanual_scenario(seed, index)
+    return random_scenario(seed, index)
+
+
 def random_scenario(seed: int, index: int) -> Scenario:
     """Scene ``index`` of the sweep with ``seed``: a slot insertion one time in
     ``1 / INSERTION_SHARE`` (drawn from a stream of its own, so the other scenes are those of
@@ -173,13 +251,14 @@ def pick_and_place_scenario(seed: int, index: int) -> Scenario:
     return Scenario(f"sweep_{seed}_{index}", Settings(), (target,), tuple(obstacles), movements)
 
 
-def run_one(seed: int, index: int, scenario: Scenario | None = None) -> dict:
+def run_one(seed: int, index: int, scenario: Scenario | None = None,
+            family: str = "single") -> dict:
     """Plan, execute and judge one scene (``scenario``, default scene ``index`` of
-    ``seed``); never raises for a bad scene (it is reported)."""
+    ``seed`` in ``family``); never raises for a bad scene (it is reported)."""
     from aros_sim.execute import Executor
 
     t0 = time.perf_counter()
-    scenario = random_scenario(seed, index) if scenario is None else scenario
+    scenario = scene(family, seed, index) if scenario is None else scenario
     out: dict = {"index": index, "seed": seed, "movements": [], "error": None}
     try:
         ex = Executor(scenario)
@@ -201,6 +280,8 @@ def run_one(seed: int, index: int, scenario: Scenario | None = None) -> dict:
                                   and m.min_clearance_m >= 0),
             "collisions": len(m.collisions), "grasp_success": m.grasp_success,
             "placement_error_m": m.placement_error_m, "plan_cpu_s": m.plan_cpu_s,
+            "with": m.with_movement, "delay_s": m.delay_s,
+            "pair_clearance_m": m.pair_clearance_m, "apart": m.apart,
             "normalized_jerk": hl and hl["normalized_jerk"],
             "velocity_peaks": hl and hl["movement_units"],
             "human_likeness": hl, "message": m.message,
@@ -208,6 +289,8 @@ def run_one(seed: int, index: int, scenario: Scenario | None = None) -> dict:
     out["insertion"] = any(mv.slot is not None and mv.object is not None
                            and not scenario.object(mv.object).held_by_human
                            for mv in scenario.movements if mv.type == "transport")
+    out["transfer"] = any(mv.type == "handover" for mv in scenario.movements)
+    out["pairs"] = sum(1 for mv in scenario.movements if mv.with_ is not None)
     out["success"] = result.success
     # Reachable: no movement's plan failed. The run stops at its first failed movement; if
     # that one was planned (and then failed in physics: a slip, a collision, a placement
@@ -272,6 +355,13 @@ def summarise(runs: list[dict]) -> dict:
             [m.get("human_likeness") for m in moves if m["type"] == t and m["success"]])
             for t in types},
         "verified_free_but_collided": disagreements,
+        "transfer_scenes": len([r for r in runs if r.get("transfer")]),
+        "transfer_success_rate_pct": _pct([bool(r["success"]) for r in runs
+                                           if r.get("transfer") and r.get("reachable")]),
+        "pairs": sum(1 for m in moves if m.get("with")),
+        "pairs_at_once": sum(1 for m in moves if m.get("with") and m.get("delay_s") is not None),
+        "pair_delays_s": [m["delay_s"] for m in moves if m.get("with")
+                          and m.get("delay_s") is not None],
         "errors": sum(1 for r in runs if r.get("error")),
     }
 
@@ -301,11 +391,12 @@ def _children_ignore_sigint() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
-def _local(seed: int, n: int, workers: int, progress: Callable[[], None]) -> list[dict]:
+def _local(seed: int, n: int, workers: int, progress: Callable[[], None],
+           family: str = "single") -> list[dict]:
     runs = []
     if workers <= 1:
         for i in range(n):
-            runs.append(run_one(seed, i))
+            runs.append(run_one(seed, i, family=family))
             progress()
         return runs
     import multiprocessing
@@ -315,7 +406,8 @@ def _local(seed: int, n: int, workers: int, progress: Callable[[], None]) -> lis
     try:
         with _children_ignore_sigint():
             pool = ctx.Pool(min(workers, n), initializer=_ignore_sigint)
-        for run in pool.imap_unordered(functools.partial(run_one, seed), range(n)):
+        for run in pool.imap_unordered(functools.partial(run_one, seed, family=family),
+                                       range(n)):
             runs.append(run)
             progress()
         pool.close()
@@ -329,7 +421,8 @@ def _local(seed: int, n: int, workers: int, progress: Callable[[], None]) -> lis
     return runs
 
 
-def _ray(seed: int, n: int, address: str | None, progress: Callable[[], None]) -> tuple[list, int]:
+def _ray(seed: int, n: int, address: str | None, progress: Callable[[], None],
+         family: str = "single") -> tuple[list, int]:
     """The scenes as Ray tasks; the runs and the number of CPUs Ray had for them."""
     try:
         import ray
@@ -342,7 +435,7 @@ def _ray(seed: int, n: int, address: str | None, progress: Callable[[], None]) -
     try:
         cpus = int(ray.cluster_resources().get("CPU", 0))
         remote = ray.remote(run_one)
-        pending = [remote.remote(seed, i) for i in range(n)]
+        pending = [remote.remote(seed, i, family=family) for i in range(n)]
         runs = []
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
@@ -355,8 +448,11 @@ def _ray(seed: int, n: int, address: str | None, progress: Callable[[], None]) -
 
 
 def run_sweep(n: int, seed: int = 0, workers: int = 1, ray_address: str | None = None,
-              use_ray: bool = False, progress: bool = False) -> dict:
-    """Run ``n`` scenes; returns ``{"summary": ..., "runs": [...]}`` sorted by index."""
+              use_ray: bool = False, progress: bool = False, family: str = "single") -> dict:
+    """Run ``n`` scenes of ``family``; returns ``{"summary": ..., "runs": [...]}`` sorted by
+    index."""
+    if family not in FAMILIES:
+        raise ScenarioError(f"--family must be one of {', '.join(FAMILIES)}, got {family!r}")
     if n < 1:
         raise ScenarioError(f"--n must be at least 1, got {n}")
     if workers < 1:
@@ -374,15 +470,16 @@ def run_sweep(n: int, seed: int = 0, workers: int = 1, ray_address: str | None =
     t0 = time.perf_counter()
     try:
         if use_ray:
-            runs, workers = _ray(seed, n, ray_address, tick)
+            runs, workers = _ray(seed, n, ray_address, tick, family)
         else:
-            runs = _local(seed, n, workers, tick)
+            runs = _local(seed, n, workers, tick, family)
     finally:
         if bar is not None:
             bar.close()
     runs.sort(key=lambda r: r["index"])
     summary = summarise(runs)
-    summary.update(seed=seed, workers=workers, engine="ray" if use_ray else "processes",
+    summary.update(seed=seed, family=family, workers=workers,
+                   engine="ray" if use_ray else "processes",
                    wall_s=time.perf_counter() - t0)
     return {"summary": summary, "runs": runs}
 

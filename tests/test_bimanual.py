@@ -9,6 +9,7 @@ contact, and an independent replay of the recorded states measures the arms apar
 
 from __future__ import annotations
 
+import json
 import tomllib
 
 import mujoco
@@ -268,3 +269,42 @@ def test_timeline_carries_an_object_already_in_hand_from_the_start() -> None:
     tl.place(data, 0.5)
     adr = ex.model.jnt_qposadr[ex.model.body_jntadr[box]]
     assert np.allclose(data.qpos[adr:adr + 7], ex.data.qpos[adr:adr + 7], atol=1e-9)
+
+
+def test_the_bimanual_sweep_family() -> None:
+    """Its scenes: pick-and-place pairs (one task per arm, on its own half, paired with
+    ``with``) and transfers (a column across the table, hand to hand, into a socket on the
+    other side); deterministic for their seed; valid scenarios."""
+    from aros_sim.cli import SWEEP_FAMILIES
+    from aros_sim.sweep import FAMILIES, bimanual_scenario
+
+    assert SWEEP_FAMILIES == FAMILIES
+    scenes = [bimanual_scenario(5, i) for i in range(12)]
+    assert scenes[3] == bimanual_scenario(5, 3)
+    transfers = [s for s in scenes if any(m.type == "handover" for m in s.movements)]
+    pairs = [s for s in scenes if s not in transfers]
+    assert transfers and pairs
+    for s in pairs:
+        right, left = s.objects
+        assert right.pos[1] > 0 > left.pos[1]
+        assert [m.with_ for m in s.movements] == [None, "grasp_right", None, "place_right",
+                                                  None, "home_right"]
+        for m in s.movements:
+            if m.type == "transport":
+                assert (m.pos[1] > 0) == (m.arm == "right")
+    for s in transfers:
+        grasp, handover, insert = s.movements[:3]
+        assert handover.arm == grasp.arm != insert.arm
+        assert (s.objects[0].pos[1] > 0) == (grasp.arm == "right")
+    # each is a scenario the parser accepts as written
+    import dataclasses
+
+    from aros_sim.scenario import parse_scenario
+    for s in scenes:
+        table = {"objects": [{k: v for k, v in dataclasses.asdict(o).items() if v is not None}
+                             for o in s.objects],
+                 "movements": [{("with" if k == "with_" else k): v
+                                for k, v in dataclasses.asdict(m).items()
+                                if v not in (None, (), "")} for m in s.movements]}
+        table = json.loads(json.dumps(table))  # as a TOML file gives it: lists
+        assert parse_scenario(table, "x").movements == s.movements
