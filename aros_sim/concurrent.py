@@ -37,7 +37,7 @@ import mujoco
 import numpy as np
 
 from aros_sim import names
-from aros_sim.planning import VERIFY_MARGIN, body_geoms, held_spheres
+from aros_sim.planning import VERIFY_MARGIN, body_geoms, handover_path, held_spheres
 from aros_sim.scenario import MovementSpec
 from planners.moving import MovingSpheres
 from planners.trajectory import minjerk
@@ -64,6 +64,82 @@ class _Span:
     hand0: np.ndarray | None = None
     hand1: np.ndarray | None = None
     frozen: int = 0  # a phase run with the fingers kept: its last ``frozen`` joints stay
+
+
+def _compose(p1, q1, p2, q2) -> tuple[np.ndarray, np.ndarray]:
+    """The pose (p1, q1) * (p2, q2)."""
+    p, q = np.zeros(3), np.zeros(4)
+    mujoco.mju_rotVecQuat(p, np.asarray(p2, float), np.asarray(q1, float))
+    mujoco.mju_mulQuat(q, np.asarray(q1, float), np.asarray(q2, float))
+    return p + p1, q
+
+
+def _inverse(p1, q1) -> tuple[np.ndarray, np.ndarray]:
+    inv, p = np.zeros(4), np.zeros(3)
+    mujoco.mju_negQuat(inv, np.asarray(q1, float))
+    mujoco.mju_rotVecQuat(p, -np.asarray(p1, float), inv)
+    return p, inv
+
+
+class _PartnerTrack:
+    """The partner's hand, and the object it holds, along a movement's steps (a request's
+    fetch and hand-over; the partner stands still in any other movement): one sample per
+    physics step where it moves."""
+
+    def __init__(self, ex, steps, obj: int | None) -> None:
+        m = ex.model
+        self.mocap = int(m.body_mocapid[m.body(names.HUMAN_HAND).id])
+        self.active = any(st.partner is not None or st.handover is not None for st in steps)
+        if not self.active:
+            return
+        dt = m.opt.timestep
+        hand = (ex.data.mocap_pos[self.mocap].copy(), ex.data.mocap_quat[self.mocap].copy())
+        held = obj is not None and ex.human_holds == obj
+        piece = None if obj is None else (ex.data.xpos[obj].copy(), ex.data.xquat[obj].copy())
+        rel = _compose(*_inverse(*hand), *piece) if held else None
+        times, hands, pieces, t = [0.0], [hand], [piece if held else None], 0.0
+        for st in steps:
+            if st.partner is not None:
+                for pos, quat in zip(*st.partner, strict=True):
+                    t += dt
+                    hand = (pos, quat)
+                    if held:
+                        piece = _compose(*hand, *rel)
+                    times.append(t)
+                    hands.append(hand)
+                    pieces.append(piece if held else None)
+                if obj is not None and st.takes == obj:
+                    held, rel = True, _compose(*_inverse(*hand), *piece)
+                if obj is not None and st.releases == obj:
+                    held = False
+                continue
+            n = max(1, int(round((st.phase.T if st.phase is not None else st.seconds) / dt)))
+            if st.phase is not None and st.handover is not None and held:
+                pose, rot, delay = st.handover
+                rot0 = np.zeros(9)
+                mujoco.mju_quat2Mat(rot0, piece[1])
+                ps, qs = handover_path(piece[0], rot0.reshape(3, 3), pose, rot,
+                                       (np.arange(n) + 1) / n, delay)
+                back = _inverse(*rel)
+                for pos, quat in zip(ps, qs, strict=True):
+                    t += dt
+                    piece = (pos, quat)
+                    hand = _compose(*piece, *back)
+                    times.append(t)
+                    hands.append(hand)
+                    pieces.append(piece)
+            else:
+                t += n * dt
+                times.append(t)
+                hands.append(hand)
+                pieces.append(piece if held else None)
+        self.times = np.array(times)
+        self.hands, self.pieces = hands, pieces
+
+    def at(self, t: float) -> tuple[tuple, tuple | None]:
+        """The hand's pose and the held object's (None: the partner does not hold it)."""
+        k = min(int(np.searchsorted(self.times, t)), len(self.times) - 1)
+        return self.hands[k], self.pieces[k]
 
 
 class Timeline:
@@ -99,10 +175,14 @@ class Timeline:
         # when the hand has the object: from the start, once a grasp closes, or never
         grab_end = 0.0 if obj is not None and ex.held.get(side) == obj else np.inf
         release_at = np.inf
+        self.partner = _PartnerTrack(ex, steps, obj)
         for step in steps:
-            if step.partner is not None:
-                raise ValueError("a step of the partner's hand has no place in a pair")
-            if step.phase is not None:
+            if step.partner is not None:  # the arm holds still while the partner moves
+                n = len(step.partner[0])
+                span = _Span(t, t + n * ex.model.opt.timestep, None, servo, now[servo].copy(),
+                             now[servo].copy())
+                t = span.t1
+            elif step.phase is not None:
                 ph = step.phase
                 adr = np.array([m.joint(j).qposadr[0] for j in ph.joints])
                 n_hand = ph.hand_a.shape[0]
@@ -167,12 +247,24 @@ class Timeline:
             return
         t = min(max(t - self.delay, 0.0), self.duration)
         a = self._obj_adr
+        if self.partner.active:
+            piece = self.partner.at(t)[1]
+            if piece is not None:  # in the partner's hand
+                data.qpos[a:a + 3], data.qpos[a + 3:a + 7] = piece
+                return
         if self._rel is None or t < self._grab:
             data.qpos[a:a + 7] = self._obj0
         elif t >= self._release and self._placed is not None:
             data.qpos[a:a + 7] = self._placed
         else:
             data.qpos[a:a + 7] = self._pose_from_palm(data)
+
+    def write_partner(self, data: mujoco.MjData, t: float) -> None:
+        """Set the partner's hand (mocap) in ``data`` for time ``t``, if it moves."""
+        if self.partner.active:
+            t = min(max(t - self.delay, 0.0), self.duration)
+            data.mocap_pos[self.partner.mocap], data.mocap_quat[self.partner.mocap] = \
+                self.partner.at(t)[0]
 
     def _relative(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The object's pose in the palm frame at ``t``, the object where it is now."""
@@ -209,6 +301,7 @@ def pose_pair(model: mujoco.MjModel, qpos0: np.ndarray, timelines: list[Timeline
         data.qpos[:] = qpos0
         for tl in timelines:
             tl.write(data.qpos, t)
+            tl.write_partner(data, t)
         mujoco.mj_kinematics(model, data)
         for tl in timelines:
             tl.place(data, t)
@@ -216,10 +309,13 @@ def pose_pair(model: mujoco.MjModel, qpos0: np.ndarray, timelines: list[Timeline
     return pose
 
 
-def movers(ex, side: str, obj: int | None) -> list[int]:
-    """The collision geoms of an arm (its links and hand) and the object it handles."""
+def movers(ex, side: str, obj: int | None, partner: bool = False) -> list[int]:
+    """The collision geoms of an arm (its links and hand), the object it handles and (a
+    request's) the partner's hand."""
     m = ex.model
-    bodies = ex.planner.arm(side).verifier.arm_bodies
+    bodies = set(ex.planner.arm(side).verifier.arm_bodies)
+    if partner:
+        bodies |= {b for b in range(m.nbody) if m.body(b).name.startswith(names.HUMAN_HAND)}
     geoms = [g for b in bodies for g in body_geoms(m, b)]
     if obj is not None:
         geoms += body_geoms(m, obj)
@@ -235,8 +331,9 @@ def pair_clearance(ex, first: Timeline, second: Timeline) -> tuple[float, tuple]
     data.mocap_pos[:] = ex.data.mocap_pos
     data.mocap_quat[:] = ex.data.mocap_quat
     pose = pose_pair(ex.model, ex.data.qpos.copy(), [first, second])
-    return clearance_between(ex.model, data, movers(ex, first.side, first.obj),
-                             movers(ex, second.side, second.obj), pose, times, PAIR_MARGIN)
+    return clearance_between(
+        ex.model, data, movers(ex, first.side, first.obj, first.partner.active),
+        movers(ex, second.side, second.obj, second.partner.active), pose, times, PAIR_MARGIN)
 
 
 def world_after(ex, tl: Timeline) -> mujoco.MjData:
@@ -244,13 +341,21 @@ def world_after(ex, tl: Timeline) -> mujoco.MjData:
     (everything else where it is now)."""
     copy = ex.planner.moved(ex.data, {})
     pose_pair(ex.model, ex.data.qpos.copy(), [tl])(copy, tl.delay + tl.duration)
+    tl.write_partner(copy, tl.delay + tl.duration)
     mujoco.mj_kinematics(ex.model, copy)
     return copy
 
 
 def handled(ex, planned) -> int | None:
-    """The object a planned movement grasps, carries or keeps in its hand."""
-    return planned.obj if planned.obj is not None else ex.held.get(planned.side)
+    """The object a planned movement grasps, carries or keeps in its hand (a request's: the
+    one the partner brings)."""
+    if planned.obj is not None:
+        return planned.obj
+    if planned.mv.type == "request":
+        named = ex.handover_object(planned.mv)
+        if named is not None:
+            return ex.model.body(named[0].name).id
+    return ex.held.get(planned.side)
 
 
 # --------------------------------------------------------------------------- lock-step
@@ -420,7 +525,7 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
         res_b = ex.skipped(second, f"skipped: '{first.name}', which it moves with, failed")
         return [*results, ex.finish(res_a, []), res_b]
     tl_a = Timeline(ex, mv_a.arm, plan_a.steps, handled(ex, plan_a))
-    why = _why_apart(ex, plan_a)
+    why = _why_apart(ex, plan_a) or _partner_busy(ex, first, second)
     plan_b = res_b = None
     delay = None
     clearance, where = None, None
@@ -542,12 +647,27 @@ def moving_of(ex, tl: Timeline, delay: float) -> MovingSpheres:
                          tuple(movers(ex, tl.side, tl.obj)))
 
 
+def _partner_busy(ex, first: MovementSpec, second: MovementSpec) -> str | None:
+    """Why a request cannot run with the other movement, or None: the partner serves one
+    arm at a time, and holds a piece it hands over until the grasp of it has closed."""
+    request = next((m for m in (first, second) if m.type == "request"), None)
+    if request is None:
+        return None
+    other = second if request is first else first
+    held = ex.human_holds
+    if held is not None and other.type == "reach_to_grasp" \
+            and ex.model.body(other.object).id == held:
+        return (f"the partner holds '{other.object}' until '{other.name}' has closed on it, "
+                f"and only then serves '{request.name}'")
+    if held is not None and request is second:
+        return f"the partner still holds '{ex.model.body(held).name}'"
+    return None
+
+
 def _why_apart(ex, planned) -> str | None:
     """Why the first movement's plan cannot have a second one moving with it, or None."""
     if planned.deferred:
         return f"'{planned.mv.name}' is planned only up to its lift (the rest once lifted)"
-    if any(s.partner is not None or s.handover is not None for s in planned.steps):
-        return f"'{planned.mv.name}' moves with the partner's hand"
     return None
 
 

@@ -757,11 +757,9 @@ class Executor:
         per physics step) while the robot holds still; the ``side`` arm's errors."""
         t_start = self.data.time
         mocap = self.model.body_mocapid[self.model.body(names.HUMAN_HAND).id]
-        errs = []
-        for pos, quat in zip(*path, strict=True):
-            self.data.mocap_pos[mocap] = pos
-            self.data.mocap_quat[mocap] = quat
-            errs.append(self._step(side))
+        positions, quats = (np.asarray(a, float) for a in path)
+        errs = self._run_steps(side, np.tile(self.hold_ref[side], (len(positions), 1)),
+                               partner=(mocap, positions, quats))
         self._log_phase(name, t_start)
         return errs
 

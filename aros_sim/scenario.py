@@ -66,7 +66,7 @@ MOVEMENT_TYPES = ("request", "reach_to_grasp", "transport", "return_home", "reac
 GRIPS = ("precision", "full")
 AUTO = "auto"  # a movement's arm: the planner chooses (the cheapest grasp and placement)
 SOLVERS = ("ours", "paper")
-CONCURRENT_TYPES = ("reach_to_grasp", "transport", "return_home", "reach")  # may move with another
+CONCURRENT_TYPES = ("request", "reach_to_grasp", "transport", "return_home", "reach")
 
 
 @dataclass(frozen=True)
@@ -347,10 +347,9 @@ def _movement(table: Any, i: int) -> MovementSpec:
     if together is not None:
         if not isinstance(together, str) or not together.strip():  # any movement's name
             raise ScenarioError(f"{where}.with must be a movement's name, got {together!r}")
-        if mtype in ("request", "handover"):
-            raise ScenarioError(f"{where}.with: a {mtype} runs alone (the partner serves one arm "
-                                f"at a time; a handover uses both arms); with is for "
-                                f"{', '.join(CONCURRENT_TYPES)}")
+        if mtype == "handover":
+            raise ScenarioError(f"{where}.with: a handover runs alone (it uses both arms); "
+                                f"with is for {', '.join(CONCURRENT_TYPES)}")
     return MovementSpec(
         type=mtype, arm=arm, object=obj,
         grip=None if table.get("grip") is None else _choice(table["grip"], GRIPS,
@@ -384,9 +383,12 @@ def _pairs(movements: tuple[MovementSpec, ...]) -> tuple[MovementSpec, ...]:
         if other.with_ is not None or k in partnered:
             raise ScenarioError(f"{where} = '{mv.with_}': that movement already moves together "
                                 f"with another (two arms, two movements at once)")
-        if other.type in ("request", "handover"):
-            raise ScenarioError(f"{where} = '{mv.with_}': a {other.type} runs alone (the "
-                                f"partner serves one arm at a time; a handover uses both)")
+        if other.type == "handover":
+            raise ScenarioError(f"{where} = '{mv.with_}': a handover runs alone (it uses both "
+                                f"arms)")
+        if other.type == "request" and mv.type == "request":
+            raise ScenarioError(f"{where} = '{mv.with_}': two requests cannot run at once (the "
+                                f"partner serves one arm at a time)")
         if other.arm == AUTO:
             raise ScenarioError(f"movements[{k}].arm: a movement another starts with needs its "
                                 f"arm named ({', '.join(names.SIDES)}), not {AUTO}")

@@ -156,7 +156,7 @@ def test_bad_with_is_rejected_naming_the_field(arm, obj, with_, says) -> None:
     assert says in str(e.value)
 
 
-def test_with_on_a_request_or_its_partner_is_rejected() -> None:
+def test_two_requests_at_once_are_rejected() -> None:
     text = """
 [[movements]]
 name = "ask"
@@ -164,12 +164,13 @@ type = "request"
 arm = "right"
 
 [[movements]]
-type = "return_home"
+type = "{kind}"
 arm = "left"
 with = "ask"
 """
-    with pytest.raises(ScenarioError, match="request runs alone"):
-        _scenario(text)
+    assert _scenario(text.format(kind="return_home")).movements[1].with_ == "ask"
+    with pytest.raises(ScenarioError, match="two requests cannot run at once"):
+        _scenario(text.format(kind="request"))
 
 
 def test_a_reach_needs_a_place() -> None:
@@ -308,3 +309,95 @@ def test_the_bimanual_sweep_family() -> None:
                                 if v not in (None, (), "")} for m in s.movements]}
         table = json.loads(json.dumps(table))  # as a TOML file gives it: lists
         assert parse_scenario(table, "x").movements == s.movements
+
+
+REQUEST_PAIR = """
+name = "request_pair"
+
+[[objects]]
+name = "wheel1"
+kind = "wheel"
+pos = [-0.80, 0.25, 1.20]
+euler_deg = [90, 0, -133.9]
+held_by_human = true
+
+[[objects]]
+name = "wheel2"
+kind = "wheel"
+pos = [-0.905, 0.105, 0.920]
+
+[[movements]]
+type = "request"
+arm = "right"
+
+[[movements]]
+name = "grasp_wheel_1"
+type = "reach_to_grasp"
+arm = "right"
+object = "wheel1"
+
+
+[[movements]]
+name = "insert_wheel_1"
+type = "transport"
+arm = "right"
+object = "wheel1"
+slot = "wheel1_slot"
+duration_s = 3.0
+
+[[movements]]
+name = "request_wheel_2"
+type = "request"
+arm = "left"
+object = "wheel2"
+with = "insert_wheel_1"
+
+[[movements]]
+type = "reach_to_grasp"
+arm = "left"
+object = "wheel2"
+"""
+
+
+@pytest.mark.slow
+def test_the_partner_fetches_for_one_arm_while_the_other_inserts() -> None:
+    """A request in a pair: the partner fetches wheel 2 and hands it to the left hand while
+    the right arm puts wheel 1 on its axle; the two-arm check covers the partner's hand and
+    the piece it carries; no contact."""
+    ex = Executor(_scenario(REQUEST_PAIR))
+    run = ex.run()
+    assert run.success, [(m.name, m.message, m.collisions) for m in run.movements]
+    insert, request = (next(m for m in run.movements if m.name == n)
+                       for n in ("insert_wheel_1", "request_wheel_2"))
+    assert request.delay_s is not None and request.t_start == pytest.approx(insert.t_start)
+    assert request.t_end < insert.t_end  # the fetch ran during the insertion
+    assert not run.collisions
+
+
+def test_a_request_waits_while_the_partner_holds_the_piece_being_taken() -> None:
+    """The partner holds wheel 1 until the right grip has closed on it: a request of wheel 2
+    paired with that grasp cannot run with it (the pair runs one after the other)."""
+    from aros_sim.concurrent import _partner_busy
+
+    text = REQUEST_PAIR
+    start = text.index("[[movements]]")
+    moves = """
+[[movements]]
+name = "grasp_wheel_1"
+type = "reach_to_grasp"
+arm = "right"
+object = "wheel1"
+
+[[movements]]
+name = "request_wheel_2"
+type = "request"
+arm = "left"
+object = "wheel2"
+with = "grasp_wheel_1"
+"""
+    scn = _scenario(text[:start] + moves)
+    ex = Executor(scn)
+    grasp, request = scn.movements
+    assert "until 'grasp_wheel_1' has closed" in _partner_busy(ex, grasp, request)
+    ex.human_holds = None  # once the grip has taken it, the partner is free
+    assert _partner_busy(ex, grasp, request) is None
