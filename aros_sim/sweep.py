@@ -109,7 +109,9 @@ FAMILIES = ("single", "bimanual")
 #: else a pair of pick-and-place tasks run at once, one per arm.
 TRANSFER_SHARE = 1.0 / 3.0
 #: A column lying on one side goes into a socket on the other: the arm of its side picks it
-#: up (a full grip: a pinch at one end does not hold its weight) and passes it over.
+#: up and the other takes it, both with a full grip (held by a pinch at one end it turns
+#: in the fingertips: in the hand that takes it, its far end sagged onto a socket of the base
+#: and slipped 5.4 mm in a carry; measured 2026-12-21, aros sweep --family bimanual --seed 1).
 TRANSFER_SOCKETS = {"right": "red_column_slot", "left": "green_column_slot"}
 TRANSFER_X, TRANSFER_Y = (-0.50, -0.42), (0.60, 0.68)  # the right side; mirrored for the left
 
@@ -137,7 +139,8 @@ def bimanual_scenario(seed: int, index: int) -> Scenario:
                             (90.0, 0.0, float(rng.uniform(-20, 20))))
         movements = (
             MovementSpec("reach_to_grasp", giver, "target", "full", name="grasp"),
-            MovementSpec("handover", giver, "target", name="pass", duration_s=INSERT_CARRY_S),
+            MovementSpec("handover", giver, "target", "full", name="pass",
+                         duration_s=INSERT_CARRY_S),
             MovementSpec("transport", taker, "target", slot=TRANSFER_SOCKETS[giver],
                          duration_s=INSERT_CARRY_S, name="insert"),
             MovementSpec("return_home", giver, name="home_giver", with_="insert"),
