@@ -322,11 +322,12 @@ def movers(ex, side: str, obj: int | None, partner: bool = False) -> list[int]:
     return [g for g in geoms if m.geom_contype[g] or m.geom_conaffinity[g]]
 
 
-def pair_clearance(ex, first: Timeline, second: Timeline) -> tuple[float, tuple]:
+def pair_clearance(ex, first: Timeline, second: Timeline, start: float = 0.0
+                   ) -> tuple[float, tuple]:
     """The two-arm check: the smallest distance between the two arms (and what they
-    handle) over the pair's time, and where (t [s], geom, geom)."""
+    handle) over the pair's time from ``start`` on, and where (t [s], geom, geom)."""
     end = max(first.duration + first.delay, second.duration + second.delay)
-    times = np.arange(0.0, end + PAIR_DT, PAIR_DT)
+    times = np.arange(start, max(end, start) + PAIR_DT, PAIR_DT)
     data = mujoco.MjData(ex.model)
     data.mocap_pos[:] = ex.data.mocap_pos
     data.mocap_quat[:] = ex.data.mocap_quat
@@ -399,6 +400,8 @@ class LockStep:
         self._back = threading.Event()
         self._lanes: dict[int, _Lane] = {}  # thread ident -> lane
         self._stopping = False
+        self.plans: dict[str, Timeline] = {}  # per arm: its planned movement (see guard)
+        self.t0 = 0.0  # the simulation time the pair started [s]
 
     def active(self) -> bool:
         """Whether the calling thread is one of the lanes."""
@@ -432,6 +435,39 @@ class LockStep:
             if lane.error is not None and not isinstance(lane.error, _Stopped):
                 raise lane.error
         return {lane.side: lane.result for lane in lanes}
+
+    def others_done(self) -> bool:
+        """Whether every lane but the calling one has ended."""
+        me = threading.get_ident()
+        return all(lane.done for ident, lane in self._lanes.items() if ident != me)
+
+    def guard(self, side: str, step) -> None:
+        """A phase planned again at run time in a lane (for the state then, verified against
+        the scene as it stands) is checked against the other arm's planned motion from now
+        on; if they would come closer than :data:`PAIR_MARGIN`, the arm holds still until the
+        other movement has ended and the phase is checked against the other arm at rest
+        (:data:`VERIFY_MARGIN`): clear, it runs; else :class:`PairConflict` (the arm stays
+        where it is)."""
+        ex = self.ex
+        other = next((tl for s, tl in self.plans.items() if s != side), None)
+        if other is None:
+            return
+        now = ex.data.time - self.t0
+        phase = step.phase
+        mine = Timeline(ex, side, [step], ex.held.get(side), now)
+        clearance, where = pair_clearance(ex, mine, other, start=now)
+        if clearance >= PAIR_MARGIN:
+            return
+        LOG.info("%s arm: re-planned %s waits for the other arm (%.1f mm at %.2f s)", side,
+                 phase.name, 1000 * clearance, where[0])
+        while not self.others_done():
+            ex._hold(side, "wait", WAIT_S)
+        now = ex.data.time - self.t0
+        mine = Timeline(ex, side, [step], ex.held.get(side), now)
+        clearance, where = pair_clearance(ex, mine, other, start=now)
+        if clearance < VERIFY_MARGIN:
+            raise PairConflict(f"{phase.name} (planned again) would pass the other arm at "
+                               f"{1000 * clearance:.1f} mm ({where[1]} - {where[2]})")
 
     def _lane_main(self, lane: _Lane) -> None:
         lane.go.wait()
@@ -507,6 +543,13 @@ class LockStep:
                 st.errs = errs.tolist()
 
 
+WAIT_S = 0.1  # a lane waiting for the other holds still in steps of this [s]
+
+
+class PairConflict(Exception):
+    """A phase planned again inside a pair cannot run clear of the other arm."""
+
+
 class _Stopped(Exception):
     """A lane stopped because the pair's loop ended early (another error is the cause)."""
 
@@ -545,12 +588,15 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
             res_b.plan_cpu_s = spent
             if plan_b is None:
                 continue
+            if plan_b.deferred:
+                why = f"'{second.name}' is planned only up to its lift (the rest once lifted)"
+                break
             tl_b = Timeline(ex, mv_b.arm, plan_b.steps, handled(ex, plan_b), float(d))
             clearance, where = pair_clearance(ex, tl_a, tl_b)
             if clearance >= PAIR_MARGIN:
                 delay = float(d)
                 break
-        if plan_b is None:
+        if plan_b is None and why is None:
             world = f"the world '{first.name}' leaves" if coordination \
                 else "the world as it is (coordination off)"
             why = f"'{second.name}' has no plan in {world}: {res_b.message or 'planning failed'}"
@@ -581,12 +627,15 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
     LOG.info("%s starts with %s, %.2f s later (two-arm clearance %.1f mm)", second.name,
              first.name, delay, clearance * 1000)
     ex.monitor.pair({ex.hand_index(mv_a.arm): mv_a.name, ex.hand_index(mv_b.arm): mv_b.name})
+    ex.lockstep.plans = {mv_a.arm: tl_a, mv_b.arm: tl_b}
+    ex.lockstep.t0 = ex.data.time
     try:
         done = ex.lockstep.run({
             mv_a.arm: lambda: ex.execute_lane(mod_a, plan_a, res_a, 0.0),
             mv_b.arm: lambda: ex.execute_lane(mod_b, plan_b, res_b, delay)})
     finally:
         ex.monitor.unpair()
+        ex.lockstep.plans = {}
     return [*results, done[mv_a.arm], done[mv_b.arm]]
 
 

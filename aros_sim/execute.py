@@ -23,7 +23,7 @@ import numpy as np
 
 from aros_sim import model as aros_model
 from aros_sim import names
-from aros_sim.concurrent import LockStep, run_pair
+from aros_sim.concurrent import LockStep, PairConflict, run_pair
 from aros_sim.control import ArmController, PDGains, ServoTargets, arm_servos
 from aros_sim.movements import MOVEMENTS, choice
 from aros_sim.movements.reach_to_grasp import GRASP_MIN_CONTACTS, MAX_DRIFT_M, MAX_DRIFT_RAD
@@ -688,7 +688,13 @@ class Executor:
         res.t_start = self.data.time
         if delay > 0.0:
             self._hold(planned.side, "wait", delay)
-        res = self.execute_planned(module, planned, res)
+        try:
+            res = self.execute_planned(module, planned, res)
+        except PairConflict as e:  # the arm stays where it is, holding what it holds
+            res.message = f"stopped: {e}"
+            res.plan_success = False
+            res.t_motion_end = self.data.time
+            res = self._finish(res, [])
         res.phases = self.phase_log
         return res
 

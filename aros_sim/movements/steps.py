@@ -85,6 +85,8 @@ def run(ex, side: str, steps: list[Step], v0=None, a0=None) -> list[float]:
             errs += ex._hold(side, step.name, step.seconds, step.hand_to)
         else:
             first = k == 0
+            if step.replanned and ex.lockstep.active():
+                ex.lockstep.guard(side, step)  # the other arm moves too
             errs += ex._track_phase(side, step.phase, v0 if first else None,
                                     a0 if first else None, keep_hand=step.keep_hand,
                                     handover=step.handover, replanned=step.replanned)
