@@ -65,6 +65,7 @@ SUPPORT_GAP = 0.003  # a surface this close under a grasped object is its suppor
 STAND_PLACE_M = 0.03
 # Phases that are not the movement's own motion (panels mark the ends of the others).
 PLAN_SAMPLES = 41  # samples per tracked phase in plan.npz
+TRANSFER_S = 3.0  # the carry of a hand-over the plan adds (as the scenarios' carries) [s]
 NOT_MOTION = {"lift", "close", "squeeze", "hold grip", "release", "settle", "fingers"}
 # The verdicts' bounds (where the movements judge them), for readers of this module.
 __all__ = ["GRASP_MIN_CONTACTS", "MAX_DRIFT_M", "MAX_DRIFT_RAD", "MAX_PLACE_M",
@@ -309,6 +310,8 @@ class Executor:
         self.plan_samples: list[tuple[str, float, Phase]] = []  # (arm, start [s], plan) run
         self.inserted: list[MovementResult] = []  # movements a plan added (a regrasp)
         self.added: set[str] = set()  # names of the movements a regrasp added
+        self.transfers: dict[str, str] = {}  # grasp -> the arm its piece is handed to
+        self.following: list[MovementResult] = []  # movements a plan added after (a transfer)
         self.then: dict[str, MovementSpec] = {}  # added grasp -> the placement it serves
         self.spots: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # added placement -> pose
         self.index: int | None = None  # the scenario movement Executor.run is running
@@ -657,7 +660,18 @@ class Executor:
         mv, res, module, planned = self.plan_movement(mv)
         if planned is None:
             return self._finish(res, [])
-        return self.execute_planned(module, planned, res)
+        res = self.execute_planned(module, planned, res)
+        if res.success and mv.name in self.transfers:  # picked up for the other hand
+            # the other hand takes it with the grip that held it (a full grip holds best)
+            give = MovementSpec("handover", mv.arm, mv.object, res.grip,
+                                to=self.transfers.pop(mv.name), name=f"{mv.name} (transfer)",
+                                duration_s=max(TRANSFER_S, self.scenario.settings.duration_s))
+            self.added.add(give.name)
+            outer, self.phase_log = self.phase_log, []
+            given = self._run_movement(give)
+            given.phases, self.phase_log = self.phase_log, outer
+            self.following.append(given)
+        return res
 
     def plan_movement(self, mv: MovementSpec) -> tuple:
         """Plan ``mv`` whole from the state now: (the movement with its arm, its result so
@@ -719,8 +733,13 @@ class Executor:
         return self._finish(res, errs)
 
     def take_inserted(self) -> list[MovementResult]:
-        """The movements a plan added (a regrasp) since the last call."""
+        """The movements a plan added before its own (a regrasp) since the last call."""
         out, self.inserted = self.inserted, []
+        return out
+
+    def take_following(self) -> list[MovementResult]:
+        """The movements a plan added after its own (a transfer's hand-over)."""
+        out, self.following = self.following, []
         return out
 
     def expect(self, grasp: MovementSpec, then: MovementSpec) -> None:
@@ -967,14 +986,15 @@ class Executor:
             else:
                 LOG.info("movement %s (%s, %s arm)", mv.name, mv.type, mv.arm)
                 r = self.run_movement(mv)
-                out = [*self.take_inserted(), r]
+                out = [*self.take_inserted(), r, *self.take_following()]
             if failed is None:  # the first that failed (else one that a failure stopped)
                 failed = next((r.name for r in out if not r.success and not r.skipped),
                               next((r.name for r in out if r.skipped), None))
             results += out
-            if progress is not None:
-                for r in out[-len(group):]:
-                    progress(r)
+            if progress is not None:  # once per scenario movement
+                for r in out:
+                    if r.name in {m.name for m in group}:
+                        progress(r)
             k += len(group)
         self.index = None
         plan_cpu = sum(r.plan_cpu_s for r in results)

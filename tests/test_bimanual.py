@@ -401,3 +401,46 @@ with = "grasp_wheel_1"
     assert "until 'grasp_wheel_1' has closed" in _partner_busy(ex, grasp, request)
     ex.human_holds = None  # once the grip has taken it, the partner is free
     assert _partner_busy(ex, grasp, request) is None
+
+
+AUTO_TRANSFER = """
+name = "auto_transfer"
+
+[[objects]]
+name = "col"
+kind = "column"
+pos = [-0.46, 0.64, 0.947]
+euler_deg = [90, 0, 5]
+
+[[movements]]
+name = "grasp"
+type = "reach_to_grasp"
+arm = "auto"
+object = "col"
+
+[[movements]]
+name = "insert"
+type = "transport"
+arm = "auto"
+object = "col"
+pos = [-0.50, -0.50, 1.074]
+euler_deg = [0, 0, 0]
+duration_s = 3.0
+"""
+
+
+@pytest.mark.slow
+def test_a_piece_no_arm_can_both_pick_and_place_is_passed_over() -> None:
+    """``arm = "auto"``: a column on the right side of the table, to stand upright on the
+    left side. The left arm cannot reach it, the right arm cannot reach the place: the plan
+    has the right arm pick it up (a full grip), adds a hand-over to the left hand, and the
+    transport (``auto``: the arm that holds it) is the left arm's."""
+    ex = Executor(_scenario(AUTO_TRANSFER))
+    run = ex.run()
+    grasp, passed, insert = run.movements[:3]
+    assert grasp.arm == "right" and grasp.success and grasp.grip == "full"
+    assert grasp.grasp_choice["transfer_to"] == "left"
+    assert passed.type == "handover" and passed.regrasp and passed.success, passed.message
+    assert passed.t_start == pytest.approx(grasp.t_end)
+    assert insert.arm == "left" and insert.plan_success
+    assert not any(c for m in run.movements for c in m.collisions)

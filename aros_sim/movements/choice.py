@@ -6,7 +6,8 @@ transport's Pa1 + Pa2 with the object in that grip (see
 :meth:`aros_sim.planning.MotionPlanner.choose_grasp`). :func:`resolve_arm` picks the arm of an
 ``arm = "auto"`` movement. :func:`regrasp` stands a lying wheel or nut up where some grasp
 serves its insertion: two movements of their own (pick up, stand up), planned, verified and
-run like any other, before the grasp that needed them.
+run like any other, before the grasp that needed them. :func:`transfer`: a piece no arm
+can both pick up and put in place is picked up by one and handed to the other.
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ def next_transport(ex, mv: MovementSpec, side: str) -> MovementSpec | None:
 
 
 def choose_grasp(ex, mv: MovementSpec, side: str, data=None, then: MovementSpec | None = None,
-                 slack: float = 0.0) -> tuple:
+                 slack: float = 0.0, placement: bool = True, grips=None) -> tuple:
     """The grasp of ``mv`` chosen with the placement that follows in view: ``then`` or the
     scenario's next transport of the object, if any; only the scenario's grip, if it names
     one. ``data``: the scene as it will be (default: now). Returns (grasp or None, report);
@@ -59,11 +60,11 @@ def choose_grasp(ex, mv: MovementSpec, side: str, data=None, then: MovementSpec 
     if not ex.scenario.settings.grasp_choice:  # the first feasible candidate, later
         return None, {"chosen": None, "tried": 0, "candidates": [], "cpu_s": 0.0,
                       "placement": None, "off": True}
-    nxt = then or next_transport(ex, mv, side)
+    nxt = (then or next_transport(ex, mv, side)) if placement else None
     seat = None if nxt is None else (*ex._seat_pose(nxt, obj), nxt.slot is None)
     q0, _, _ = ex.measured_state(side)
     obstacles = ex.planner.obstacles(data, side, ex._exclude(side, obj, ex.held.get(side)))
-    grips = GRIPS if mv.grip is None else (mv.grip,)
+    grips = grips or (GRIPS if mv.grip is None else (mv.grip,))
     grasp, doc = ex.planner.choose_grasp(side, data, q0, ex.hand_state(side), obj, spec.kind,
                                          grips, obstacles, spec.size, seat, slack)
     doc["placement"] = None if nxt is None else (nxt.slot or "free")
@@ -89,6 +90,9 @@ def resolve_arm(ex, mv: MovementSpec) -> tuple[MovementSpec, tuple | None]:
     # the cheaper arm; if neither has a grasp, the nearer one (to stand the piece up)
     side = min(costs, key=lambda s: (costs[s], float(np.linalg.norm(
         ex.data.xpos[obj] - ex.data.site_xpos[ex.model.site(names.arm_sites(s)[0]).id]))))
+    if not np.isfinite(costs[side]) and not _can_pick(options[side][1]):
+        # neither arm serves both: the arm that can pick the piece up (for a hand-over)
+        side = next((s for s in names.SIDES if _can_pick(options[s][1])), side)
     grasp, doc = options[side]
     doc["arm_costs"] = {s: c if np.isfinite(c) else None for s, c in costs.items()}
     return replace(mv, arm=side), (grasp, doc)
@@ -105,9 +109,28 @@ def grasp_for(ex, mv: MovementSpec, chosen: tuple | None) -> tuple:
         return grasp, doc  # (a movement planned to run with another: no regrasp first)
     search_cpu = doc["cpu_s"]
     stood, cpu = regrasp(ex, mv, side)
+    if stood is None and "arm_costs" in doc:  # arm = "auto": the other hand may place it
+        stood = transfer(ex, mv, side)
     grasp, doc = stood or (grasp, doc)
     doc["cpu_s"] += search_cpu + cpu
     return grasp, doc
+
+
+def transfer(ex, mv: MovementSpec, side: str) -> tuple | None:
+    """A piece no single arm can both pick up and put in place (``arm = "auto"``): the
+    ``side`` arm picks it up for a hand-over to the other hand, which the plan adds after
+    the grasp (:meth:`aros_sim.execute.Executor.plan_movement`); the other hand's grasp is
+    chosen with the placement in view. The pick-up prefers a full grip (the piece must stay
+    put through the carry, the turn and the hand-over: a column held by a pinch at one end
+    slips), else any. Returns the grasp choice, or None if the arm cannot pick it up."""
+    for grips in (("full",), GRIPS) if mv.grip is None else ((mv.grip,),):
+        grasp, doc = choose_grasp(ex, mv, side, placement=False, grips=grips)
+        if grasp is not None:
+            other = names.SIDES[1 - names.SIDES.index(side)]
+            doc["transfer_to"] = other
+            ex.transfers[mv.name] = other
+            return grasp, doc
+    return None
 
 
 def _can_pick(doc: dict) -> bool:

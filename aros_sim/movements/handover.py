@@ -45,7 +45,7 @@ MEETING_TURNS = ((0.0, 0.0, 0.0), (math.radians(45.0), 0.0, 0.0), (-math.radians
                  (0.0, math.pi / 2, 0.0), (0.0, -math.pi / 2, 0.0), (0.0, 0.0, math.pi / 2),
                  (0.0, 0.0, -math.pi / 2))
 #: The giving arm's meetings the receiver's grasp is scored for (the cheapest carries).
-RECEIVER_TRIES = 4
+RECEIVER_TRIES = 3
 OFFER_S = 1.0  # the giver's last, direct movement towards the receiving hand [s]
 OFFER_M = 0.10  # its length [m]
 
