@@ -562,7 +562,11 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
     them at once (see the module docstring). Returns their results (and those of movements a
     plan added, a regrasp of the first), in the order they started."""
     results = []
-    mv_a, res_a, mod_a, plan_a = ex.plan_movement(first)
+    ex.alone = False  # no regrasp or hand-over added inside a pair (they need the arms)
+    try:
+        mv_a, res_a, mod_a, plan_a = ex.plan_movement(first)
+    finally:
+        ex.alone = True
     results += ex.take_inserted()
     if plan_a is None:
         res_b = ex.skipped(second, f"skipped: '{first.name}', which it moves with, failed")

@@ -106,7 +106,7 @@ def grasp_for(ex, mv: MovementSpec, chosen: tuple | None) -> tuple:
     side = mv.arm
     grasp, doc = chosen or choose_grasp(ex, mv, side)
     if grasp is not None or not doc.get("placement") or not _can_pick(doc) or not ex.alone:
-        return grasp, doc  # (a movement planned to run with another: no regrasp first)
+        return grasp, doc  # (a movement planned to run with another: no regrasp, no transfer)
     search_cpu = doc["cpu_s"]
     stood, cpu = regrasp(ex, mv, side)
     if stood is None and "arm_costs" in doc:  # arm = "auto": the other hand may place it
