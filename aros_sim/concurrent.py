@@ -21,6 +21,15 @@ before anything moves:
    hands each its tracking errors once its stretch is done. The simulation is one; the
    contact monitor judges each contact for the movement of the arm it touches.
 
+A request may be one of the two (the partner serves one arm while the other moves): the
+partner's hand and the piece it carries are then movers of the two-arm check too, along
+their planned path. Two requests never pair, and a request waits for the grasp of a piece
+the partner still holds (it lets go only once that grip has closed). A phase planned again
+at run time inside a pair (an insertion re-aimed at its approach, a withdraw) is checked
+against the other arm's planned motion from then on (:meth:`LockStep.guard`); the arm
+waits for the other movement to end if they would meet. No regrasp and no added hand-over
+inside a pair (they need the arms).
+
 With ``settings.coordination = false`` (a fault) the second movement is planned as if alone
 (the first arm where it stands) and the two-arm check still runs: it reports the collision
 and neither movement runs.
