@@ -997,6 +997,9 @@ class Executor:
                         progress(r)
             k += len(group)
         self.index = None
+        if any(m.with_ is not None or m.type == "handover" for m in movements):
+            self.panels = [(t, letter, f"{label}\n{_arms_at(results, t)}")
+                           for t, letter, label in self.panels]
         plan_cpu = sum(r.plan_cpu_s for r in results)
         return RunResult(
             scenario=self.scenario.name,
@@ -1012,6 +1015,18 @@ class Executor:
             loop_wall_s=self.loop_wall,
             sim_time_s=float(self.data.time),
         )
+
+
+def _arms_at(results: list[MovementResult], t: float) -> str:
+    """What each arm does at time ``t`` (a panel's caption when both arms work):
+    ``"right: <movement>, left: <movement>"`` (``-``: it stands still)."""
+    doing = {}
+    for r in results:
+        if not r.skipped and r.t_start <= t <= r.t_end:
+            arms = names.SIDES if r.type == "handover" else (r.arm,)
+            for side in arms:
+                doing.setdefault(side, r.name)
+    return ", ".join(f"{side}: {doing.get(side, '-')}" for side in names.SIDES)
 
 
 def _as_slice(idx: np.ndarray) -> slice | np.ndarray:

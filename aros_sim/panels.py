@@ -55,8 +55,11 @@ def panel_label(panel: Panel) -> str:
 
 
 def label_panel(rgb: np.ndarray, panel: Panel) -> np.ndarray:
-    """Draw the panel's letter and caption in its top-left corner (returns a labelled copy)."""
-    return draw_text_box(rgb.copy(), [panel_label(panel)], "top-left", scale=1.1)
+    """Draw the panel's letter and caption in its top-left corner (returns a labelled copy);
+    a caption's further lines (what each arm does, when both work) go smaller below."""
+    first, *rest = panel_label(panel).split("\n")
+    out = draw_text_box(rgb.copy(), [first], "top-left", scale=1.1)
+    return draw_text_box(out, rest, "bottom-left", scale=0.8) if rest else out
 
 
 def compose_sheet(images: Sequence[np.ndarray], columns: int = 4) -> np.ndarray:

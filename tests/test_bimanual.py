@@ -444,3 +444,14 @@ def test_a_piece_no_arm_can_both_pick_and_place_is_passed_over() -> None:
     assert passed.t_start == pytest.approx(grasp.t_end)
     assert insert.arm == "left" and insert.plan_success
     assert not any(c for m in run.movements for c in m.collisions)
+
+
+def test_panels_say_what_each_arm_does() -> None:
+    from aros_sim.execute import MovementResult, _arms_at
+
+    results = [MovementResult("insert_wheel_1", "transport", "right", "wheel1", 0.0, 8.0),
+               MovementResult("grasp_wheel_2", "reach_to_grasp", "left", "wheel2", 0.0, 3.5),
+               MovementResult("pass", "handover", "right", "col", 8.0, 18.0)]
+    assert _arms_at(results, 2.0) == "right: insert_wheel_1, left: grasp_wheel_2"
+    assert _arms_at(results, 5.0) == "right: insert_wheel_1, left: -"
+    assert _arms_at(results, 12.0) == "right: pass, left: pass"
