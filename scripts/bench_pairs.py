@@ -20,28 +20,13 @@ import argparse
 import logging
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 from aros_sim import concurrent as pairs
 from aros_sim.execute import Executor
-from aros_sim.scenario import embedded_scenario, load_scenario, parse_scenario
+from aros_sim.scenario import embedded_scenario, load_scenario
 
-CROSSING = """
-name = "crossing"
-[[movements]]
-name = "reach_r"
-type = "reach"
-arm = "right"
-pos = [-0.55, -0.05, 1.25]
-
-[[movements]]
-name = "reach_l"
-type = "reach"
-arm = "left"
-pos = [-0.30, 0.05, 1.40]
-with = "reach_r"
-"""
+CROSSING = Path(__file__).resolve().parent / "crossing.toml"  # the planted crossing
 
 
 def _cpu() -> float:
@@ -107,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     scenarios = [load_scenario(Path(p)) for p in args.scenarios] or [
-        parse_scenario(tomllib.loads(CROSSING), "crossing"), embedded_scenario("bimanual")]
+        load_scenario(CROSSING), embedded_scenario("bimanual")]
     rows = [row for s in scenarios for row in bench(s, args.pairs)]
     print(f"{'pair':58s} {'apart s':>8s} {'together s':>10s} {'ratio':>6s}")
     for r in rows:

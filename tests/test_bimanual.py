@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import tomllib
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -19,31 +20,19 @@ import pytest
 from aros_sim.concurrent import PAIR_MARGIN, Timeline
 from aros_sim.errors import ScenarioError
 from aros_sim.execute import Executor
-from aros_sim.scenario import parse_scenario
+from aros_sim.scenario import load_scenario, parse_scenario
 from aros_sim.verdicts import hand_contacts
 
-CROSSING = """
-name = "crossing"
-[settings]
-coordination = {coordination}
-
-[[movements]]
-name = "reach_r"
-type = "reach"
-arm = "right"
-pos = [-0.55, -0.05, 1.25]
-
-[[movements]]
-name = "reach_l"
-type = "reach"
-arm = "left"
-pos = [-0.30, 0.05, 1.40]
-with = "reach_r"
-"""
+# The planted crossing (scripts/crossing.toml, also scripts/bench_pairs.py's first pair).
+CROSSING = Path(__file__).resolve().parents[1] / "scripts" / "crossing.toml"
 
 
 def _scenario(text: str, name: str = "t"):
     return parse_scenario(tomllib.loads(text), name)
+
+
+def _crossing(coordination: bool):
+    return load_scenario(CROSSING).with_settings(coordination=coordination)
 
 
 def _arm_gap(ex: Executor, qpos: np.ndarray) -> float:
@@ -62,7 +51,7 @@ def _arm_gap(ex: Executor, qpos: np.ndarray) -> float:
 
 
 def test_crossing_planned_together_runs_at_once_without_contact() -> None:
-    ex = Executor(_scenario(CROSSING.format(coordination="true")))
+    ex = Executor(_crossing(True))
     run = ex.run()
     right, left = run.movements
     assert run.success, [(m.name, m.message) for m in run.movements]
@@ -84,7 +73,7 @@ def test_crossing_planned_together_runs_at_once_without_contact() -> None:
 
 
 def test_crossing_planned_apart_is_caught_by_the_two_arm_check() -> None:
-    ex = Executor(_scenario(CROSSING.format(coordination="false")))
+    ex = Executor(_crossing(False))
     run = ex.run()
     right, left = run.movements
     assert not run.success
@@ -96,7 +85,7 @@ def test_crossing_planned_apart_is_caught_by_the_two_arm_check() -> None:
 
 def test_timeline_follows_what_ran() -> None:
     """The two-arm check's timeline of a planned movement is where the arm then was."""
-    ex = Executor(_scenario(CROSSING.format(coordination="true")))
+    ex = Executor(_crossing(True))
     mv = ex.scenario.movements[0]
     mv, res, module, planned = ex.plan_movement(mv)
     tl = Timeline(ex, "right", planned.steps, None)
@@ -178,19 +167,24 @@ def test_a_reach_needs_a_place() -> None:
         _scenario('[[movements]]\ntype = "reach"\narm = "left"\n')
 
 
-WHEEL_HANDOVER = """
-name = "wheel_handover"
-
+# Wheel 1 in the partner's hand, as in the demo, and the right arm's request of it.
+WHEEL_FROM_PARTNER = """
 [[objects]]
 name = "wheel1"
 kind = "wheel"
 pos = [-0.80, 0.25, 1.20]
 euler_deg = [90, 0, -133.9]
 held_by_human = true
-
+"""
+REQUEST_IT = """
 [[movements]]
 type = "request"
 arm = "right"
+"""
+
+WHEEL_HANDOVER = """
+name = "wheel_handover"
+""" + WHEEL_FROM_PARTNER + REQUEST_IT + """
 
 [[movements]]
 type = "reach_to_grasp"
@@ -313,22 +307,12 @@ def test_the_bimanual_sweep_family() -> None:
 
 REQUEST_PAIR = """
 name = "request_pair"
-
-[[objects]]
-name = "wheel1"
-kind = "wheel"
-pos = [-0.80, 0.25, 1.20]
-euler_deg = [90, 0, -133.9]
-held_by_human = true
-
+""" + WHEEL_FROM_PARTNER + """
 [[objects]]
 name = "wheel2"
 kind = "wheel"
 pos = [-0.905, 0.105, 0.920]
-
-[[movements]]
-type = "request"
-arm = "right"
+""" + REQUEST_IT + """
 
 [[movements]]
 name = "grasp_wheel_1"

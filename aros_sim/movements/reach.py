@@ -11,7 +11,7 @@ import numpy as np
 
 from aros_sim import names
 from aros_sim.movements.request import execute  # the same two steps: move, settle
-from aros_sim.movements.steps import Planned, Step, add_cost, check_carried
+from aros_sim.movements.steps import Planned, Step, accept, arm_scene
 from aros_sim.objects import euler_deg_to_quat
 from planners.targets import PalmTarget
 
@@ -37,19 +37,10 @@ def target(ex, mv) -> PalmTarget:
 
 def plan(ex, mv, res, chosen=None) -> Planned | None:
     side = mv.arm
-    q0, _, _ = ex.measured_state(side)
-    hand0 = ex.hand_state(side)
-    exclude = ex._exclude(side, ex.held.get(side))
-    obstacles = ex.planner.obstacles(ex.data, side, exclude)
-    data = ex.planner.without(ex.data, exclude)
+    q0, hand0, exclude, obstacles, data = arm_scene(ex, side)
     result = ex.planner.reach(side, data, q0, hand0, target(ex, mv), obstacles,
                               T=mv.duration_s)
-    add_cost(res, result)
-    check_carried(ex, side, result, exclude)
-    res.plan_success = result.success
-    res.min_clearance_m = result.min_clearance_m
-    if not result.success:
-        res.message = result.message or "planning failed"
+    if not accept(ex, side, res, result, exclude):
         return None
     steps = [Step(p.name, p, keep_hand=side in ex.held) for p in result.phases]
     steps.append(Step("settle", seconds=ex.scenario.settings.settle_s))

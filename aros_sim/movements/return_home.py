@@ -6,8 +6,8 @@ from aros_sim.movements.request import execute  # the same two steps: move, sett
 from aros_sim.movements.steps import (
     Planned,
     Step,
-    add_cost,
-    check_carried,
+    accept,
+    arm_scene,
     even_fingers,
     fingers_apart,
     keep_fingers,
@@ -18,21 +18,12 @@ __all__ = ["execute", "plan"]
 
 def plan(ex, mv, res, chosen=None) -> Planned | None:
     side = mv.arm
-    q0, _, _ = ex.measured_state(side)
-    hand0 = ex.hand_state(side)
-    exclude = ex._exclude(side, ex.held.get(side))
-    obstacles = ex.planner.obstacles(ex.data, side, exclude)
-    data = ex.planner.without(ex.data, exclude)
+    q0, hand0, exclude, obstacles, data = arm_scene(ex, side)
     # a hand that still holds something keeps its grip (the plan's fingers are the ones
     # that will run, and are verified so)
     result = ex.planner.return_home(side, data, q0, hand0, ex.home[side], obstacles,
                                     T=mv.duration_s, keep_hand=side in ex.held)
-    add_cost(res, result)
-    check_carried(ex, side, result, exclude)
-    res.plan_success = result.success
-    res.min_clearance_m = result.min_clearance_m
-    if not result.success:
-        res.message = result.message or "planning failed"
+    if not accept(ex, side, res, result, exclude):
         return None
     steps = [Step(p.name, p) for p in result.phases]
     if side not in ex.held and fingers_apart(ex, side):

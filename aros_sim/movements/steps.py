@@ -193,3 +193,26 @@ def run_movement_steps(ex, side: str, steps: list[Step], res) -> tuple[list[floa
     errs += run(ex, side, steps[first:last + 1], v0, a0)
     res.t_motion_end = ex.data.time
     return errs, run(ex, side, steps[last + 1:])
+
+
+def arm_scene(ex, side: str) -> tuple:
+    """What a movement of the ``side`` arm from where it is plans with: its posture [rad],
+    hand (spread, finger), the bodies it leaves out (what it holds, what it just let go),
+    the obstacles, and the scene to verify in (without those bodies)."""
+    q0, _, _ = ex.measured_state(side)
+    exclude = ex._exclude(side, ex.held.get(side))
+    return (q0, ex.hand_state(side), exclude, ex.planner.obstacles(ex.data, side, exclude),
+            ex.planner.without(ex.data, exclude))
+
+
+def accept(ex, side: str, res, result: PlanResult, exclude: set[int]) -> bool:
+    """Count a plan of the arm from where it is into ``res``, checked again with the object
+    the hand still holds (:func:`check_carried`); whether it stands (else ``res.message``
+    says why)."""
+    add_cost(res, result)
+    check_carried(ex, side, result, exclude)
+    res.plan_success = result.success
+    res.min_clearance_m = result.min_clearance_m
+    if not result.success:
+        res.message = result.message or "planning failed"
+    return result.success
