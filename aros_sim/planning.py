@@ -139,12 +139,14 @@ def scene_obstacles(
     object_kinds: dict[int, str],
     exclude: set[int],
     hand_box: bool = True,
+    whole_arm: bool = False,
 ) -> list[Obstacle]:
     """Obstacles for the ``side`` arm: table, base, human, objects, torso, the other arm.
 
-    Sockets (rings of boxes) and objects are one primitive each; the other arm is its
-    link geoms and one box around its hand, or (``hand_box`` false: the hands work together,
-    a handover) its hand's own geoms.
+    Sockets (rings of boxes) and objects are one primitive each; the other arm is its upper
+    arm and forearm (``whole_arm``: every link's collision geom, for an arm that is not
+    parked at its side: it moves too, or hands something over) and one box around its hand,
+    or (``hand_box`` false: the hands work together, a handover) its hand's own geoms.
     """
     mujoco.mj_kinematics(model, data)
     out: list[Obstacle] = []
@@ -181,8 +183,9 @@ def scene_obstacles(
     for g in body_geoms(model, torso):
         if model.geom(g).name in ("torso", "pedestal", "head"):
             out.append(from_geom(model, data, g))
-    # The other arm: its links' collision geoms as they are, its hand as one box.
-    for b in other_idx.arm_bodies:
+    # The other arm: its links' collision geoms as they are (parked at its side: the upper
+    # arm and forearm, the rest is out of the way), its hand as one box.
+    for b in other_idx.arm_bodies if whole_arm else other_idx.arm_bodies[[2, 4]]:
         for g in body_geoms(model, int(b)):
             out.append(from_geom(model, data, g))
     hand_geoms = [g for b in other_hand for g in body_geoms(model, b)]
@@ -435,7 +438,8 @@ class MotionPlanner:
 
     def obstacles(self, data: mujoco.MjData, side: str, exclude: set[int]) -> list[Obstacle]:
         return scene_obstacles(self.model, data, side, self.object_kinds, exclude,
-                               hand_box=not self.hands_close)
+                               hand_box=not self.hands_close,
+                               whole_arm=self.hands_close or bool(self.moving))
 
     @contextmanager
     def hands_together(self):

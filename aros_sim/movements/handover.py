@@ -7,7 +7,8 @@ direct movement that offers the object towards the receiving hand) and, in the w
 leaves (the giver at its final posture, the object in its hand), the receiving hand's grasp
 is chosen among the object's grasp candidates that the giving hand leaves free (each scored
 by its Pa, and by the placement's Pa1 / Pa2 when the receiver's next movement puts the
-object somewhere); the meeting with the smallest sum of the giver's and the receiver's Pa
+object somewhere, and that placement's whole transport then planned and verified from the
+take); the meeting with the smallest sum of the giver's and the receiver's Pa
 objectives is taken. Each hand plans around the other hand's own geoms, not the box the
 planner otherwise puts around it (the object sits inside that box).
 
@@ -36,8 +37,11 @@ from aros_sim.scenario import GRIPS
 from aros_sim.verdicts import BOTH_HANDS, hand_contacts, relative_pose
 
 #: Where the object's centre meets the other hand by default: in front of the torso, on its
-#: midline, at two heights [m].
+#: midline, at two heights [m] ...
 MEETING_X, MEETING_Z = (-0.45,), (1.22, 1.32)
+#: ... and moved this far towards the receiving arm's side [m] (nearer its shoulder, the
+#: receiver has more ways to put the piece where it goes next).
+MEETING_SHIFTS = (0.0, 0.15)
 #: The object at the meeting: as held now, turned about the vertical, and tipped a quarter
 #: turn about the horizontal towards the receiver and across it (a wheel lying in the hand
 #: stands up, so that the other hand finds its rim free) [rad].
@@ -68,7 +72,8 @@ def _meetings(ex, mv, obj: int, toward: np.ndarray) -> list[tuple[np.ndarray, np
     mid = 0.5 * sum(ex.data.site_xpos[ex.model.site(names.arm_sites(s)[0]).id]
                     for s in names.SIDES)
     places = [np.asarray(mv.pos, float)] if mv.pos is not None else [
-        np.array([x, mid[1], z]) for x in MEETING_X for z in MEETING_Z]
+        np.array([x, mid[1], z]) + shift * toward for x in MEETING_X for z in MEETING_Z
+        for shift in MEETING_SHIFTS]
     up = np.array([0.0, 0.0, 1.0])
     across = np.cross(up, toward)
     out = []
@@ -175,6 +180,10 @@ def _choose(ex, mv, res, obj, kind, spec, giver, taker, toward):
         if not take.success:
             row["why"] = f"receiver: {take.message}"
             continue
+        why = _placement_after(ex, res, world, taker, obj, kind, take, then)
+        if why:
+            row["why"] = f"receiver: {why}"
+            continue
         chosen = next(c for c in doc["candidates"] if c["name"] == doc["chosen"])
         row.update(receiver_cost=float(chosen["cost"]), receiver_grasp=doc["chosen"])
         row["cost"] = total = float(cost + chosen["cost"])
@@ -192,6 +201,30 @@ def _choose(ex, mv, res, obj, kind, spec, giver, taker, toward):
     res.min_clearance_m = min(v for v in (best[1].min_clearance_m, best[2].min_clearance_m)
                               if v is not None)
     return best[1:6]
+
+
+def _placement_after(ex, res, world, taker: str, obj: int, kind: str, take, then) -> str:
+    """Whether the receiver, holding the object as this take leaves it, can then carry it
+    to the placement that follows (its whole transport planned and verified, not only its
+    final postures: a grasp whose seated posture is fine can still drive the piece through
+    the base plate on the way in); "" if it can or nothing follows, else why not."""
+    if then is None:
+        return ""
+    x = take.phases[-1].thetaf
+    q = x[:len(ex.arms[taker].qpos)]
+    angles = take.finger_angles or (take.grip_angle,) * 3
+    hand = np.array([x[len(q)], float(np.mean(angles))])
+    # the giver out of the way (it will have withdrawn; where to is planned later): home
+    giver = names.SIDES[1 - names.SIDES.index(taker)]
+    away = ex.planner.moved(world, {})
+    away.qpos[ex.arms[giver].qpos] = ex.home[giver]
+    held = carried(ex, ex.planner.posed(away, taker, x), taker, obj, x)
+    seat_pos, seat_rot = ex._seat_pose(then, obj)
+    plan = ex.planner.transport(taker, held, q, hand, obj, kind, seat_pos, seat_rot,
+                                ex.planner.obstacles(held, taker, ex._exclude(taker, obj)),
+                                T=then.duration_s, free=then.slot is None)
+    add_cost(res, plan)
+    return "" if plan.success else f"then '{then.name}': {plan.message or 'no plan'}"
 
 
 def execute(ex, p: Planned, res):
