@@ -123,7 +123,9 @@ def _render(tmp: Path, executor, result, rec: dict, movements: list[dict], camer
     from aros_sim.video import default_workers, render_video
 
     model = executor.model
-    segments = [(m.t_start, m.t_end, m.name) for m in result.movements]
+    both = any(m.with_movement or m.type == "handover" for m in result.movements)
+    segments = [(m.t_start, m.t_end, f"{m.arm}: {m.name}" if both else m.name)
+                for m in result.movements]
     t0 = time.perf_counter()
     if result.panels:
         render_panels(model, rec["time"], rec["qpos"], result.panels, tmp, camera=camera, size=size,

@@ -86,7 +86,11 @@ def draw_overlay(
     elapsed part brighter, and ticks at ``panel_times`` [s] (the snapshots of the panel sheet).
     """
     seg = active_segment(segments, t)
-    if seg is not None:
+    # two movements under way at once (both arms): both, one line each
+    both = [s.label for s in segments if s.t_start < t < s.t_end]
+    if len(both) > 1:
+        draw_text_box(rgb, both, "top-left")
+    elif seg is not None:
         draw_text_box(rgb, [seg.label], "top-left")
     draw_text_box(rgb, [f"t = {t:5.2f} s"], "top-right")
     _draw_timeline(rgb, t, segments, t_start, t_end, panel_times)
