@@ -439,3 +439,11 @@ def test_panels_say_what_each_arm_does() -> None:
     assert _arms_at(results, 2.0) == "right: insert_wheel_1, left: grasp_wheel_2"
     assert _arms_at(results, 5.0) == "right: insert_wheel_1, left: -"
     assert _arms_at(results, 12.0) == "right: pass, left: pass"
+
+
+def test_with_takes_any_movement_name() -> None:
+    text = VALID.format(arm="left", obj="box2", with_="grasp box 1").replace(
+        'name = "a"', 'name = "grasp box 1"')
+    assert _scenario(text).movements[1].with_ == "grasp box 1"
+    with pytest.raises(ScenarioError, match="movements\\[1\\].with must be a movement's name"):
+        _scenario(VALID.format(arm="left", obj="box2", with_=" "))
