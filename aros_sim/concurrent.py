@@ -630,7 +630,7 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
                   f"at t = {where[0]:.2f} s, {where[1]} - {where[2]})"
     if why is not None:
         LOG.info("%s runs after %s: %s", second.name, first.name, why)
-        results.append(ex.execute_planned(mod_a, plan_a, res_a))
+        results.append(ex.run_planned(mod_a, plan_a, res_a))
         res_b = _after(ex, second, first, why)
         return [*results, *ex.take_inserted(), res_b]
     res_b.with_movement = first.name

@@ -694,6 +694,15 @@ class Executor:
             self.monitor.allow(self.released[mv.arm], self.hand_index(mv.arm))
         return module.execute(self, planned, res)
 
+    def run_planned(self, module, planned, res: MovementResult) -> MovementResult:
+        """Run a movement planned earlier (a pair's first, run alone after all): its
+        contacts and phases are its own."""
+        self.monitor.begin(planned.mv.name, self.hand_index(planned.side))
+        outer, self.phase_log = self.phase_log, []
+        res = self.execute_planned(module, planned, res)
+        res.phases, self.phase_log = self.phase_log, outer
+        return res
+
     def execute_lane(self, module, planned, res: MovementResult, delay: float
                      ) -> MovementResult:
         """One arm's movement of two run at once (in its lane, see :class:`LockStep`): after

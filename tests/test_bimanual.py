@@ -387,6 +387,40 @@ with = "grasp_wheel_1"
     assert _partner_busy(ex, grasp, request) is None
 
 
+@pytest.mark.slow
+def test_a_pair_that_cannot_run_at_once_runs_one_after_the_other() -> None:
+    """The same pair run: the grasp runs alone, then the request, planned from the state
+    then; each reports its own phases, and the request says why it waited."""
+    text = REQUEST_PAIR
+    start = text.index("[[movements]]")
+    moves = """
+[[movements]]
+type = "request"
+arm = "right"
+
+[[movements]]
+name = "grasp_wheel_1"
+type = "reach_to_grasp"
+arm = "right"
+object = "wheel1"
+
+[[movements]]
+name = "request_wheel_2"
+type = "request"
+arm = "left"
+object = "wheel2"
+with = "grasp_wheel_1"
+"""
+    run = Executor(_scenario(text[:start] + moves)).run()
+    assert run.success, [(m.name, m.message) for m in run.movements]
+    _, grasp, request = run.movements
+    assert request.with_movement == "grasp_wheel_1" and request.delay_s is None
+    assert "until 'grasp_wheel_1' has closed" in request.apart
+    assert request.t_start == pytest.approx(grasp.t_end)
+    assert [p["name"] for p in grasp.phases][0] == "reach" and grasp.phases
+    assert request.phases and request.phases[0]["t_start"] >= grasp.t_end - 1e-9
+
+
 AUTO_TRANSFER = """
 name = "auto_transfer"
 
