@@ -198,8 +198,8 @@ def _choose(ex, mv, res, obj, kind, spec, giver, taker, toward):
         res.plan_success = False
         return None
     res.plan_success = True
-    res.min_clearance_m = min(v for v in (best[1].min_clearance_m, best[2].min_clearance_m)
-                              if v is not None)
+    res.min_clearance_m = min((v for v in (best[1].min_clearance_m, best[2].min_clearance_m)
+                               if v is not None), default=None)
     return best[1:6]
 
 
