@@ -358,14 +358,9 @@ def test_the_partner_fetches_for_one_arm_while_the_other_inserts() -> None:
     assert not run.collisions
 
 
-def test_a_request_waits_while_the_partner_holds_the_piece_being_taken() -> None:
-    """The partner holds wheel 1 until the right grip has closed on it: a request of wheel 2
-    paired with that grasp cannot run with it (the pair runs one after the other)."""
-    from aros_sim.concurrent import _partner_busy
-
-    text = REQUEST_PAIR
-    start = text.index("[[movements]]")
-    moves = """
+# The left arm's request of wheel 2 paired with the right arm's grasp of wheel 1, which the
+# partner holds until that grip has closed.
+GRASP_WITH_REQUEST = REQUEST_PAIR[:REQUEST_PAIR.index("[[movements]]")] + """
 [[movements]]
 name = "grasp_wheel_1"
 type = "reach_to_grasp"
@@ -379,7 +374,14 @@ arm = "left"
 object = "wheel2"
 with = "grasp_wheel_1"
 """
-    scn = _scenario(text[:start] + moves)
+
+
+def test_a_request_waits_while_the_partner_holds_the_piece_being_taken() -> None:
+    """The partner holds wheel 1 until the right grip has closed on it: a request of wheel 2
+    paired with that grasp cannot run with it (the pair runs one after the other)."""
+    from aros_sim.concurrent import _partner_busy
+
+    scn = _scenario(GRASP_WITH_REQUEST)
     ex = Executor(scn)
     grasp, request = scn.movements
     assert "until 'grasp_wheel_1' has closed" in _partner_busy(ex, grasp, request)
@@ -391,27 +393,9 @@ with = "grasp_wheel_1"
 def test_a_pair_that_cannot_run_at_once_runs_one_after_the_other() -> None:
     """The same pair run: the grasp runs alone, then the request, planned from the state
     then; each reports its own phases, and the request says why it waited."""
-    text = REQUEST_PAIR
-    start = text.index("[[movements]]")
-    moves = """
-[[movements]]
-type = "request"
-arm = "right"
-
-[[movements]]
-name = "grasp_wheel_1"
-type = "reach_to_grasp"
-arm = "right"
-object = "wheel1"
-
-[[movements]]
-name = "request_wheel_2"
-type = "request"
-arm = "left"
-object = "wheel2"
-with = "grasp_wheel_1"
-"""
-    run = Executor(_scenario(text[:start] + moves)).run()
+    first = GRASP_WITH_REQUEST.index("[[movements]]")
+    run = Executor(_scenario(GRASP_WITH_REQUEST[:first] + REQUEST_IT
+                             + GRASP_WITH_REQUEST[first:])).run()
     assert run.success, [(m.name, m.message) for m in run.movements]
     _, grasp, request = run.movements
     assert request.with_movement == "grasp_wheel_1" and request.delay_s is None
