@@ -331,11 +331,13 @@ def movers(ex, side: str, obj: int | None, partner: bool = False) -> list[int]:
     return [g for g in geoms if m.geom_contype[g] or m.geom_conaffinity[g]]
 
 
-def pair_clearance(ex, first: Timeline, second: Timeline, start: float = 0.0
-                   ) -> tuple[float, tuple]:
+def pair_clearance(ex, first: Timeline, second: Timeline, start: float = 0.0,
+                   end: float | None = None) -> tuple[float, tuple]:
     """The two-arm check: the smallest distance between the two arms (and what they
-    handle) over the pair's time from ``start`` on, and where (t [s], geom, geom)."""
-    end = max(first.duration + first.delay, second.duration + second.delay)
+    handle) over the pair's time from ``start`` on (to ``end``, default: both have ended),
+    and where (t [s], geom, geom)."""
+    if end is None:
+        end = max(first.duration + first.delay, second.duration + second.delay)
     times = np.arange(start, max(end, start) + PAIR_DT, PAIR_DT)
     data = mujoco.MjData(ex.model)
     data.mocap_pos[:] = ex.data.mocap_pos

@@ -13,9 +13,12 @@ objectives is taken. Each hand plans around the other hand's own geoms, not the 
 planner otherwise puts around it (the object sits inside that box).
 
 Steps, all planned and verified before anything moves: the giver's carry and offer, the
-receiver's reach, close and squeeze; then, only once the receiving grip has closed with at
-least :data:`~aros_sim.movements.reach_to_grasp.GRASP_MIN_CONTACTS` contacts, the giver's
-release (each finger opens as far as the object and the other hand leave room), the giver's
+receiver's reach (started while the giver still carries, so that it arrives just after the
+object has stopped, where the two arms then keep clear of each other by the two-arm check of
+:mod:`aros_sim.concurrent`; else after the offer), close and squeeze; then, only once the
+receiving grip has closed with at least
+:data:`~aros_sim.movements.reach_to_grasp.GRASP_MIN_CONTACTS` contacts, the giver's release
+(each finger opens as far as the object and the other hand leave room), the giver's
 withdraw of the open hand along its approach axis, and a settle. If the receiving grip does
 not close on the object, the giver keeps holding it: both hands stay where they are (safe),
 and the movement fails.
@@ -28,7 +31,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from aros_sim import names
+from aros_sim import concurrent, names
 from aros_sim.movements import choice
 from aros_sim.movements.reach_to_grasp import CLOSE_S, GRASP_MIN_CONTACTS, GRIP_SETTLE_S
 from aros_sim.movements.steps import Planned, Step, add_cost, carried, run, starts_here
@@ -52,6 +55,7 @@ MEETING_TURNS = ((0.0, 0.0, 0.0), (math.radians(45.0), 0.0, 0.0), (-math.radians
 RECEIVER_TRIES = 3
 OFFER_S = 1.0  # the giver's last, direct movement towards the receiving hand [s]
 OFFER_M = 0.10  # its length [m]
+ARRIVE_AFTER_S = 0.3  # the receiving hand arrives this long after the object stops [s]
 
 
 def receiver(mv) -> str:
@@ -121,8 +125,31 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
         return None
     steps += [Step("release", seconds=RELEASE_S, hand_to=opened), back,
               Step("settle", seconds=ex.scenario.settings.settle_s)]
+    res.grasp_choice["receiver_start_s"] = _receiver_start(
+        ex, giver, taker, obj, [s for s in steps if s.name in ("lift", "carry", "present")],
+        [s for s in steps if s.name.startswith("take ")])
     return Planned(mv, giver, obj, offer, steps, approach=offer.phases[-2].thetaf.copy(),
                    opened=opened)
+
+
+def _duration(steps) -> float:
+    return sum(s.phase.T if s.phase is not None else s.seconds for s in steps)
+
+
+def _receiver_start(ex, giver: str, taker: str, obj: int, offer, take) -> float:
+    """When the receiver's reach starts, from the start of the giver's carry [s]: so that it
+    arrives :data:`ARRIVE_AFTER_S` after the object has come to rest at the meeting, if the
+    two arms (and the object) keep :data:`~aros_sim.concurrent.PAIR_MARGIN` apart while both
+    move (after that the giver stands still where the reach was planned around it); else
+    once the giver has arrived (one after the other)."""
+    offered = _duration(offer)
+    start = max(0.0, offered + ARRIVE_AFTER_S - _duration(take))
+    if start >= offered:
+        return offered
+    tl_giver = concurrent.Timeline(ex, giver, offer, obj)
+    tl_taker = concurrent.Timeline(ex, taker, take, None, start)
+    clearance, _ = concurrent.pair_clearance(ex, tl_giver, tl_taker, end=offered)
+    return start if clearance >= concurrent.PAIR_MARGIN else offered
 
 
 def _choose(ex, mv, res, obj, kind, spec, giver, taker, toward):
@@ -237,9 +264,26 @@ def execute(ex, p: Planned, res):
     ex.monitor.carry(obj, ex._resting_geoms(obj))
     ex.monitor.allow(obj, BOTH_HANDS)
     _, v0, a0 = ex.measured_state(giver)
-    errs = run(ex, giver, offer, v0, a0)
-    _, v0, a0 = ex.measured_state(taker)
-    errs += run(ex, taker, take, v0, a0)
+    _, v0_t, a0_t = ex.measured_state(taker)
+    start = (res.grasp_choice or {}).get("receiver_start_s")
+    if start is None or start >= _duration(offer):  # one after the other
+        errs = run(ex, giver, offer, v0, a0)
+        errs += run(ex, taker, take, v0_t, a0_t)
+    else:  # both hands move to meet: the receiver starts while the giver still carries
+        log = ex.phase_log  # both arms' phases are this movement's
+
+        def give() -> list[float]:
+            ex.phase_log = log
+            return run(ex, giver, offer, v0, a0)
+
+        def receive() -> list[float]:
+            ex.phase_log = log
+            waited = ex._hold(taker, "wait", start) if start > 0.0 else []
+            return waited + run(ex, taker, take, v0_t, a0_t)
+
+        done = ex.lockstep.run({giver: give, taker: receive})
+        errs = done[giver] + done[taker]
+        log.sort(key=lambda e: (e["t_end"], e["t_start"]))
     res.t_motion_end = ex.data.time
     errs_settle = run(ex, taker, [steps["close"], steps["squeeze"]])
     res.grasp_contacts = hand_contacts(ex.model, ex.data, ex.hand_geoms[taker], obj)
