@@ -24,7 +24,7 @@ import numpy as np
 from aros_sim import model as aros_model
 from aros_sim import names
 from aros_sim.concurrent import LockStep, PairConflict, run_pair
-from aros_sim.control import ArmController, PDGains, ServoTargets, arm_servos
+from aros_sim.control import PDGains, ServoTargets, arm_servos
 from aros_sim.movements import MOVEMENTS, choice
 from aros_sim.movements.reach_to_grasp import GRASP_MIN_CONTACTS, MAX_DRIFT_M, MAX_DRIFT_RAD
 from aros_sim.movements.transport import MAX_PLACE_M, MAX_PLACE_RAD
@@ -257,15 +257,12 @@ class Executor:
         aros_model.reset_home(self.model, self.data)
         check_placement(self.model, self.data, scenario)
         self.arms = {s: aros_model.ArmIndex.build(self.model, s) for s in names.SIDES}
-        # Both arms (in names.SIDES order): the servos' targets for a whole phase, or (one
-        # step at a time, _step) the same law through the servos from Python.
+        # Both arms (in names.SIDES order): the servos' targets for a whole stretch of steps.
         drives = [self.arms[s] for s in names.SIDES]
         self.servo = ServoTargets(self.model, drives, gains)
-        self.control = ArmController(self.model, drives, gains)
         self._arm_ctrl = np.concatenate([a.arm_act for a in drives])
         n_arm = len(self.arms[names.SIDES[0]].qpos)
         self._slots = {s: slice(n_arm * k, n_arm * (k + 1)) for k, s in enumerate(names.SIDES)}
-        self._ref, self._vel, self._acc = (np.zeros(self.control.size) for _ in range(3))
         self._hand_ctrl = {s: _as_slice(a.hand_act) for s, a in self.arms.items()}
         self.home = {s: self.data.qpos[a.qpos].copy() for s, a in self.arms.items()}
         self.hold_ref = dict(self.home)
@@ -332,39 +329,6 @@ class Executor:
         self._local.phase_log = value
 
     # ------------------------------------------------------------------ stepping
-
-    def _step(self, side: str, q: np.ndarray | None = None, qd=None, qdd=None) -> float:
-        """One physics step: track (q, qd, qdd) on ``side``, hold the other arm (and ``side``
-        too when ``q`` is None) at ``hold_ref``; return ``side``'s largest arm joint error
-        before the step [rad]. (The loops of whole phases are :meth:`_run_steps`.)"""
-        if self.lockstep.active():
-            raise RuntimeError("a single step of one arm while two arms move at once")
-        t_loop = time.perf_counter()
-        d = self.data
-        ref, vel, acc, ctrl = self._ref, self._vel, self._acc, self._ctrl
-        for s, k in self._slots.items():
-            ref[k] = self.hold_ref[s]
-            ctrl[self._hand_ctrl[s]] = self.hand_cmd[s]
-        vel[:] = 0.0
-        acc[:] = 0.0
-        k = self._slots[side]
-        if q is not None:
-            ref[k] = q
-            if qd is not None:
-                vel[k] = qd
-            if qdd is not None:
-                acc[k] = qdd
-        err = float(np.abs(self.control.apply(d, ref, vel, acc)[k]).max())
-        t0 = time.perf_counter()
-        mujoco.mj_step(self.model, d)
-        self.sim_wall += time.perf_counter() - t0
-        if self._woken:  # a wake-up force (_wake) acts for one step: left on, it would
-            d.xfrc_applied[:] = 0.0  # keep its body awake (and in collision) for good
-            self._woken = False
-        self.monitor.check(d)
-        self.recording.add(d, err)
-        self.loop_wall += time.perf_counter() - t_loop
-        return err
 
     def _track_phase(self, side: str, phase: Phase, v0: np.ndarray | None = None,
                      a0: np.ndarray | None = None, keep_hand: bool = False,
