@@ -631,10 +631,7 @@ class Executor:
                                 to=self.transfers.pop(mv.name), name=f"{mv.name} (transfer)",
                                 duration_s=max(TRANSFER_S, self.scenario.settings.duration_s))
             self.added.add(give.name)
-            outer, self.phase_log = self.phase_log, []
-            given = self._run_movement(give)
-            given.phases, self.phase_log = self.phase_log, outer
-            self.following.append(given)
+            self.following.append(self.run_movement(give))
         return res
 
     def plan_movement(self, mv: MovementSpec) -> tuple:
