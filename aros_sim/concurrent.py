@@ -46,6 +46,7 @@ import mujoco
 import numpy as np
 
 from aros_sim import names
+from aros_sim.movements.steps import Step
 from aros_sim.planning import VERIFY_MARGIN, body_geoms, handover_path, held_spheres
 from aros_sim.scenario import MovementSpec
 from planners.moving import MovingSpheres
@@ -411,6 +412,7 @@ class LockStep:
         self._back = threading.Event()
         self._lanes: dict[int, _Lane] = {}  # thread ident -> lane
         self._stopping = False
+        self.halted: str | None = None  # why a lane stopped the pair (see halt)
         self.plans: dict[str, Timeline] = {}  # per arm: its planned movement (see guard)
         self.t0 = 0.0  # the simulation time the pair started [s]
 
@@ -422,6 +424,7 @@ class LockStep:
         """Run ``jobs`` (arm -> callable) to the end; their return values by arm."""
         lanes = [_Lane(side, job) for side, job in jobs.items()]
         self._stopping = False
+        self.halted = None
         for lane in lanes:
             lane.thread = threading.Thread(target=self._lane_main, args=(lane,), daemon=True,
                                            name=f"arm-{lane.side}")
@@ -435,6 +438,11 @@ class LockStep:
                 live = [lane for lane in lanes if not lane.done]
                 if not live:
                     break
+                if self.halted is not None:  # one arm stopped: the other stops now too
+                    for lane in live:
+                        if lane.stretch is not None and lane.stretch.errs is None:
+                            lane.stretch.errs = []
+                    continue
                 self._advance(live)
         finally:
             self._stopping = True
@@ -447,34 +455,51 @@ class LockStep:
                 raise lane.error
         return {lane.side: lane.result for lane in lanes}
 
+    def halt(self, why: str) -> None:
+        """A lane cannot go on (:class:`PairConflict`): the other lane stops where it is too,
+        at once (its next hand-in raises :class:`PairHalted`), so that nothing moves into the
+        arm that stopped."""
+        self.halted = why
+
     def others_done(self) -> bool:
         """Whether every lane but the calling one has ended."""
         me = threading.get_ident()
         return all(lane.done for ident, lane in self._lanes.items() if ident != me)
 
-    def guard(self, side: str, step) -> None:
-        """A phase planned again at run time in a lane (for the state then, verified against
-        the scene as it stands) is checked against the other arm's planned motion from now
-        on; if they would come closer than :data:`PAIR_MARGIN`, the arm holds still until the
-        other movement has ended and the phase is checked against the other arm at rest
-        (:data:`VERIFY_MARGIN`): clear, it runs; else :class:`PairConflict` (the arm stays
-        where it is)."""
+    def guard(self, side: str, steps) -> None:
+        """A phase planned again at run time in a lane (``steps[0]``, for the state then,
+        verified against the scene as it stands), with the rest of its movement after it
+        (``steps[1:]``), is checked against the other arm's planned motion from now on; if
+        they would come closer than :data:`PAIR_MARGIN`, the arm holds still (if the other
+        arm passes it clear meanwhile) until the other movement has ended and the phase is
+        checked against the other arm at rest (:data:`VERIFY_MARGIN`): clear, it runs; else
+        :class:`PairConflict` (the arm stays where it is, and the other one stops too)."""
         ex = self.ex
         other = next((tl for s, tl in self.plans.items() if s != side), None)
         if other is None:
             return
         now = ex.data.time - self.t0
-        phase = step.phase
-        mine = Timeline(ex, side, [step], ex.held.get(side), now)
+        phase = steps[0].phase
+        mine = Timeline(ex, side, steps, ex.held.get(side), now)
         clearance, where = pair_clearance(ex, mine, other, start=now)
         if clearance >= PAIR_MARGIN:
             return
+        # Holding still is a motion like any other: the other arm (and what the partner
+        # brings it) must pass the waiting one clear.
+        remaining = max(WAIT_S, other.delay + other.duration - now)
+        hold = Timeline(ex, side, [Step("wait", seconds=remaining)], ex.held.get(side), now)
+        held_clear, held_where = pair_clearance(ex, hold, other, start=now)
+        if held_clear < PAIR_MARGIN:
+            raise PairConflict(
+                f"{phase.name} (planned again) would pass the other arm at "
+                f"{1000 * clearance:.1f} mm ({where[1]} - {where[2]}), and waiting for it, "
+                f"at {1000 * held_clear:.1f} mm ({held_where[1]} - {held_where[2]})")
         LOG.info("%s arm: re-planned %s waits for the other arm (%.1f mm at %.2f s)", side,
                  phase.name, 1000 * clearance, where[0])
         while not self.others_done():
             ex._hold(side, "wait", WAIT_S)
         now = ex.data.time - self.t0
-        mine = Timeline(ex, side, [step], ex.held.get(side), now)
+        mine = Timeline(ex, side, steps, ex.held.get(side), now)
         clearance, where = pair_clearance(ex, mine, other, start=now)
         if clearance < VERIFY_MARGIN:
             raise PairConflict(f"{phase.name} (planned again) would pass the other arm at "
@@ -511,6 +536,8 @@ class LockStep:
             raise _Stopped
         errs = lane.stretch.errs
         lane.stretch = None
+        if self.halted is not None:
+            raise PairHalted(f"the other arm stopped: {self.halted}")
         return errs
 
     def _advance(self, live: list[_Lane]) -> None:
@@ -559,6 +586,10 @@ WAIT_S = 0.1  # a lane waiting for the other holds still in steps of this [s]
 
 class PairConflict(Exception):
     """A phase planned again inside a pair cannot run clear of the other arm."""
+
+
+class PairHalted(PairConflict):
+    """The other lane of the pair stopped (a :class:`PairConflict` of its own)."""
 
 
 class _Stopped(Exception):
@@ -651,6 +682,13 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
     finally:
         ex.monitor.unpair()
         ex.lockstep.plans = {}
+    for res in (done[mv_a.arm], done[mv_b.arm]):
+        # an arm whose movement ended first (or stopped) still counts the contacts its arm
+        # and what it holds have while the other one moves on
+        late = [c.to_dict() for c in ex.monitor.for_movement(res.name)]
+        if len(late) > len(res.collisions):
+            res.collisions = late
+            res.success = False
     return [*results, done[mv_a.arm], done[mv_b.arm]]
 
 

@@ -23,7 +23,8 @@ import numpy as np
 
 from aros_sim import model as aros_model
 from aros_sim import names
-from aros_sim.concurrent import LockStep, PairConflict, run_pair
+from aros_sim import partner as human
+from aros_sim.concurrent import LockStep, PairConflict, PairHalted, run_pair
 from aros_sim.control import PDGains, ServoTargets, arm_servos
 from aros_sim.movements import MOVEMENTS, choice
 from aros_sim.movements.reach_to_grasp import GRASP_MIN_CONTACTS, MAX_DRIFT_M, MAX_DRIFT_RAD
@@ -31,7 +32,6 @@ from aros_sim.movements.transport import MAX_PLACE_M, MAX_PLACE_RAD
 from aros_sim.objects import (
     euler_deg_to_quat,
 )
-from aros_sim.partner import weld_relpose
 from aros_sim.planning import (
     OPEN_FINGER,
     VERIFY_MARGIN,
@@ -292,6 +292,9 @@ class Executor:
                 self.model, mujoco.mjtObj.mjOBJ_EQUALITY, partner_weld(o))
             for o in scenario.objects}
         self.partner_welds = {b: e for b, e in self.partner_welds.items() if e >= 0}
+        # steps the partner's hand moves ahead of a carried piece's path (the weld's lag)
+        self.partner_lead = max((human.weld_lag_steps(self.model, e)
+                                 for e in self.partner_welds.values()), default=0)
         self.human_holds: int | None = None  # the object the partner holds now
         # pieces the partner fetched: where from (position, rotation), its ready position
         self.partner_fetched: dict[int, tuple[tuple[np.ndarray, np.ndarray], np.ndarray]] = {}
@@ -429,7 +432,12 @@ class Executor:
         ``partner`` (its id, positions, quaternions) moves along its rows. The controls of
         every step are computed before the first (:class:`ServoTargets`); inside the loop
         only MuJoCo runs, and the contact monitor and the recording read each step's
-        state. Returns ``side``'s largest arm joint error before each step [rad]."""
+        state. Returns ``side``'s largest arm joint error before each step [rad].
+
+        The partner's hand is commanded :attr:`partner_lead` steps ahead of its rows, so that
+        what it carries (by a weld, which lags) follows the planned path."""
+        if partner is not None and self.partner_lead:
+            partner = (partner[0], *human.lead(partner[1:], self.partner_lead))
         if self.lockstep.active():  # one arm of two moving at once: the pair's loop steps
             return self.lockstep.submit(side, q, qd, qdd, hand, partner)
         t_loop = time.perf_counter()
@@ -675,6 +683,9 @@ class Executor:
         try:
             res = self.execute_planned(module, planned, res)
         except PairConflict as e:  # the arm stays where it is, holding what it holds
+            if not isinstance(e, PairHalted):
+                self.lockstep.halt(f"'{res.name}': {e}")
+            self.hold_ref[planned.side] = self.data.qpos[self.arms[planned.side].qpos].copy()
             res.message = f"stopped: {e}"
             res.plan_success = False
             res.t_motion_end = self.data.time
@@ -741,7 +752,7 @@ class Executor:
         hand = self.model.body(names.HUMAN_HAND).id
         mujoco.mj_kinematics(self.model, self.data)
         weld = self.partner_welds[obj]
-        self.model.eq_data[weld, :11] = weld_relpose(self.data, hand, obj)
+        self.model.eq_data[weld, :11] = human.weld_relpose(self.data, hand, obj)
         self.data.eq_active[weld] = 1
         self.human_holds = obj
         self._wake(obj)
@@ -762,7 +773,7 @@ class Executor:
                       ) -> tuple[np.ndarray, np.ndarray]:
         """The partner's hand (mocap) positions and quaternions, one per step, that carry the
         held object from where it is now to the plan's hand-over pose on its
-        :func:`handover_path`."""
+        :func:`handover_path` (the hand keeps its pose relative to the object: the weld)."""
         m, d = self.model, self.data
         mocap = m.body_mocapid[m.body(names.HUMAN_HAND).id]
         obj = self.human_holds
@@ -770,19 +781,8 @@ class Executor:
         s = (np.arange(n_steps) + 1) / n_steps
         pose, rot, delay = handover
         positions, quats = handover_path(d.xpos[obj], r_obj, pose, rot, s, delay)
-        # The hand keeps its pose relative to the object (the weld holds the object so).
-        r_hand = np.zeros(9)
-        mujoco.mju_quat2Mat(r_hand, d.mocap_quat[mocap])
-        rel_rot = r_obj.T @ r_hand.reshape(3, 3)
-        rel_pos = r_obj.T @ (d.mocap_pos[mocap] - d.xpos[obj])
-        hand_pos, hand_quat = np.zeros((n_steps, 3)), np.zeros((n_steps, 4))
-        rot = np.zeros(9)
-        for i in range(n_steps):
-            mujoco.mju_quat2Mat(rot, quats[i])
-            r = rot.reshape(3, 3)
-            hand_pos[i] = positions[i] + r @ rel_pos
-            mujoco.mju_mat2Quat(hand_quat[i], (r @ rel_rot).ravel())
-        return hand_pos, hand_quat
+        return human.hand_along(positions, quats, d.xpos[obj], r_obj, d.mocap_pos[mocap],
+                                d.mocap_quat[mocap])
 
     def partner_lets_go(self, obj: int) -> None:
         """The partner lets go of ``obj`` if it holds it (the robot's grip has closed)."""

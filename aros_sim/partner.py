@@ -42,6 +42,37 @@ class Fetch:
     ready: tuple[np.ndarray, np.ndarray]  # the piece's position [m] and rotation at the end
 
 
+def weld_lag_steps(model: mujoco.MjModel, weld: int) -> int:
+    """Physics steps by which a piece the partner's hand carries by the weld ``weld`` trails
+    the hand.
+
+    The hand is a mocap body: MuJoCo gives it no velocity, so the weld's damping acts on the
+    piece's whole velocity and, at a steady speed v, holds it back by ``b v / k`` from the
+    hand. With the constraint's reference ``a = -b v - k r``, ``b = 2 / (dmax tc)`` and
+    ``k = d / (dmax^2 tc^2 zeta^2)`` (``solref = (tc, zeta)``, ``d`` = ``dmax`` once the
+    violation exceeds the impedance's width), that is ``2 tc zeta^2`` seconds of the path:
+    0.02 s (8 mm at 0.4 m/s) for ``solref = (0.01, 1)``. A stiffness-damping ``solref``
+    (both negative) gives ``b / k`` directly.
+    """
+    tc, zeta = (float(x) for x in model.eq_solref[weld])
+    if tc > 0:
+        tc = max(tc, 2.0 * model.opt.timestep)  # MuJoCo's own floor on the time constant
+        lag = 2.0 * tc * zeta**2
+    else:
+        lag = zeta / tc if tc < 0 else 0.0  # solref = (-k, -b): b / k
+    return max(0, int(round(lag / model.opt.timestep)))
+
+
+def lead(path: tuple[np.ndarray, np.ndarray], steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """The hand's poses (positions, quaternions, one per physics step) ``steps`` ahead along
+    ``path``, holding the last pose: commanded so, the hand makes the piece it carries by a
+    weld follow ``path`` itself (:func:`weld_lag_steps`)."""
+    if steps <= 0:
+        return path
+    rows = np.minimum(np.arange(len(path[0])) + steps, len(path[0]) - 1)
+    return path[0][rows], path[1][rows]
+
+
 def weld_relpose(data: mujoco.MjData, hand: int, obj: int) -> np.ndarray:
     """A weld's ``eq_data`` (anchor, relative position, relative quaternion, torque scale)
     that holds ``obj`` where it is now relative to the ``hand`` body."""
@@ -83,12 +114,32 @@ def plan_fetch(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: int,
         gap = path_clearance(model, data, obj, obj_pos, obj_quat, skip,
                              support=(p_obj, data.xquat[obj].copy()))
         if gap >= CLEARANCE_M:
-            carry = (obj_pos + HOLD_OFFSET, np.tile(hand_quat, (len(obj_pos), 1)))
+            # the hand holds the piece rigidly (the weld): it turns with it
+            carry = hand_along(obj_pos, obj_quat, p_obj, r_obj, grab, hand_quat)
             return Fetch(reach, carry, (np.asarray(ready[0], float),
                                         np.asarray(ready[1], float)))
         best = max(best, gap)
     return (f"the partner cannot bring '{model.body(obj).name}' up: on every route it would "
             f"come {best:.3f} m from the scene")
+
+
+def hand_along(obj_pos: np.ndarray, obj_quat: np.ndarray, p0: np.ndarray, r0: np.ndarray,
+               hand_pos: np.ndarray, hand_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The poses of a hand that holds a piece rigidly (a weld) while the piece moves along
+    (``obj_pos``, ``obj_quat``), one per row: the hand at (``hand_pos``, ``hand_quat``) when
+    the piece is at (``p0``, rotation ``r0``)."""
+    r_hand = np.zeros(9)
+    mujoco.mju_quat2Mat(r_hand, np.asarray(hand_quat, float))
+    rel_pos = r0.T @ (np.asarray(hand_pos, float) - p0)
+    rel_rot = r0.T @ r_hand.reshape(3, 3)
+    positions, quats = np.zeros((len(obj_pos), 3)), np.zeros((len(obj_pos), 4))
+    rot = np.zeros(9)
+    for k in range(len(obj_pos)):
+        mujoco.mju_quat2Mat(rot, obj_quat[k])
+        r = rot.reshape(3, 3)
+        positions[k] = obj_pos[k] + r @ rel_pos
+        mujoco.mju_mat2Quat(quats[k], (r @ rel_rot).ravel())
+    return positions, quats
 
 
 def _routes(p: np.ndarray, rot: np.ndarray, ready: tuple[np.ndarray, np.ndarray]
@@ -168,7 +219,6 @@ def plan_put_back(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: in
     dt = model.opt.timestep
     mocap = model.body_mocapid[hand]
     p_now, r_now = data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy()
-    offset = data.mocap_pos[mocap] - p_now
     quat0 = np.zeros(4)
     mujoco.mju_mat2Quat(quat0, np.asarray(origin[1], float).ravel())
     best = -np.inf
@@ -177,7 +227,8 @@ def plan_put_back(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: in
         gap = path_clearance(model, data, obj, positions, quats, skip,
                              support=(np.asarray(origin[0], float), quat0))
         if gap >= CLEARANCE_M:
-            return positions + offset, np.tile(data.mocap_quat[mocap], (len(positions), 1))
+            return hand_along(positions, quats, p_now, r_now, data.mocap_pos[mocap],
+                              data.mocap_quat[mocap])
         best = max(best, gap)
     return (f"the partner cannot put '{model.body(obj).name}' back: on every route it would "
             f"come {best:.3f} m from the scene")

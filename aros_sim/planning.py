@@ -784,7 +784,7 @@ class MotionPlanner:
 
     def arriving_clearance(self, data, phase: Phase, obj: int,
                            pose: tuple[np.ndarray, np.ndarray], delay: float = 0.0,
-                           density: int = 40) -> tuple[float, float]:
+                           density: int = 200) -> tuple[float, float]:
         """The dense MuJoCo check of the robot moving through ``phase`` while the partner
         brings ``obj`` from where it is in ``data`` to ``pose`` on :func:`handover_path`
         (starting after ``delay``, a fraction of the phase):

@@ -465,3 +465,29 @@ def test_with_takes_any_movement_name() -> None:
     assert _scenario(text).movements[1].with_ == "grasp box 1"
     with pytest.raises(ScenarioError, match="movements\\[1\\].with must be a movement's name"):
         _scenario(VALID.format(arm="left", obj="box2", with_=" "))
+
+
+def test_an_arm_that_stops_in_a_pair_stops_the_other_at_once() -> None:
+    """A lane that cannot go on (a phase planned again that neither runs nor waits clear of
+    the other arm) halts the pair: the other arm's stretch ends there, its lane is told so
+    (PairHalted), and nothing moves on into the arm that stopped."""
+    from aros_sim.concurrent import PairHalted
+
+    ex = Executor(_crossing(True))
+
+    def stopping() -> str:
+        ex._hold("right", "wait", 0.2)
+        ex.lockstep.halt("planted")
+        return "stopped"
+
+    def moving() -> str:
+        try:
+            ex._hold("left", "wait", 2.0)
+        except PairHalted as e:
+            return str(e)
+        return "ran to the end"
+
+    done = ex.lockstep.run({"right": stopping, "left": moving})
+    assert done["right"] == "stopped"
+    assert done["left"] == "the other arm stopped: planted"
+    assert ex.data.time == pytest.approx(0.2, abs=0.003)  # not the left's 2 s

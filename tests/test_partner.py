@@ -96,3 +96,59 @@ def test_the_partner_can_put_a_fetched_piece_back() -> None:
     assert not isinstance(path, str), path
     np.testing.assert_allclose(path[0][-1] - [-0.09, 0.0, 0.0], origin[0], atol=1e-9)
     np.testing.assert_allclose(path[0][0], data.mocap_pos[mocap], atol=0.01)
+
+
+def _carry_deviation(model, data, fetch, lead_steps: int) -> tuple[float, np.ndarray]:
+    """Run the fetch's carry in physics (the partner's hand commanded ``lead_steps`` ahead):
+    the largest distance between the piece and where the hand's planned pose puts it [m],
+    and the piece's rotation at the end."""
+    from aros_sim.partner import lead
+
+    scenario = parse_scenario(SCENE, "fetch")
+    weld = model.equality(partner_weld(scenario.object("red_column"))).id
+    hand, obj = model.body(names.HUMAN_HAND).id, model.body("red_column").id
+    mocap = model.body_mocapid[hand]
+    data.mocap_pos[mocap], data.mocap_quat[mocap] = fetch.reach[0][-1], fetch.reach[1][-1]
+    mujoco.mj_forward(model, data)
+    model.eq_data[weld, :11] = weld_relpose(data, hand, obj)
+    data.eq_active[weld] = 1
+    rel_pos = model.eq_data[weld, 3:6].copy()
+    rel_rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rel_rot, model.eq_data[weld, 6:10])
+    positions, quats = lead(fetch.carry, lead_steps)
+    worst, r_hand = 0.0, np.zeros(9)
+    for k in range(len(positions)):
+        data.mocap_pos[mocap], data.mocap_quat[mocap] = positions[k], quats[k]
+        mujoco.mj_step(model, data)
+        # the step moved the piece toward the hand's pose of this step; the plan wants it at
+        # the pose of the carry's row k
+        mujoco.mju_quat2Mat(r_hand, fetch.carry[1][k])
+        planned = fetch.carry[0][k] + r_hand.reshape(3, 3) @ rel_pos
+        mujoco.mj_kinematics(model, data)
+        worst = max(worst, float(np.linalg.norm(data.xpos[obj] - planned)))
+    return worst, data.xmat[obj].reshape(3, 3) @ np.eye(3)
+
+
+def test_the_partner_turns_the_piece_and_leads_the_weld_lag() -> None:
+    """The fetch presents the lying column upright: the hand turns with it (a weld holds the
+    piece rigidly), and commanded ahead by the weld's lag it keeps the piece on its planned
+    path; commanded on the path itself, the piece trails it (the lag the lead removes)."""
+    from aros_sim.partner import weld_lag_steps
+
+    _, model, data = _world()
+    hand, obj = model.body(names.HUMAN_HAND).id, model.body("red_column").id
+    fetch = plan_fetch(model, data, hand, obj, ready_pose(-0.25, UPRIGHT), _skip(model))
+    assert not isinstance(fetch, str), fetch
+    scenario = parse_scenario(SCENE, "fetch")
+    steps = weld_lag_steps(model, model.equality(partner_weld(
+        scenario.object("red_column"))).id)
+    assert steps == round(2 * 0.01 / model.opt.timestep)  # solref (0.01 s, 1): 0.02 s
+    start = mujoco.MjData(model)
+    mujoco.mj_copyData(start, model, data)
+    led, rot = _carry_deviation(model, data, fetch, steps)
+    angle = np.degrees(np.arccos(np.clip((np.trace(rot.T @ UPRIGHT) - 1) / 2, -1, 1)))
+    assert angle < 1.0, angle  # upright at the ready pose, as planned
+    assert led < 0.002, led
+    mujoco.mj_copyData(data, model, start)
+    trailed, _ = _carry_deviation(model, data, fetch, 0)
+    assert trailed > 2 * led and trailed > 0.004, (trailed, led)

@@ -70,8 +70,11 @@ def add_cost(res, plan: PlanResult) -> None:
     res.plan_cpu_s += plan.cpu_s
 
 
-def run(ex, side: str, steps: list[Step], v0=None, a0=None) -> list[float]:
-    """Run ``steps`` on the ``side`` arm; ``v0``/``a0`` (measured) start the first phase.
+def run(ex, side: str, steps: list[Step], v0=None, a0=None, after: list[Step] = ()
+        ) -> list[float]:
+    """Run ``steps`` on the ``side`` arm; ``v0``/``a0`` (measured) start the first phase;
+    ``after``: the movement's steps that will run after these (while the other arm moves too,
+    a step planned again is checked against it together with everything that follows it).
     Returns the arm's tracking errors, one per physics step [rad]."""
     errs: list[float] = []
     for k, step in enumerate(steps):
@@ -86,7 +89,7 @@ def run(ex, side: str, steps: list[Step], v0=None, a0=None) -> list[float]:
         else:
             first = k == 0
             if step.replanned and ex.lockstep.active():
-                ex.lockstep.guard(side, step)  # the other arm moves too
+                ex.lockstep.guard(side, [*steps[k:], *after])  # the other arm moves too
             errs += ex._track_phase(side, step.phase, v0 if first else None,
                                     a0 if first else None, keep_hand=step.keep_hand,
                                     handover=step.handover, replanned=step.replanned)

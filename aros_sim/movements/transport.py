@@ -40,6 +40,7 @@ RELEASE_S = 0.4  # finger opening time at a slot [s]
 PLACE_SETTLE_S = 0.5  # settling before a placement is measured [s]
 RETRACT_S = 1.0  # backing off from a placed object [s]
 CORRECT_S = 0.5  # re-aligning a held object with its insertion line at the approach [s]
+ALIGN = "align"  # the plan's hold at the approach, where the re-aligning runs
 RELEASED_GAP = 0.01  # a placed object this close to the hand stays out of the next plan [m]
 WITHDRAW_M = 0.10  # how far the open hand backs off a placed object [m]
 LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
@@ -81,6 +82,12 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
         res.message = result.message or "planning failed"
         return None
     steps += [Step(p.name, p) for p in result.phases]
+    if len(result.phases) > 1:
+        # At the approach the insertion is planned again for where the object really sits
+        # in the hand (its "correct" phase takes ALIGN_S; see _replan_insertion): the plan
+        # keeps that time, holding still there, so that what moves beside it (the other
+        # arm, the partner) is checked against the arm as it will run.
+        steps.insert(len(steps) - len(result.phases) + 1, Step(ALIGN, seconds=CORRECT_S))
     seated = carried(ex, data, side, obj, result.phases[-1].thetaf)
     opened = ex.hand_cmd[side].copy()
     opened[1:] = ex.release_angles(side, obj, seated)
@@ -211,7 +218,8 @@ def _execute(ex, p: Planned, res, before: list[float]):
     palm = ex.arms[side].palm_site
     ex.monitor.carry(obj, ex._seat_geoms(mv) | p.support)
     moving = [s for s in p.steps if s.phase is not None and s.name != "withdraw"]
-    release, withdraw, settle = p.steps[len(moving):]
+    align = next((s for s in p.steps if s.name == ALIGN), None)
+    release, withdraw, settle = p.steps[-3:]
     carry = next(k for k, s in enumerate(moving) if s.name != "lift")
     _, v0, a0 = ex.measured_state(side)
     errs = before + run(ex, side, moving[:carry], v0, a0)  # the lift
@@ -225,8 +233,10 @@ def _execute(ex, p: Planned, res, before: list[float]):
         p_now, r_now = relative_pose(ex.data, palm, obj)
         drift_m = float(np.linalg.norm(p_now - start_rel[0]))
         drift_rad = ex.turn(obj, start_rel[1], r_now)
-        rest = _replan_insertion(ex, mv, res, side, obj, rest) or rest
-    errs += run(ex, side, rest)
+        again = _replan_insertion(ex, mv, res, side, obj, rest)
+        # the re-aligning phase, or (the planned insertion kept) the plan's hold there
+        rest = again or ([align] if align is not None else []) + rest
+    errs += run(ex, side, rest, after=[release, withdraw, settle])
     res.t_motion_end = ex.data.time
     res.grasp_drift_m, res.grasp_drift_deg = drift_m, math.degrees(drift_rad)
     res.grasp_contacts = hand_contacts(ex.model, ex.data, ex.hand_geoms[side], obj)
@@ -242,7 +252,7 @@ def _execute(ex, p: Planned, res, before: list[float]):
         release = Step("release", seconds=release.seconds, hand_to=opened, replanned=True)
     ex.monitor.release(obj)
     ex.monitor.allow(obj, ex.hand_index(side))
-    errs_settle = run(ex, side, [release])
+    errs_settle = run(ex, side, [release], after=[withdraw, settle])
     ex.held.pop(side, None)
     if release.replanned or not starts_here(ex, side, withdraw.phase):
         again = _withdraw(ex, res, side, obj, ex.planner.moved(ex.data, {}), release.hand_to,
@@ -252,7 +262,7 @@ def _execute(ex, p: Planned, res, before: list[float]):
         else:
             withdraw = again
     if withdraw is not None:
-        errs_settle += run(ex, side, [withdraw, settle])
+        errs_settle += run(ex, side, [withdraw, settle])  # nothing follows: checked whole
     if ex.hand_gap(side, obj) < RELEASED_GAP:
         # still around it: the next movement may touch it, and plans without it
         ex.released[side] = obj
