@@ -52,6 +52,9 @@ from planners.plan import Phase
 from planners.trajectory import Eq1Trajectory, minjerk
 
 LOG = logging.getLogger(__name__)
+SETTLE_MAX_S = 1.0  # the objects are given at most this long to come to rest [s]
+SETTLE_CHECK_S = 0.02  # ... checked this often [s]
+SETTLED_SPEED = 0.002  # ... at rest: every object slower than this [m/s]
 
 RELEASE_OPEN = 0.35  # the most a finger opens from where it stopped to release [rad]
 # A releasing finger keeps this far from the scene: the withdraw that follows starts there,
@@ -320,6 +323,35 @@ class Executor:
         self.loop_wall = 0.0  # in the stepping loops, mj_step included [s]
         self._scratch = mujoco.MjData(self.model)
         self._fingers = {s: self._finger_table(s) for s in names.SIDES}
+        self.settle_s = self._settle_objects()
+
+    def _settle_objects(self, max_s: float = SETTLE_MAX_S) -> float:
+        """Let the scenario's loose objects come to rest where the scenario puts them (a
+        piece given a few millimetres above the table drops onto it), the arms holding
+        home, before anything is planned: a plan made at the start is made for the world as
+        it stays. Unrecorded; the clock starts at 0 after it. Returns the seconds it took."""
+        m, d = self.model, self.data
+        loose = [m.body(o.name).id for o in self.scenario.objects if not o.held_by_human]
+        dofs = [m.jnt_dofadr[m.body_jntadr[b]] for b in loose if m.body_jntnum[b]]
+        if not dofs:
+            return 0.0
+        rows = np.concatenate([np.arange(a, a + 3) for a in dofs])
+        home = np.concatenate([self.home[s] for s in names.SIDES])[None, :]
+        d.ctrl[self._arm_ctrl] = self.servo.targets(d, home)[0]
+        for s in names.SIDES:
+            d.ctrl[self._hand_ctrl[s]] = self.hand_cmd[s]
+        check = max(1, int(round(SETTLE_CHECK_S / m.opt.timestep)))
+        steps = 0
+        while steps * m.opt.timestep < max_s:
+            mujoco.mj_step(m, d, check)
+            steps += check
+            if np.abs(d.qvel[rows]).max() < SETTLED_SPEED:
+                break
+        settled = steps * m.opt.timestep
+        d.time = 0.0
+        mujoco.mj_forward(m, d)
+        LOG.info("objects at rest after %.2f s (not recorded)", settled)
+        return settled
 
     @property
     def phase_log(self) -> list[dict]:

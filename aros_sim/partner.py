@@ -179,11 +179,13 @@ def _along(route: list[tuple[np.ndarray, np.ndarray]], dt: float
 
 def path_clearance(model: mujoco.MjModel, data: mujoco.MjData, obj: int, positions: np.ndarray,
                    quats: np.ndarray, skip: set[int],
-                   support: tuple[np.ndarray, np.ndarray] | None = None) -> float:
+                   support: tuple[np.ndarray, np.ndarray] | None = None,
+                   enough: float = CLEARANCE_M) -> float:
     """Smallest distance [m] between ``obj`` moved along (``positions``, ``quats``) and the
     rest of the scene (without the bodies in ``skip``), over :data:`SAMPLES` samples;
     ``support``: a pose (position, quaternion) of the piece whose resting contacts are left
-    out (where it is lifted off, or put down)."""
+    out (where it is lifted off, or put down). The check stops at the first sample nearer
+    than ``enough`` [m] (its distance is returned then)."""
     scratch = mujoco.MjData(model)
     scratch.qpos[:] = data.qpos
     scratch.mocap_pos[:] = data.mocap_pos
@@ -202,7 +204,7 @@ def path_clearance(model: mujoco.MjModel, data: mujoco.MjData, obj: int, positio
         scratch.qpos[adr:adr + 3], scratch.qpos[adr + 3:adr + 7] = positions[k], quats[k]
         mujoco.mj_kinematics(model, scratch)
         best = min(best, geom_gap(model, scratch, own, scene))
-        if best < CLEARANCE_M:  # name what it comes near (the caller says how near)
+        if best < enough:  # name what it comes near (the caller says how near)
             near = min(scene, key=lambda g: geom_gap(model, scratch, own, [g]))
             LOG.info("%s comes %.4f m from %s", model.body(obj).name, best,
                      model.geom(near).name)

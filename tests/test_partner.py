@@ -152,3 +152,20 @@ def test_the_partner_turns_the_piece_and_leads_the_weld_lag() -> None:
     mujoco.mj_copyData(data, model, start)
     trailed, _ = _carry_deviation(model, data, fetch, 0)
     assert trailed > 2 * led and trailed > 0.004, (trailed, led)
+
+
+def test_pieces_given_above_the_table_are_at_rest_before_anything_is_planned() -> None:
+    """The reference layout gives the columns' centres a few millimetres above where they
+    rest: the executor lets them drop before the first plan (a fetch planned for the piece
+    in mid-air would carry it that much off its path); the clock then starts at 0."""
+    from aros_sim.execute import Executor
+
+    raised = {**SCENE, "objects": [{**SCENE["objects"][0], "pos": [-0.855, 0.645, 0.962]}]}
+    ex = Executor(parse_scenario(raised, "raised"))
+    obj = ex.model.body("red_column").id
+    assert 0.0 < ex.settle_s < 1.0
+    assert ex.data.time == 0.0
+    assert abs(ex.data.xpos[obj][2] - 0.9448) < 0.001, ex.data.xpos[obj]
+    assert np.abs(ex.data.qvel).max() < 0.01
+    for side in ("right", "left"):  # the arms held home meanwhile
+        np.testing.assert_allclose(ex.data.qpos[ex.arms[side].qpos], ex.home[side], atol=1e-4)

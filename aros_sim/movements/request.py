@@ -161,9 +161,14 @@ def _check_arrival(ex, data, obj: int, result) -> None:
     s = np.linspace(0.0, 1.0, human.SAMPLES)
     path = handover_path(data.xpos[obj], data.xmat[obj].reshape(3, 3), pose_pos, pose_rot, s,
                          delay)
-    gap = human.path_clearance(ex.model, data, obj, *path,
-                               _partner_bodies(ex) | ex.robot_bodies)
-    if gap < human.CLEARANCE_M:
+    skip = _partner_bodies(ex) | ex.robot_bodies
+    # no nearer than CLEARANCE_M to anything, or than the piece already is (a piece the
+    # partner holds from the start may be given that near something)
+    start = human.path_clearance(ex.model, data, obj, path[0][:1], path[1][:1], skip,
+                                 enough=-np.inf)
+    enough = min(human.CLEARANCE_M, start - 1e-4)
+    gap = human.path_clearance(ex.model, data, obj, *path, skip, enough=enough)
+    if gap < enough:
         result.success = False
         result.message = (f"hand-over: '{ex.model.body(obj).name}' would come {gap:.3f} m "
                           f"from the scene on its way to the hand")
