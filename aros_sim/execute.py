@@ -228,11 +228,14 @@ class RunResult:
     # Wall time of the stepping loops, the controls' computation included (sim_wall_s is
     # the part inside mj_step) [s].
     loop_wall_s: float = 0.0
+    # Simulated seconds the loose objects took to come to rest before the run (unrecorded).
+    settle_s: float = 0.0
 
     def to_dict(self) -> dict:
         return {
             "scenario": self.scenario,
             "success": self.success,
+            "settle_s": self.settle_s,
             "movements": [m.to_dict() for m in self.movements],
             "panels": [{"time": t, "letter": k, "caption": c} for t, k, c in self.panels],
             "collisions": self.collisions,
@@ -1016,6 +1019,7 @@ class Executor:
             sim_wall_s=self.sim_wall,
             loop_wall_s=self.loop_wall,
             sim_time_s=float(self.data.time),
+            settle_s=self.settle_s,
         )
 
 

@@ -30,6 +30,7 @@ ARC_M = 0.12  # the partner's empty hand rises this much above its straight path
 HOLD_OFFSET = np.array([-0.09, 0.0, 0.0])  # the partner's hand from the piece's centre [m]
 CLEARANCE_M = 0.005  # a piece the partner carries keeps this far from the scene [m]
 SAMPLES = 60  # path samples checked against the scene
+SLIDE_RISES_M = (0.05, 0.10, 0.15)  # heights a piece is slid out toward the partner at [m]
 
 
 @dataclass(frozen=True)
@@ -120,7 +121,7 @@ def plan_fetch(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: int,
                                         np.asarray(ready[1], float)))
         best = max(best, gap)
     return (f"the partner cannot bring '{model.body(obj).name}' up: on every route it would "
-            f"come {best:.3f} m from the scene")
+            f"come {best * 1000:.1f} mm from the scene")
 
 
 def hand_along(obj_pos: np.ndarray, obj_quat: np.ndarray, p0: np.ndarray, r0: np.ndarray,
@@ -147,16 +148,20 @@ def _routes(p: np.ndarray, rot: np.ndarray, ready: tuple[np.ndarray, np.ndarray]
     """Ways (waypoints: position [m], rotation) for a piece from the table to ``ready``. The
     piece turns only on the partner's side of the table (x = READY_X), clear of the base:
     slid out low toward the partner first (from under the base plate's edge), or lifted to
-    the ready height first; as a last resort, straight across, turning on the way."""
+    the ready height first, or slid out higher (over what lies between); as a last resort,
+    straight across, turning on the way."""
     (goal, turn) = ready
     z = float(goal[2])
-    out_low = np.array([READY_X, p[1], p[2] + 0.05])
     out_high = np.array([READY_X, p[1], z])
+    slid = [  # raised a little, slid out toward the partner at that height, then up
+        [(p, rot), (p + [0.0, 0.0, rise], rot), (np.array([READY_X, p[1], p[2] + rise]), rot),
+         (out_high, rot), (out_high, turn), (goal, turn)]
+        for rise in SLIDE_RISES_M if p[2] + rise < z]
     return [
-        [(p, rot), (p + [0.0, 0.0, 0.05], rot), (out_low, rot), (out_high, rot),
-         (out_high, turn), (goal, turn)],
+        *slid[:1],
         [(p, rot), (np.array([p[0], p[1], z]), rot), (out_high, rot), (out_high, turn),
          (goal, turn)],
+        *slid[1:],
         [(p, rot), (np.array([p[0], p[1], z]), rot), (goal, turn)],
     ]
 
@@ -233,4 +238,4 @@ def plan_put_back(model: mujoco.MjModel, data: mujoco.MjData, hand: int, obj: in
                               data.mocap_quat[mocap])
         best = max(best, gap)
     return (f"the partner cannot put '{model.body(obj).name}' back: on every route it would "
-            f"come {best:.3f} m from the scene")
+            f"come {best * 1000:.1f} mm from the scene")

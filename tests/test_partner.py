@@ -73,8 +73,8 @@ def test_the_fetch_refuses_a_path_through_an_obstacle() -> None:
     _, model, data = _world(crate)
     why = plan_fetch(model, data, hand, obj, ready, _skip(model))
     assert isinstance(why, str) and "red_column" in why, why
-    gap = float(why.split(" m from")[0].split()[-1])
-    assert gap < CLEARANCE_M
+    gap = float(why.split(" mm from")[0].split()[-1]) / 1000
+    assert gap < CLEARANCE_M + 5e-5  # (the message rounds to 0.1 mm)
 
 
 def test_the_partner_can_put_a_fetched_piece_back() -> None:

@@ -170,8 +170,8 @@ def _check_arrival(ex, data, obj: int, result) -> None:
     gap = human.path_clearance(ex.model, data, obj, *path, skip, enough=enough)
     if gap < enough:
         result.success = False
-        result.message = (f"hand-over: '{ex.model.body(obj).name}' would come {gap:.3f} m "
-                          f"from the scene on its way to the hand")
+        result.message = (f"hand-over: '{ex.model.body(obj).name}' would come "
+                          f"{gap * 1000:.1f} mm from the scene on its way to the hand")
 
 
 def _partner_bodies(ex) -> set[int]:
