@@ -193,11 +193,18 @@ def geom_gap(model: mujoco.MjModel, data: mujoco.MjData, geoms_a, geoms_b,
     """Smallest signed distance between two sets of geoms at ``data``'s kinematics [m]
     (``cutoff`` when none is nearer; pairs whose bounding spheres are farther apart are
     skipped)."""
-    fromto = np.zeros(6)
+    a = np.fromiter(geoms_a, dtype=int)
+    b = np.fromiter(geoms_b, dtype=int)
+    if not len(a) or not len(b):
+        return cutoff
     pos, rb = data.geom_xpos, model.geom_rbound
-    return min((mujoco.mj_geomDistance(model, data, int(a), int(b), cutoff, fromto)
-                for a in geoms_a for b in geoms_b
-                if np.linalg.norm(pos[a] - pos[b]) < rb[a] + rb[b] + cutoff), default=cutoff)
+    diff = pos[a][:, None, :] - pos[b][None, :, :]  # the bounding spheres' test, all at once
+    reach = rb[a][:, None] + rb[b][None, :] + cutoff
+    near_a, near_b = np.nonzero(np.einsum("ijk,ijk->ij", diff, diff) < reach * reach)
+    fromto = np.zeros(6)
+    return min((mujoco.mj_geomDistance(model, data, i, j, cutoff, fromto)
+                for i, j in zip(a[near_a].tolist(), b[near_b].tolist(), strict=True)),
+               default=cutoff)
 
 
 def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: np.ndarray,
