@@ -131,42 +131,42 @@ def _withdraw(ex, res, side: str, obj: int, data, opened: np.ndarray,
     obstacles = ex.planner.obstacles(data, side, ex._exclude(side, obj))
     released = ex.planner.without(ex.released_state(side, data, opened), {obj})
     axis = data.site_xmat[ex.arms[side].palm_site].reshape(3, 3)[:, 2]
-    why = ""
+    why = []  # each way tried and why it will not do
     for distance in (WITHDRAW_M, 0.5 * WITHDRAW_M):
         back = ex.planner.shift(side, data, q0, hand, obstacles, -distance * axis, RETRACT_S,
                                 "withdraw", "Pr")
         add_cost(res, back)
         if back.success:
-            step = _verified(ex, res, side, released, back.phases[0], replanned)
+            step, failed = _verified(ex, res, side, released, back.phases[0], replanned)
             if step is not None:
                 return step
-            why = "withdraw: verification failed"
+            why.append(failed)
         else:
-            why = back.message
+            why.append(back.message)
     planner = ex.planner.arm(side)
     target = approach.copy()
     now = np.concatenate([q0, target[len(q0):]])
     finger = planner.variables.index("finger")
     target[finger] = now[finger] = hand[1]
     retract = planner.phase("retract", now, target, None, RETRACT_S)
-    step = _verified(ex, res, side, released, retract, replanned)
+    step, failed = _verified(ex, res, side, released, retract, replanned)
     if step is None:
-        res.message = f"no verified way back from the placed object ({why}; {res.message})"
+        res.message = f"no verified way back from the placed object ({'; '.join([*why, failed])})"
     return step
 
 
-def _verified(ex, res, side: str, released, phase, replanned: bool) -> Step | None:
+def _verified(ex, res, side: str, released, phase, replanned: bool
+              ) -> tuple[Step | None, str]:
     """``phase`` as a withdraw step if it is collision-free with the fingers as released
-    (``released``: the state with them there), else None (``res.message`` says where)."""
+    (``released``: the state with them there), else None and where it is not."""
     ok, clearance, msg = ex.planner.verify_phases(side, released,
                                                   [frozen_hand(ex, phase, released)])
     if not ok:
-        res.message = f"{phase.name}: {msg}"
-        return None
+        return None, f"{phase.name}: {msg}"
     ex.planned_clearance(res, clearance)
     # The fingers stay where the release left each of them: a finger that had no room to
     # open (next to the base plate, say) must not swing to the plan's mean.
-    return Step("withdraw", phase, keep_hand=True, replanned=replanned)
+    return Step("withdraw", phase, keep_hand=True, replanned=replanned), ""
 
 
 def _replan_insertion(ex, mv, res, side: str, obj: int, planned: list[Step]
