@@ -12,7 +12,10 @@ Rendering. ``SceneRenderer`` wraps one ``mujoco.Renderer`` for a camera, an imag
 preset; create it once per output (the panel sheet, the video) and reuse it for every frame.
 ``STILLS`` turns shadows, reflections and 8x multisampling on; ``FAST`` turns them off for video
 and tessellates round primitives more coarsely (multisampling is the largest cost on a software
-rasteriser, then shadows, then the vertex count).
+rasteriser, then shadows, then the vertex count). ``FAST`` also draws the scene's fixed part (the
+sky, the floor, the table, the robot's fixed base) once, and per frame only what moves, kept
+where it is nearer than the fixed part: on llvmpipe the sky and the textured floor are most of a
+frame's fill, and without shadows or reflections the joined image is the one a full render gives.
 
 Sizes larger than the model's ``<visual><global offwidth offheight>`` are allowed: the off-screen
 buffer is raised for that renderer only (the model is restored right after the GL context is made).
@@ -399,14 +402,20 @@ class RenderPreset:
     #: Slices, stacks of round primitives and quads of planes; None keeps the model's values.
     #: Fewer vertices help llvmpipe, whose vertex stage runs on one thread.
     tessellation: tuple[int, int, int] | None = None
+    #: Draw what cannot move (the sky, the floor, the table, the robot's fixed base) once and,
+    #: per frame, only what moves, joined by depth: the same pixels in a third of the time on
+    #: llvmpipe. Used where it gives the same image (see :func:`static_split`), else ignored.
+    static_background: bool = False
 
 
 #: Paper figures: shadows, reflections, 8x anti-aliasing, the model's tessellation.
 STILLS = RenderPreset("stills", shadows=True, reflections=True, skybox=True, multisamples=8)
-#: Video: no shadows, no reflections, no anti-aliasing, coarser (still smooth-shaded) primitives.
+#: Video: no shadows, no reflections, no anti-aliasing, coarser (still smooth-shaded) primitives,
+#: the scene's fixed part drawn once.
 FAST = RenderPreset(
-    "fast", shadows=False, reflections=False, skybox=True, multisamples=0, tessellation=(16, 8, 1)
-)
+    "fast", shadows=False, reflections=False, skybox=True, multisamples=0,
+    tessellation=(16, 8, 1), static_background=True,
+)  # fmt: skip
 PRESETS: dict[str, RenderPreset] = {p.name: p for p in (STILLS, FAST)}
 
 
@@ -417,6 +426,86 @@ def get_preset(preset: str | RenderPreset) -> RenderPreset:
     if preset not in PRESETS:
         raise RenderError(f"preset {preset!r} does not exist. Available: {', '.join(PRESETS)}")
     return PRESETS[preset]
+
+
+# ----------------------------------------------------------------------------- fixed layer
+
+#: The group (of geoms and of sites) that holds a renderer's fixed layer in its model copy, and
+#: the hidden group that takes the model's own elements of that group there.
+_FIXED_GROUP, _SPARE_GROUP = 5, 4
+
+
+def fixed_bodies(model: mujoco.MjModel) -> np.ndarray:
+    """``(nbody,)`` bool: the world and the bodies welded to it (no joint, no mocap body on
+    the way), which no ``qpos`` or mocap pose moves."""
+    fixed = np.zeros(model.nbody, dtype=bool)
+    fixed[0] = True
+    for b in range(1, model.nbody):  # a parent's id is smaller than its children's
+        fixed[b] = (fixed[model.body_parentid[b]] and model.body_jntnum[b] == 0
+                    and model.body_mocapid[b] < 0)  # fmt: skip
+    return fixed
+
+
+def _fixed_layer(
+    model: mujoco.MjModel, camera_id: int, preset: RenderPreset
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The visible geoms and sites (two bool masks) a renderer may draw once, as a fixed layer
+    under what moves, or None where that would change the image.
+
+    Drawing them once and what moves per frame, then keeping per pixel the nearer of the two,
+    gives the image of drawing all together when a pixel's colour depends only on the nearest
+    surface there, its pose and the camera's and lights' poses: so no shadows, no reflections,
+    nothing see-through, and a fixed camera and fixed lights (the headlight follows the camera).
+    """
+    import mujoco
+
+    if not preset.static_background or preset.shadows or preset.reflections:
+        return None
+    option = mujoco.MjvOption()
+    fixed = fixed_bodies(model)
+    still = mujoco.mjtCamLight.mjCAMLIGHT_FIXED
+    reasons = []
+    if model.cam_mode[camera_id] != still or not fixed[model.cam_bodyid[camera_id]]:
+        reasons.append("the camera moves")
+    if np.any((model.light_mode != still) | ~fixed[model.light_bodyid]):
+        reasons.append("a light moves")
+    if option.geomgroup[_FIXED_GROUP] or option.geomgroup[_SPARE_GROUP]:
+        reasons.append(f"groups {_SPARE_GROUP} and {_FIXED_GROUP} are shown by default")
+    geoms = option.geomgroup[np.clip(model.geom_group, 0, 5)].astype(bool)
+    sites = option.sitegroup[np.clip(model.site_group, 0, 5)].astype(bool)
+    alpha = [model.geom_rgba[geoms, 3], model.site_rgba[sites, 3],
+             model.mat_rgba[model.geom_matid[geoms & (model.geom_matid >= 0)], 3],
+             model.mat_rgba[model.site_matid[sites & (model.site_matid >= 0)], 3],
+             model.tendon_rgba[:, 3], model.skin_rgba[:, 3], model.flex_rgba[:, 3]]
+    if any(np.any(a < 1) for a in alpha):
+        reasons.append("a visible element is see-through")
+    if reasons:
+        log.debug("no fixed layer: %s", "; ".join(reasons))
+        return None
+    return geoms & fixed[model.geom_bodyid], sites & fixed[model.site_bodyid]
+
+
+def _regrouped(model: mujoco.MjModel, geoms: np.ndarray, sites: np.ndarray) -> mujoco.MjModel:
+    """A copy of ``model`` with the fixed layer's geoms and sites in ``_FIXED_GROUP``."""
+    import copy
+
+    model = copy.copy(model)  # MjModel's copy is a deep one
+    for group, layer in ((model.geom_group, geoms), (model.site_group, sites)):
+        group[group == _FIXED_GROUP] = _SPARE_GROUP
+        group[layer] = _FIXED_GROUP
+    return model
+
+
+def _layer_options(option: mujoco.MjvOption) -> tuple[mujoco.MjvOption, mujoco.MjvOption]:
+    """Options that show the fixed layer alone, and every visible element but it."""
+    import copy
+
+    fixed, moving = copy.copy(option), copy.copy(option)
+    for name in ("geomgroup", "sitegroup", "jointgroup", "tendongroup", "actuatorgroup",
+                 "flexgroup", "skingroup"):
+        getattr(fixed, name)[:] = 0
+    fixed.geomgroup[_FIXED_GROUP] = fixed.sitegroup[_FIXED_GROUP] = 1
+    return fixed, moving
 
 
 # ----------------------------------------------------------------------------- renderer
@@ -448,18 +537,32 @@ class SceneRenderer:
         self.camera = camera
         self._camera_id = resolve_camera(model, camera)
         self._data = mujoco.MjData(model)
+        fixed = _fixed_layer(model, self._camera_id, self.preset)
+        # One option draws every visible element; with a fixed layer, two more draw its
+        # elements alone and the others alone (the renderer's model copy puts the fixed ones
+        # into a group of their own, hidden by default).
         self._option = mujoco.MjvOption()
-        self._renderer = self._make_renderer()
+        self._layers: tuple[mujoco.MjvOption, mujoco.MjvOption] | None = None
+        render_model = model
+        if fixed is not None:
+            render_model = _regrouped(model, *fixed)
+            self._layers = _layer_options(self._option)
+            self._option.geomgroup[_FIXED_GROUP] = self._option.sitegroup[_FIXED_GROUP] = 1
+        self._background: tuple[np.ndarray, np.ndarray] | None = None  # (rgb, depth), GL rows
+        self._renderer = self._make_renderer(render_model)
+        self._rgb = np.empty((self.height, self.width, 3), np.uint8)
+        self._depth = np.empty((self.height, self.width), np.float32)
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.preset.shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.preset.reflections
         flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = self.preset.skybox
         log.debug(
-            "renderer %dx%d, camera %r, preset %s", self.width, self.height, camera, self.preset
-        )
+            "renderer %dx%d, camera %r, preset %s, fixed layer %s",
+            self.width, self.height, camera, self.preset, self._layers is not None,
+        )  # fmt: skip
 
-    def _make_renderer(self) -> mujoco.Renderer:
-        glob, quality = self.model.vis.global_, self.model.vis.quality
+    def _make_renderer(self, model: mujoco.MjModel) -> mujoco.Renderer:
+        glob, quality = model.vis.global_, model.vis.quality
         fields = [(glob, "offwidth"), (glob, "offheight"), (quality, "offsamples")]
         fields += [(quality, "numslices"), (quality, "numstacks"), (quality, "numquads")]
         saved = [getattr(obj, name) for obj, name in fields]
@@ -473,7 +576,7 @@ class SceneRenderer:
         try:
             for (obj, name), value in zip(fields, wanted, strict=True):
                 setattr(obj, name, value)
-            return self._mujoco.Renderer(self.model, self.height, self.width)
+            renderer = self._mujoco.Renderer(model, self.height, self.width)
         except Exception as err:
             raise RenderError(
                 f"could not create an off-screen renderer with MUJOCO_GL="
@@ -483,6 +586,15 @@ class SceneRenderer:
         finally:
             for (obj, name), value in zip(fields, saved, strict=True):
                 setattr(obj, name, value)
+        # read depth as 0 at the far plane, larger nearer (what _draw_layer compares)
+        renderer._mjr_context.readDepthMap = self._mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
+        return renderer
+
+    @property
+    def draws_fixed_layer_once(self) -> bool:
+        """Whether the scene's fixed part is drawn once under each frame's moving part
+        (``RenderPreset.static_background``, where it gives the same image)."""
+        return self._layers is not None
 
     @property
     def size(self) -> tuple[int, int]:
@@ -499,8 +611,47 @@ class SceneRenderer:
         if self._renderer is None:
             raise RenderError("render() called after close()")
         cam = self._camera_id if camera is None else resolve_camera(self.model, camera)
+        if self._layers is not None and cam == self._camera_id:
+            return self._render_over_background(data)
         self._renderer.update_scene(data, cam, self._option)
         return self._renderer.render()
+
+    def _render_over_background(self, data: mujoco.MjData) -> np.ndarray:
+        """What moves, drawn over the fixed layer (drawn at the first frame) where it is nearer."""
+        import cv2
+
+        fixed, moving = self._layers
+        if self._background is None:
+            # a context's first frame differs from its later ones by a shade on a few sky
+            # pixels (measured on llvmpipe): keep the second, as every later frame shows it
+            for _ in range(2):
+                rgb, depth = self._draw_layer(data, fixed, self.preset.skybox)
+            self._background = rgb.copy(), depth.copy()
+        rgb, depth = self._draw_layer(data, moving, False)
+        out = self._background[0].copy()
+        cv2.copyTo(rgb, np.greater(depth, self._background[1]).view(np.uint8), out)
+        return cv2.flip(out, 0) if self._renderer._gl_context else out  # GL rows run upwards
+
+    def _draw_layer(
+        self, data: mujoco.MjData, option: mujoco.MjvOption, skybox: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Colour and depth of the elements ``option`` shows, in GL row order (bottom first).
+
+        ``mujoco.Renderer`` reads either colour or depth per render (and converts depth to
+        metres), so this renders and reads both through its context itself.
+        """
+        mujoco, renderer = self._mujoco, self._renderer
+        renderer.update_scene(data, self._camera_id, option)
+        flags = renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = skybox
+        try:
+            if renderer._gl_context:
+                renderer._gl_context.make_current()
+            mujoco.mjr_render(renderer._rect, renderer.scene, renderer._mjr_context)
+            mujoco.mjr_readPixels(self._rgb, self._depth, renderer._rect, renderer._mjr_context)
+        finally:
+            flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = self.preset.skybox
+        return self._rgb, self._depth
 
     def render_qpos(
         self,

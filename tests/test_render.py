@@ -396,3 +396,48 @@ def test_video_in_two_processes_has_every_frame(model, tmp_path: Path, monkeypat
     assert n_frames == info.n_frames == round(duration * 30)
     assert set(info.timings) == {"render", "encode"}
     assert not list(tmp_path.rglob(".video-parts-*"))  # the parts are removed
+
+
+# ----------------------------------------------------------------------------- fixed layer
+
+
+def test_fixed_layer_gives_the_frames_of_a_full_render(model) -> None:
+    # The fast preset draws the floor, the table and the post once and, per frame, the box,
+    # the arm and the mocap sphere over them: the same pixels as drawing everything each frame.
+    from dataclasses import replace
+
+    time, qpos = _trajectory(model, n=21)
+    mocap = np.array([[[-0.3 + 0.03 * k, 0.3, 0.5]] for k in range(len(time))])
+    full = replace(render.FAST, static_background=False)
+    with render.SceneRenderer(model, "front", SMALL, "fast") as layered, \
+            render.SceneRenderer(model, "front", SMALL, full) as plain:
+        assert layered.draws_fixed_layer_once and not plain.draws_fixed_layer_once
+        for r in (layered, plain):  # a context's first frame may differ by a shade
+            r.render_qpos(qpos[0])
+        for q, pos in zip(qpos, mocap, strict=True):
+            a, b = layered.render_qpos(q, mocap_pos=pos), plain.render_qpos(q, mocap_pos=pos)
+            assert np.array_equal(a, b)
+        assert np.array_equal(layered.render_qpos(qpos[5], camera="top"),
+                              plain.render_qpos(qpos[5], camera="top"))
+        assert not np.array_equal(a, layered.render_qpos(qpos[0]))  # the poses do show
+
+
+def test_fixed_layer_is_left_out_where_it_would_change_the_image(model) -> None:
+    import copy
+
+    import mujoco
+
+    def layered(m, preset="fast") -> bool:
+        with render.SceneRenderer(m, "front", SMALL, preset) as r:
+            return r.draws_fixed_layer_once
+
+    assert layered(model) and not layered(model, "stills")  # shadows of what moves
+    see_through = copy.copy(model)
+    see_through.geom_rgba[-1, 3] = 0.5
+    assert not layered(see_through)
+    tracking = copy.copy(model)
+    tracking.cam_mode[0] = mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM
+    assert not layered(tracking)
+    moving_light = copy.copy(model)
+    moving_light.light_mode[0] = mujoco.mjtCamLight.mjCAMLIGHT_TARGETBODY
+    assert not layered(moving_light)
