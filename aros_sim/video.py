@@ -17,7 +17,7 @@ import shutil
 import subprocess
 import tempfile
 import time as _time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -173,39 +173,44 @@ def part_frames(part: _Part, renderer: SceneRenderer):
 def _encode_part(part: _Part, progress: bool = False, label: str = "") -> dict[str, float]:
     """Render and encode one part into ``part.path``; its wall seconds of rendering and of
     waiting on the encoder."""
+    with SceneRenderer(part.model, part.camera, part.size, part.preset) as renderer:
+        return _encode_frames(part.path, part.size, part.fps, part.crf,
+                              part_frames(part, renderer), len(part.times), progress, label)
+
+
+def _encode_frames(path: str, size: tuple[int, int], fps: float, crf: int, frames: Iterator,
+                   n: int, progress: bool = False, label: str = "") -> dict[str, float]:
+    """Encode ``n`` RGB frames of ``frames`` into ``path`` (H.264); the wall seconds spent
+    making the frames (``render``) and waiting on the encoder (``encode``)."""
     from imageio_ffmpeg import write_frames
     from tqdm import tqdm
 
     render_s = encode_s = 0.0
-    with SceneRenderer(part.model, part.camera, part.size, part.preset) as renderer:
-        writer = write_frames(
-            part.path,
-            part.size,
-            fps=part.fps,
-            codec="libx264",
-            quality=None,
-            macro_block_size=1,
-            ffmpeg_log_level="error",
-            output_params=["-crf", str(part.crf), "-preset", "superfast", "-movflags",
-                           "+faststart"],
-        )
-        try:
-            writer.send(None)  # start ffmpeg
-            frames = part_frames(part, renderer)
-            for _ in tqdm(range(len(part.times)), desc=label, unit="frame",
-                          disable=not progress):
-                t0 = _time.perf_counter()
-                rgb = next(frames)
-                t1 = _time.perf_counter()
-                writer.send(np.ascontiguousarray(rgb))
-                render_s += t1 - t0
-                encode_s += _time.perf_counter() - t1
-        except (OSError, RuntimeError) as err:  # ffmpeg died (disk full, bad path...)
-            raise RenderError(f"could not encode {part.path}: {err}") from err
-        finally:
+    writer = write_frames(
+        path,
+        size,
+        fps=fps,
+        codec="libx264",
+        quality=None,
+        macro_block_size=1,
+        ffmpeg_log_level="error",
+        output_params=["-crf", str(crf), "-preset", "superfast", "-movflags", "+faststart"],
+    )
+    try:
+        writer.send(None)  # start ffmpeg
+        for _ in tqdm(range(n), desc=label, unit="frame", disable=not progress):
+            t0 = _time.perf_counter()
+            rgb = next(frames)
             t1 = _time.perf_counter()
-            writer.close()
+            writer.send(np.ascontiguousarray(rgb))
+            render_s += t1 - t0
             encode_s += _time.perf_counter() - t1
+    except (OSError, RuntimeError) as err:  # ffmpeg died (disk full, bad path...)
+        raise RenderError(f"could not encode {path}: {err}") from err
+    finally:
+        t1 = _time.perf_counter()
+        writer.close()
+        encode_s += _time.perf_counter() - t1
     return {"render": render_s, "encode": encode_s}
 
 
@@ -281,15 +286,13 @@ def render_video(
     """
     size = validate_size(size, even=True)
     resolve_camera(model, camera)  # a bad camera fails here, before any worker starts
-    segments = as_segments(segments)
-    panel_times = [p.time for p in as_panels(panels)]
     trajectory = QposTrajectory(model, time, qpos, mocap_pos, mocap_quat)
     times = frame_times(trajectory.t_start, trajectory.t_end, fps)
     path = Path(path)
     make_folder(path.parent)
     t0 = _time.perf_counter()
     poses = _pose_frames(trajectory, times)
-    shown = (segments, trajectory.t_start, trajectory.t_end, panel_times) if overlay else None
+    shown = _overlay_of(segments, panels, trajectory, overlay)
     n_parts = max(1, min(int(workers), len(times) // MIN_FRAMES_PER_WORKER))
     bounds = np.linspace(0, len(times), n_parts + 1).round().astype(int)
 
@@ -349,3 +352,205 @@ def _encode_parts(path: Path, parts: list[_Part], progress: bool,
     # The parts ran side by side: rendering lasted until the last one was done, less what
     # this process spent waiting on its own encoder.
     return {"render": rendered - mine["encode"], "encode": mine["encode"] + joined}
+
+
+# ----------------------------------------------------------------------------- during the run
+
+
+class LiveVideo:
+    """A run's video, rendered by a worker process while the run goes on.
+
+    After each movement, :meth:`extend` with the record so far sends the poses of the frames
+    it now covers (a record's past rows are final, and a frame is sampled only from rows
+    before the record's last); the worker renders them into a spool of raw frames. The overlay
+    cannot be drawn yet (the timeline spans the whole run and ticks the panel times), so
+    :meth:`finish` sends the last frames' poses and the overlay, and the worker draws it on
+    every spooled frame and encodes the video. The frames are those of :func:`render_video`
+    for the same record: the same times, poses, renderer settings and overlay.
+
+    Example:
+        >>> video = LiveVideo(model, "front", (640, 480))
+        >>> executor.run(progress=lambda r: video.extend(**recording_arrays()))
+        >>> video.finish(tmp / "video.mp4", **recording_arrays(), segments=..., panels=...)
+        >>> info = video.wait()
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        camera: str = "front",
+        size: tuple[int, int] = (640, 480),
+        fps: float = 30.0,
+        preset: str | RenderPreset = "fast",
+        crf: int = 20,
+    ) -> None:
+        from aros_sim import jobs
+
+        self.model, self.camera, self.fps, self.crf = model, camera, float(fps), crf
+        self.size = validate_size(size, even=True)
+        resolve_camera(model, camera)
+        frame_times(0.0, 0.0, fps)  # a bad fps fails here
+        self._spool_dir = tempfile.mkdtemp(prefix="aros-video-")
+        self._spool = os.path.join(self._spool_dir, "frames.rgb")
+        self._job = jobs.start(_spool_frames, model, self._spool, camera, self.size, preset,
+                               inbox=True)
+        self._t_start: float | None = None
+        self._sent = 0  #: frames sent to the worker
+        self._t0 = _time.perf_counter()
+        self._finished = False
+
+    @property
+    def frames_sent(self) -> int:
+        """Frames whose poses the worker has been given."""
+        return self._sent
+
+    def extend(self, time: np.ndarray, qpos: np.ndarray, mocap_pos: np.ndarray | None = None,
+               mocap_quat: np.ndarray | None = None) -> None:
+        """Send the frames that the record so far covers (see the class docstring); the
+        arrays are those of :func:`render_video`, of the whole record up to now."""
+        if self._finished:
+            raise RenderError("extend() called after finish()")
+        if len(time) == 0:
+            return
+        trajectory = QposTrajectory(self.model, time, qpos, mocap_pos, mocap_quat)
+        if self._t_start is None:
+            self._t_start = trajectory.t_start
+        # frames up to floor(span * fps) - 1 lie a frame's time or more before the last row
+        ready = int(np.floor((trajectory.t_end - self._t_start) * self.fps))
+        self._send(trajectory, ready)
+
+    def finish(
+        self,
+        path: str | os.PathLike,
+        time: np.ndarray,
+        qpos: np.ndarray,
+        mocap_pos: np.ndarray | None = None,
+        mocap_quat: np.ndarray | None = None,
+        *,
+        segments: Iterable[Segment | tuple[float, float, str]] = (),
+        panels: Iterable[Panel | tuple[float, str, str]] = (),
+        overlay: bool = True,
+    ) -> None:
+        """Send the rest of the frames of the whole record and the overlay, and let the
+        worker write the video to ``path``; :meth:`wait` for it."""
+        trajectory = QposTrajectory(self.model, time, qpos, mocap_pos, mocap_quat)
+        if self._t_start is None:
+            self._t_start = trajectory.t_start
+        if trajectory.t_start != self._t_start:
+            raise RenderError(f"the record starts at {trajectory.t_start} s, its first part "
+                              f"at {self._t_start} s")
+        times = frame_times(trajectory.t_start, trajectory.t_end, self.fps)
+        self._send(trajectory, len(times))
+        shown = _overlay_of(segments, panels, trajectory, overlay)
+        self.path = Path(path)
+        make_folder(self.path.parent)
+        self._finish_order = _Finish(os.fspath(self.path), times, self.fps, self.crf, shown)
+        self._call(self._job.send, ("finish", self._finish_order))
+        self._finished, self._finished_at = True, _time.time()
+
+    def wait(self, since: float | None = None) -> VideoInfo:
+        """Wait for the video.
+
+        Args:
+            since: A ``time.time()`` from which on to count the ``timings`` (default: the
+                call of :meth:`finish`): ``render``, the wall seconds until the worker had
+                rendered every frame; ``encode``, from then (or ``since``) until the video
+                was written (the overlay and the encoding).
+        """
+        if not self._finished:
+            raise RenderError("wait() called before finish()")
+        try:
+            done = self._call(self._job.wait)
+        finally:
+            self._job = None
+            shutil.rmtree(self._spool_dir, ignore_errors=True)
+        since = self._finished_at if since is None else since
+        timings = {"render": max(0.0, done["render"] - since),
+                   "encode": max(0.0, done["encode"] - max(done["render"], since))}
+        times = self._finish_order.times
+        info = VideoInfo(self.path, len(times), self.fps, self.size, len(times) / self.fps,
+                         _time.perf_counter() - self._t0, timings, 1)
+        log.info("wrote %s: %d frames, %.2f s at %g fps, %dx%d, rendered during the run",
+                 self.path, info.n_frames, info.duration_s, self.fps, *self.size)
+        return info
+
+    def close(self) -> None:
+        """Stop the worker if it still runs (a run that failed or was interrupted)."""
+        if self._job is not None:
+            self._job.kill()
+            self._job = None
+        shutil.rmtree(self._spool_dir, ignore_errors=True)
+
+    def __enter__(self) -> LiveVideo:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _send(self, trajectory: QposTrajectory, upto: int) -> None:
+        if upto <= self._sent:
+            return
+        times = self._t_start + np.arange(self._sent, upto) / self.fps  # as frame_times
+        self._call(self._job.send, ("frames", *_pose_frames(trajectory, times)))
+        self._sent = upto
+
+    def _call(self, fn, *args):
+        from aros_sim.errors import ArosError
+
+        try:
+            return fn(*args)
+        except ArosError as err:
+            raise RenderError(f"the video's worker failed: {err}") from err
+
+
+@dataclass(frozen=True)
+class _Finish:
+    """The worker's last order: where to write the video, its frame times and settings."""
+
+    path: str
+    times: np.ndarray  #: (n,) [s]
+    fps: float
+    crf: int
+    overlay: tuple | None  #: (segments, t_start, t_end, panel_times), or None
+
+
+def _overlay_of(segments, panels, trajectory: QposTrajectory, overlay: bool) -> tuple | None:
+    """What ``draw_overlay`` needs besides the frame and its time, or None (no overlay)."""
+    if not overlay:
+        return None
+    panel_times = [p.time for p in as_panels(panels)]
+    return as_segments(segments), trajectory.t_start, trajectory.t_end, panel_times
+
+
+def _spool_frames(model: mujoco.MjModel, spool: str, camera: str, size: tuple[int, int],
+                  preset: str | RenderPreset, inbox: Iterator) -> dict:
+    """The worker of :class:`LiveVideo`: render the poses it is sent into ``spool`` (raw
+    RGB), then, on the order to finish, draw the overlay on each frame and encode them."""
+    width, height = size
+    finish = None
+    with SceneRenderer(model, camera, size, preset) as renderer, open(spool, "wb") as out:
+        for message in inbox:
+            if message[0] == "finish":
+                finish = message[1]
+                continue
+            _, qpos, pos, quat = message
+            for k in range(len(qpos)):
+                rgb = renderer.render_qpos(qpos[k], None, None if pos is None else pos[k],
+                                           None if quat is None else quat[k])
+                out.write(np.ascontiguousarray(rgb).data)
+    if finish is None:
+        raise RenderError("the video's worker got no order to finish")
+    rendered = _time.time()
+    frame_bytes = width * height * 3
+
+    def frames() -> Iterator[np.ndarray]:
+        with open(spool, "rb") as f:
+            for t in finish.times:
+                rgb = np.frombuffer(f.read(frame_bytes), np.uint8).reshape(height, width, 3)
+                rgb = rgb.copy()  # writable, for the overlay
+                if finish.overlay is not None:
+                    draw_overlay(rgb, float(t), *finish.overlay)
+                yield rgb
+
+    _encode_frames(finish.path, size, finish.fps, finish.crf, frames(), len(finish.times))
+    return {"render": rendered, "encode": _time.time()}  # when each ended (time.time())
