@@ -7,6 +7,7 @@ Ctrl-C ("aros: interrupted", 130), which leaves no partial output files behind.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import math
@@ -17,6 +18,8 @@ from collections.abc import Sequence
 from aros_sim import __version__
 from aros_sim.errors import ArosError
 from aros_sim.interrupt import sticky_interrupts
+
+log = logging.getLogger(__name__)
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report Ctrl-C
@@ -137,6 +140,39 @@ def _movement_bar(scenario, show: bool):
     return bar, movement_done
 
 
+@contextlib.contextmanager
+def _video_during_run(executor, render: bool, args: argparse.Namespace):
+    """With rendering on and a second core, a :class:`aros_sim.video.LiveVideo` that renders
+    the video's frames while the run goes on (None otherwise); stopped if the run fails."""
+    from aros_sim.video import LiveVideo, default_workers
+
+    if not render or default_workers() < 2:
+        yield None
+        return
+    with LiveVideo(executor.model, args.camera, args.size) as video:
+        yield video
+
+
+def _also(movement_done, video, recording):
+    """The ``Executor.run`` callback: the progress bar's, then the video's frames so far
+    from the executor's ``recording`` (a failed video worker does not stop the run: writing
+    the video reports it)."""
+    if video is None:
+        return movement_done
+
+    def done(result) -> None:
+        from aros_sim.errors import RenderError
+
+        movement_done(result)
+        try:
+            video.extend(recording.time, recording.qpos, recording.mocap_pos,
+                         recording.mocap_quat)
+        except RenderError as err:
+            log.debug("the video's worker failed during the run: %s", err)
+
+    return done
+
+
 def _run_scenario(scenario, args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -156,26 +192,29 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / scenario.name
     executor = Executor(scenario)
     bar, movement_done = _movement_bar(scenario, _show_progress(args))
-    t0 = time.perf_counter()
-    with bar:
-        result = executor.run(progress=movement_done, keep_going=args.keep_going)
-    run_s = time.perf_counter() - t0
-    print(_format_tables(result))
-    print()
-    print(_format_summary(result))
-    write_run(
-        out,
-        executor,
-        result,
-        render=render,
-        camera=args.camera,
-        size=args.size,
-        progress=_show_progress(args),
-        # The planning's CPU seconds, the stepping loops' wall seconds, and the rest of the
-        # run (the plans' verification, the grasp and placement checks between phases).
-        timings={"plan": result.plan_cpu_s, "simulate": result.loop_wall_s,
-                 "other": max(0.0, run_s - result.plan_cpu_s - result.loop_wall_s)},
-    )
+    with _video_during_run(executor, render, args) as video:
+        t0 = time.perf_counter()
+        with bar:
+            result = executor.run(progress=_also(movement_done, video, executor.recording),
+                                  keep_going=args.keep_going)
+        run_s = time.perf_counter() - t0
+        print(_format_tables(result))
+        print()
+        print(_format_summary(result))
+        write_run(
+            out,
+            executor,
+            result,
+            render=render,
+            camera=args.camera,
+            size=args.size,
+            progress=_show_progress(args),
+            # The planning's CPU seconds, the stepping loops' wall seconds, and the rest of
+            # the run (the plans' verification, the grasp and placement checks between phases).
+            timings={"plan": result.plan_cpu_s, "simulate": result.loop_wall_s,
+                     "other": max(0.0, run_s - result.plan_cpu_s - result.loop_wall_s)},
+            video=video,
+        )
     print(f"wrote {out}/")
     return EXIT_OK if result.success else EXIT_FAILED
 

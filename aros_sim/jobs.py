@@ -31,7 +31,8 @@ from aros_sim.errors import ArosError
 class Job:
     """A function running in a worker process (see :func:`start`)."""
 
-    def __init__(self, fn: Callable, args: tuple, kwargs: dict, inbox: bool = False) -> None:
+    def __init__(self, fn: Callable, args: tuple, kwargs: dict, inbox: bool = False,
+                 env: dict[str, str] | None = None) -> None:
         fd, self._path = tempfile.mkstemp(prefix="aros-job-", suffix=".pickle")
         with os.fdopen(fd, "wb") as f:
             pickle.dump((fn.__module__, fn.__qualname__, args, kwargs), f)
@@ -42,7 +43,8 @@ class Job:
         self._proc = subprocess.Popen(
             [sys.executable, "-c", code, self._path, *(["inbox"] if inbox else [])],
             stdin=subprocess.PIPE if inbox else subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL, stderr=self._log)  # fmt: skip
+            stdout=subprocess.DEVNULL, stderr=self._log,
+            env=None if env is None else {**os.environ, **env})  # fmt: skip
 
     def send(self, message: object) -> None:
         """Pass ``message`` (picklable) to the job's inbox.
@@ -98,15 +100,17 @@ class Job:
             os.unlink(self._path)
 
 
-def start(fn: Callable, *args, inbox: bool = False, **kwargs) -> Job:
+def start(fn: Callable, *args, inbox: bool = False, env: dict[str, str] | None = None,
+          **kwargs) -> Job:
     """Run ``fn(*args, **kwargs)`` (a module-level function, picklable arguments) in a
     worker process; :meth:`Job.wait` for its result.
 
     Args:
         inbox: Also pass ``fn`` the keyword argument ``inbox``: an iterator over the messages
             of :meth:`Job.send`, in order, that ends when :meth:`Job.wait` is called.
+        env: Environment variables set for the worker, besides this process's.
     """
-    return Job(fn, args, kwargs, inbox)
+    return Job(fn, args, kwargs, inbox, env)
 
 
 def _messages(stream: BinaryIO) -> Iterator[object]:

@@ -73,6 +73,7 @@ def write_run(
     size: tuple[int, int] = (640, 480),
     progress: bool = True,
     timings: dict[str, float] | None = None,
+    video=None,
 ) -> Path:
     """Write the run's files into ``out_dir`` (replaced as a whole) and return it.
 
@@ -81,6 +82,11 @@ def write_run(
     (``render``: the panels and the video's frames; ``encode``: the video encoding beyond
     what overlapped the rendering; ``plots``: beyond what overlapped the video; ``write``:
     the other files).
+
+    Args:
+        video: A :class:`aros_sim.video.LiveVideo` that has rendered the run's frames while
+            it went on (same camera and size): it then only finishes the video, and
+            ``render`` and ``encode`` count only what it did after the run.
     """
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -101,7 +107,7 @@ def write_run(
         stages["write"] = time.perf_counter() - t0
         if render and len(rec["time"]):
             stages.update(_render(tmp, executor, result, rec, doc["movements"], camera, size,
-                                  progress))
+                                  progress, video))
         doc["timings"] = stages
         (tmp / "result.json").write_text(json.dumps(json_safe(doc), indent=2))
         if out_dir.exists():
@@ -114,10 +120,11 @@ def write_run(
 
 
 def _render(tmp: Path, executor, result, rec: dict, movements: list[dict], camera: str, size,
-            progress: bool) -> dict[str, float]:
+            progress: bool, live=None) -> dict[str, float]:
     """The panels, the video and the plots; wall seconds of ``render``, ``encode`` and
     ``plots``. With two cores the plots are drawn in a worker process while the video
-    renders (``plots``: then only the wait for them after the video)."""
+    renders (``plots``: then only the wait for them after the video). A ``live`` video
+    (:class:`aros_sim.video.LiveVideo`) finishes in its worker while the panels render."""
     from aros_sim import jobs
     from aros_sim.panels import render_panels
     from aros_sim.video import default_workers, render_video
@@ -126,29 +133,27 @@ def _render(tmp: Path, executor, result, rec: dict, movements: list[dict], camer
     both = any(m.with_movement or m.type == "handover" for m in result.movements)
     segments = [(m.t_start, m.t_end, f"{m.arm}: {m.name}" if both else m.name)
                 for m in result.movements]
+    poses = {"time": rec["time"], "qpos": rec["qpos"], "mocap_pos": rec.get("mocap_pos"),
+             "mocap_quat": rec.get("mocap_quat")}
+    plots = (tmp, model, rec, movements, segments, _plotted_arms(result),
+             _drawn_obstacles(executor, rec))
+    side_by_side = default_workers() > 1
+    job = None
+    if live is not None:
+        live.finish(tmp / "video.mp4", **poses, segments=segments, panels=result.panels)
+        job = jobs.start(_write_plots, *plots) if side_by_side else None
     t0 = time.perf_counter()
     if result.panels:
         render_panels(model, rec["time"], rec["qpos"], result.panels, tmp, camera=camera, size=size,
                       mocap_pos=rec.get("mocap_pos"), mocap_quat=rec.get("mocap_quat"))
     panels_s = time.perf_counter() - t0
-    plots = (tmp, model, rec, movements, segments, _plotted_arms(result),
-             _drawn_obstacles(executor, rec))
-    side_by_side = default_workers() > 1
-    job = jobs.start(_write_plots, *plots) if side_by_side else None
-    video = render_video(
-        model,
-        rec["time"],
-        rec["qpos"],
-        tmp / "video.mp4",
-        segments=segments,
-        panels=result.panels,
-        camera=camera,
-        size=size,
-        progress=progress,
-        mocap_pos=rec.get("mocap_pos"),
-        mocap_quat=rec.get("mocap_quat"),
-        workers=default_workers(),
-    )
+    if live is not None:
+        video = live.wait(since=time.time())  # what the video took beyond the panels
+    else:
+        job = jobs.start(_write_plots, *plots) if side_by_side else None
+        video = render_video(model, path=tmp / "video.mp4", **poses, segments=segments,
+                             panels=result.panels, camera=camera, size=size, progress=progress,
+                             workers=default_workers())
     t0 = time.perf_counter()
     if job is not None:
         job.wait()

@@ -17,6 +17,7 @@ import shutil
 import subprocess
 import tempfile
 import time as _time
+from collections import deque
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -392,8 +393,10 @@ class LiveVideo:
         frame_times(0.0, 0.0, fps)  # a bad fps fails here
         self._spool_dir = tempfile.mkdtemp(prefix="aros-video-")
         self._spool = os.path.join(self._spool_dir, "frames.rgb")
+        # one rasteriser thread (llvmpipe's default is one per core): the run goes on on the
+        # other core (a GPU driver ignores the variable)
         self._job = jobs.start(_spool_frames, model, self._spool, camera, self.size, preset,
-                               inbox=True)
+                               inbox=True, env={"LP_NUM_THREADS": "1"})
         self._t_start: float | None = None
         self._sent = 0  #: frames sent to the worker
         self._t0 = _time.perf_counter()
@@ -522,35 +525,72 @@ def _overlay_of(segments, panels, trajectory: QposTrajectory, overlay: bool) -> 
     return as_segments(segments), trajectory.t_start, trajectory.t_end, panel_times
 
 
+#: Raw frames a :class:`LiveVideo` worker keeps in memory (2 GiB: the demo's 1691 frames of
+#: 640x480 take 1.5 GiB); later ones go to a file. Written all to the disk here, they slowed
+#: the run beside them (the demo's ``other`` stage 11 -> 24-28 s, the kernel's write-back).
+SPOOL_RAM_BYTES = 2 << 30
+
+
+class _FrameSpool:
+    """Raw RGB frames, in order: in memory up to ``ram_bytes``, the rest in a file."""
+
+    def __init__(self, path: str, ram_bytes: int = SPOOL_RAM_BYTES) -> None:
+        self._path, self._room = path, ram_bytes
+        self._ram: deque[bytes] = deque()
+        self._file = None
+        self.n = 0
+
+    def append(self, rgb: np.ndarray) -> None:
+        frame = np.ascontiguousarray(rgb).tobytes()
+        if len(frame) <= self._room:
+            self._ram.append(frame)
+            self._room -= len(frame)
+        else:
+            if self._file is None:
+                self._file = open(self._path, "wb")  # noqa: SIM115 (closed by frames())
+            self._file.write(frame)
+        self.n += 1
+
+    def frames(self, shape: tuple[int, int, int]) -> Iterator[np.ndarray]:
+        """The frames as writable ``shape`` uint8 arrays, each once (memory is freed)."""
+        while self._ram:
+            yield np.frombuffer(self._ram.popleft(), np.uint8).reshape(shape).copy()
+        if self._file is not None:
+            self._file.close()
+            size = int(np.prod(shape))
+            with open(self._path, "rb") as f:
+                while chunk := f.read(size):
+                    yield np.frombuffer(chunk, np.uint8).reshape(shape).copy()
+
+
 def _spool_frames(model: mujoco.MjModel, spool: str, camera: str, size: tuple[int, int],
                   preset: str | RenderPreset, inbox: Iterator) -> dict:
-    """The worker of :class:`LiveVideo`: render the poses it is sent into ``spool`` (raw
-    RGB), then, on the order to finish, draw the overlay on each frame and encode them."""
+    """The worker of :class:`LiveVideo`: render the poses it is sent into a spool of raw
+    frames, then, on the order to finish, draw the overlay on each frame and encode them."""
     width, height = size
     finish = None
-    with SceneRenderer(model, camera, size, preset) as renderer, open(spool, "wb") as out:
+    frames = _FrameSpool(spool)
+    with SceneRenderer(model, camera, size, preset) as renderer:
         for message in inbox:
             if message[0] == "finish":
                 finish = message[1]
                 continue
             _, qpos, pos, quat = message
             for k in range(len(qpos)):
-                rgb = renderer.render_qpos(qpos[k], None, None if pos is None else pos[k],
-                                           None if quat is None else quat[k])
-                out.write(np.ascontiguousarray(rgb).data)
+                frames.append(renderer.render_qpos(qpos[k], None,
+                                                   None if pos is None else pos[k],
+                                                   None if quat is None else quat[k]))
     if finish is None:
         raise RenderError("the video's worker got no order to finish")
+    if frames.n != len(finish.times):
+        raise RenderError(f"the video's worker rendered {frames.n} frames of {len(finish.times)}")
     rendered = _time.time()
-    frame_bytes = width * height * 3
 
-    def frames() -> Iterator[np.ndarray]:
-        with open(spool, "rb") as f:
-            for t in finish.times:
-                rgb = np.frombuffer(f.read(frame_bytes), np.uint8).reshape(height, width, 3)
-                rgb = rgb.copy()  # writable, for the overlay
-                if finish.overlay is not None:
-                    draw_overlay(rgb, float(t), *finish.overlay)
-                yield rgb
+    def drawn() -> Iterator[np.ndarray]:
+        for t, rgb in zip(finish.times, frames.frames((height, width, 3)), strict=True):
+            if finish.overlay is not None:
+                draw_overlay(rgb, float(t), *finish.overlay)
+            yield rgb
 
-    _encode_frames(finish.path, size, finish.fps, finish.crf, frames(), len(finish.times))
+    _encode_frames(finish.path, size, finish.fps, finish.crf, drawn(), len(finish.times))
     return {"render": rendered, "encode": _time.time()}  # when each ended (time.time())

@@ -99,3 +99,16 @@ def test_bad_settings_fail_before_the_worker_starts(model) -> None:
         LiveVideo(model, "nowhere", SMALL)
     with pytest.raises(RenderError, match="even"):
         LiveVideo(model, "front", (161, 120))
+
+
+def test_the_spool_keeps_frames_in_memory_then_in_a_file(tmp_path) -> None:
+    from aros_sim.video import _FrameSpool
+
+    frames = [np.full((4, 6, 3), k, np.uint8) for k in range(5)]
+    spool = _FrameSpool(str(tmp_path / "frames.rgb"), ram_bytes=2 * frames[0].nbytes)
+    for f in frames:
+        spool.append(f)
+    assert spool.n == 5 and (tmp_path / "frames.rgb").exists()  # three went to the file
+    back = list(spool.frames((4, 6, 3)))
+    assert all(np.array_equal(a, b) for a, b in zip(back, frames, strict=True))
+    back[0][:] = 9  # writable, for the overlay
