@@ -112,3 +112,39 @@ def test_the_spool_keeps_frames_in_memory_then_in_a_file(tmp_path) -> None:
     back = list(spool.frames((4, 6, 3)))
     assert all(np.array_equal(a, b) for a, b in zip(back, frames, strict=True))
     back[0][:] = 9  # writable, for the overlay
+
+
+def test_aros_run_renders_the_video_of_a_serial_rendering(model, tmp_path) -> None:
+    """``aros run`` with rendering (the video rendered during the run where there are two
+    cores): every output is there, ``timings`` has its keys, and the video's frames are
+    those that ``render_video`` makes from the written record afterwards."""
+    import json
+    import subprocess
+
+    from aros_sim.execute import Executor
+    from aros_sim.scenario import load_scenario
+    from aros_sim.video import render_video
+
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[[movements]]\ntype = "request"\narm = "right"\n')
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "aros_sim.cli", "run", str(scenario), "--out",
+                        str(out), "--size", "160x120", "--quiet"], capture_output=True,
+                       text=True, timeout=300, check=False)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "result.json").read_text())
+    assert set(doc["timings"]) == {"plan", "simulate", "other", "write", "render", "encode",
+                                   "plots"}
+    assert (out / "panels.png").is_file() == bool(doc["panels"])
+    assert len(list(out.glob("panel_*.png"))) == len(doc["panels"])
+    rec = dict(np.load(out / "trajectory.npz"))
+    world = Executor(load_scenario(scenario)).model  # (``model``: the GL backend is set)
+    serial = render_video(
+        world, rec["time"], rec["qpos"], tmp_path / "serial.mp4",
+        segments=[(m["t_start"], m["t_end"], m["name"]) for m in doc["movements"]],
+        panels=[(p["time"], p["letter"], p["caption"]) for p in doc["panels"]],
+        size=SMALL, progress=False, mocap_pos=rec["mocap_pos"], mocap_quat=rec["mocap_quat"],
+        workers=1)  # fmt: skip
+    ours, theirs = _frames(out / "video.mp4"), _frames(serial.path)
+    assert len(ours) == len(theirs) == round((rec["time"][-1] - rec["time"][0]) * 30)
+    assert all(np.array_equal(a, b) for a, b in zip(ours, theirs, strict=True))
