@@ -148,3 +148,20 @@ def test_aros_run_renders_the_video_of_a_serial_rendering(model, tmp_path) -> No
     ours, theirs = _frames(out / "video.mp4"), _frames(serial.path)
     assert len(ours) == len(theirs) == round((rec["time"][-1] - rec["time"][0]) * 30)
     assert all(np.array_equal(a, b) for a, b in zip(ours, theirs, strict=True))
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("group", [True, False], ids=["ctrl-c", "kill-int"])
+def test_ctrl_c_stops_the_video_worker_too(model, group: bool, tmp_path: Path) -> None:
+    import tempfile
+    import time
+
+    from test_cli import _assert_clean_interrupt, _interrupt
+
+    spools = set(Path(tempfile.gettempdir()).glob("aros-video-*"))
+    t0 = time.monotonic()
+    r, sid = _interrupt(["demo", "--out", str(tmp_path / "demo")],
+                        ready=lambda pid: time.monotonic() - t0 > 8.0, group=group)
+    _assert_clean_interrupt(r, sid)  # the main process and the video's worker are gone
+    assert list(tmp_path.iterdir()) == []
+    assert set(Path(tempfile.gettempdir()).glob("aros-video-*")) <= spools
