@@ -7,6 +7,11 @@ process renders the first): each part is rendered and encoded on its own (softwa
 renders a frame on one core, the encoder runs beside it) and the parts are joined without
 re-encoding (ffmpeg's concat demuxer). Every frame is rendered from the same pose with the
 same settings either way.
+
+:class:`LiveVideo` renders a run's frames in a worker process while the run goes on (after
+each movement, the frames its record now covers), keeps them raw, and at the end draws the
+overlay (its timeline spans the whole run) and encodes them: the frames of
+:func:`render_video` for the same record, most of their rendering done beside the run.
 """
 
 from __future__ import annotations
