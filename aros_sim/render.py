@@ -514,7 +514,9 @@ def _layer_options(option: mujoco.MjvOption) -> tuple[mujoco.MjvOption, mujoco.M
 class SceneRenderer:
     """One off-screen renderer for a model, a camera, a size and a preset.
 
-    Create it once per output and reuse it for every frame; close it (or use ``with``).
+    Create it once per output and reuse it for every frame; close it (or use ``with``). With a
+    fixed layer (:attr:`draws_fixed_layer_once`) it draws from a copy of the model made here,
+    and the fixed part as it was at the first frame: edit a model before, not during, its use.
 
     Example:
         >>> with SceneRenderer(model, "front", (640, 480), "fast") as r:
