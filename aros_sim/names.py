@@ -20,6 +20,12 @@ def arm_links(side: str) -> tuple[str, ...]:
     return tuple(f"{side}_link{i}" for i in range(1, N_ARM_JOINTS + 1))
 
 
+def parked_links(side: str) -> tuple[str, ...]:
+    """The links of an arm parked at its side (home) that stand out of the torso's outline,
+    the upper arm and the forearm: what the other arm's plans must keep clear of."""
+    return (f"{side}_link3", f"{side}_link5")
+
+
 def spread_joints(side: str) -> tuple[str, ...]:
     """Spread joints of fingers 1 and 2."""
     return (f"{side}_f1_spread", f"{side}_f2_spread")

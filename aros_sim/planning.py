@@ -26,7 +26,7 @@ from aros_sim.objects import (
     WHEEL_RADIUS,
     WHEEL_THICKNESS,
 )
-from aros_sim.robot import arm_description
+from aros_sim.robot import REQUEST_POSTURE_DEG, arm_description
 from aros_sim.verdicts import geom_gap
 from planners.line_motion import line_phase
 from planners.nlp import SubproblemResult
@@ -48,19 +48,9 @@ HOME_FINGER = math.radians(70.0)  # the park posture's fingers [rad]
 # A hand-over's open hand waits this far back along its approach from the grasp it will take:
 # the partner brings the object into it, and the reach-to-grasp is a short move onto it [m].
 HANDOVER_OFFSET = 0.10
-# Where the object is handed over by default (its centre), per arm: in front of the shoulder,
-# above the base plate, well inside the hand's reach [m]. A request's ``pos`` overrides it.
 # The partner starts towards the hand-over place after these fractions of the request gesture,
 # the first whose path keeps clear of the arm: it waits for an arm that crosses its path.
 HANDOVER_DELAYS = (0.0, 0.3, 0.5)
-HANDOVER_PLACE = {"right": (-0.45, 0.25, 1.25), "left": (-0.45, -0.25, 1.25)}
-# Request gesture (panel A), the given final posture: the open hand held out toward the
-# partner, palm centre at (-0.40, +-0.42, 1.10) m, approach (-1, 0, 0.4). Found with the
-# planner's Pa by scripts/request_posture.py [deg].
-REQUEST_POSTURE_DEG = {
-    "right": (-118.49, -95.0, 103.98, -93.54, -23.97, -51.0, 47.97),
-    "left": (118.49, -95.0, -103.98, -93.54, 23.97, -51.0, 132.03),
-}
 
 
 @dataclass
@@ -185,7 +175,8 @@ def scene_obstacles(
             out.append(from_geom(model, data, g))
     # The other arm: its links' collision geoms as they are (parked at its side: the upper
     # arm and forearm, the rest is out of the way), its hand as one box.
-    for b in other_idx.arm_bodies if whole_arm else other_idx.arm_bodies[[2, 4]]:
+    parked = [model.body(n).id for n in names.parked_links(other)]
+    for b in other_idx.arm_bodies if whole_arm else parked:
         for g in body_geoms(model, int(b)):
             out.append(from_geom(model, data, g))
     hand_geoms = [g for b in other_hand for g in body_geoms(model, b)]

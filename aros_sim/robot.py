@@ -23,6 +23,18 @@ from planners.hands import BarrettLikeHand, FingerDescription, NoHand
 DISTAL_GAIN = 1 / 3
 DISTAL_OFFSET = 0.87
 
+#: Where the partner hands an object over by default (its centre), per arm: in front of the
+#: shoulder, above the base plate, well inside the hand's reach [m]. A request's ``pos``
+#: overrides it.
+HANDOVER_PLACE = {"right": (-0.45, 0.25, 1.25), "left": (-0.45, -0.25, 1.25)}
+#: The request gesture's final posture (panel A), arm joints 1-7 [deg]: the open hand held
+#: out toward the partner, palm centre at (-0.40, +-0.42, 1.10) m, approach (-1, 0, 0.4).
+#: Found with the planner's Pa by scripts/request_posture.py.
+REQUEST_POSTURE_DEG = {
+    "right": (-118.49, -95.0, 103.98, -93.54, -23.97, -51.0, 47.97),
+    "left": (118.49, -95.0, -103.98, -93.54, 23.97, -51.0, 132.03),
+}
+
 
 def arm_description(model: mujoco.MjModel, side: str, distal_gain: float = DISTAL_GAIN,
                     distal_offset: float = DISTAL_OFFSET) -> ArmDescription:

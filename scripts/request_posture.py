@@ -3,7 +3,7 @@
 The request gesture is a Pb-only movement to a *given* final posture. This script is how
 that posture was found: the open hand held out in front of the shoulder toward the partner,
 solved as a Pa from the park posture (no obstacles near it). It prints the degrees that
-``aros_sim/planning.py`` keeps in ``REQUEST_POSTURE_DEG``.
+``aros_sim/robot.py`` keeps in ``REQUEST_POSTURE_DEG``.
 
     python scripts/request_posture.py
 """

@@ -24,7 +24,8 @@ from aros_sim.movements.steps import (
     check_carried,
     run_movement_steps,
 )
-from aros_sim.planning import HANDOVER_PLACE, handover_path
+from aros_sim.planning import handover_path
+from aros_sim.robot import HANDOVER_PLACE
 
 # Heights added to the hand-over place, tried in turn while the piece's way to the hand is
 # not clear (a column presented upright reaches 0.17 m below its centre) [m].
