@@ -787,7 +787,8 @@ class Executor:
         hand = self.model.body(names.HUMAN_HAND).id
         mujoco.mj_kinematics(self.model, self.data)
         weld = self.partner_welds[obj]
-        self.model.eq_data[weld, :11] = human.weld_relpose(self.data, hand, obj)
+        relpose = human.weld_relpose(self.data, hand, obj)
+        self.model.eq_data[weld, :len(relpose)] = relpose
         self.data.eq_active[weld] = 1
         self.human_holds = obj
         self._wake(obj)
