@@ -169,4 +169,3 @@ def test_pieces_given_above_the_table_are_at_rest_before_anything_is_planned() -
     assert np.abs(ex.data.qvel).max() < 0.01
     for side in ("right", "left"):  # the arms held home meanwhile
         np.testing.assert_allclose(ex.data.qpos[ex.arms[side].qpos], ex.home[side], atol=1e-4)
-

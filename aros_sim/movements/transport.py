@@ -84,7 +84,7 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
     steps += [Step(p.name, p) for p in result.phases]
     if len(result.phases) > 1:
         # At the approach the insertion is planned again for where the object really sits
-        # in the hand (its "correct" phase takes ALIGN_S; see _replan_insertion): the plan
+        # in the hand (its "correct" phase takes CORRECT_S; see _replan_insertion): the plan
         # keeps that time, holding still there, so that what moves beside it (the other
         # arm, the partner) is checked against the arm as it will run.
         steps.insert(len(steps) - len(result.phases) + 1, Step(ALIGN, seconds=CORRECT_S))
@@ -262,7 +262,7 @@ def _execute(ex, p: Planned, res, before: list[float]):
         else:
             withdraw = again
     if withdraw is not None:
-        errs_settle += run(ex, side, [withdraw, settle])  # nothing follows: checked whole
+        errs_settle += run(ex, side, [withdraw, settle])  # the rest of the movement, whole
     if ex.hand_gap(side, obj) < RELEASED_GAP:
         # still around it: the next movement may touch it, and plans without it
         ex.released[side] = obj
