@@ -261,8 +261,8 @@ class ScreenedFinalSolver:
                 if not rows or min(rows) > 0:  # a KKT point of Pa: start there
                     x, margin = newton.x, min(rows, default=np.inf)
                 else:
-                    LOG.debug("%s: the obstacle-free optimum collides; IPOPT from the start",
-                              name)
+                    LOG.debug("%s: the obstacle-free optimum collides (a row at %.2e m); "
+                              "IPOPT from the start", name, min(rows))
                     newton, gv = None, values(x)
             else:
                 newton, gv = None, values(x)

@@ -338,6 +338,9 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.layout = self._action_layout(max_arm_speed, max_hand_speed)
         self._step_size = self.layout.step
         n_actions = self.layout.n
+        # Bound once: the layout's properties build a new slice at every access.
+        self._arm_part, self._hand_part = self.layout.arm, self.layout.hand
+        self._action_shape = (n_actions,)
         self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
         self._slices = observation_slices(self.layout, len(self.arm.finger_bodies),
                                           self.n_obstacles)
@@ -349,7 +352,18 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
         n_arm = self.arm.n_joints
         self._target = np.zeros(n_actions)
+        self._start = np.zeros(n_arm)
+        self._action = np.zeros(n_actions)  # the clipped action (float64)
         self._obs = np.zeros(n_obs)
+        # The observation's parts as views of it, bound once; the rotations' first two
+        # columns as (2, 3) blocks (row j: column j), written by one matmul each.
+        obs, sl = self._obs, self._slices
+        self._obs_parts = {part: obs[sl[part]] for part in sl}
+        self._obs_palm_cols = obs[sl["palm_rot"]].reshape(2, 3)
+        self._obs_object_cols = obs[sl["object_rot"]].reshape(2, 3)
+        self._palm_cols = self._views.palm_rot[:, :2].T
+        self._object_cols = self._views.object_rot[:, :2].T
+        self._gap = np.zeros(3)
         self._flags = np.zeros(len(self.arm.finger_bodies))
         self._frac = (np.arange(1, self.frame_skip + 1) / self.frame_skip)[:, None]
         self._arm_ref = np.zeros((self.frame_skip, n_arm))
@@ -509,9 +523,9 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = self._check_action(action)
         m, d = self.model, self.data
-        arm_part, hand_part = self.layout.arm, self.layout.hand
-        start = self._target[arm_part].copy()
-        target = self._target
+        arm_part, hand_part = self._arm_part, self._hand_part
+        target, start = self._target, self._start
+        start[:] = target[arm_part]
         # ufuncs rather than np.clip: its Python-level wrapper costs more than the clipping
         np.multiply(a, self._step_size, out=self._target_inc)
         target += self._target_inc
@@ -551,7 +565,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
         terms = {
             "reward_reach": self.reach_weight * (1.0 - math.tanh(self.reach_scale * distance)),
-            "reward_grasp": self.grasp_weight * float(flags.mean()),
+            "reward_grasp": self.grasp_weight * float(flags.sum()) / len(flags),
             "reward_lift": (
                 self.lift_weight * min(max(lift / self.lift_height, 0.0), 1.0) if grasped else 0.0
             ),
@@ -633,8 +647,8 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def _check_action(self, action: np.ndarray) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != (self.layout.n,):
-            raise EnvError(f"action must have shape ({self.layout.n},), got {a.shape}")
+        if a.shape != self._action_shape:
+            raise EnvError(f"action must have shape {self._action_shape}, got {a.shape}")
         # A NaN or an inf makes the sum non-finite; a cheap first test (huge finite values
         # may overflow it too: then the indices tell).
         if not math.isfinite(a.sum()):
@@ -642,7 +656,9 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             if bad:
                 raise EnvError(
                     f"action has non-finite values at indices {bad}: {a[bad].tolist()}")
-        return np.maximum(np.minimum(a, 1.0), -1.0)
+        out = self._action
+        np.minimum(a, 1.0, out=out)
+        return np.maximum(out, -1.0, out=out)
 
     def _place_obstacles(self, object_xy: np.ndarray) -> None:
         if self.n_obstacles == 0:
@@ -665,20 +681,23 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def _observe(self) -> np.ndarray:
         """The observation; also classifies this state's contacts (flags and collision)."""
-        v, obs, sl = self._views, self._obs, self._slices
-        obs[sl["angles"]] = v.qpos[self._obs_qpos]
-        obs[sl["velocities"]] = v.qvel[self._obs_dof]
-        obs[sl["targets"]] = self._target
+        v, parts, gap = self._views, self._obs_parts, self._gap
+        parts["angles"][:] = v.qpos[self._obs_qpos]
+        parts["velocities"][:] = v.qvel[self._obs_dof]
+        parts["targets"][:] = self._target
         palm_pos, palm_rot = v.palm_pos, v.palm_rot
-        obs[sl["palm_pos"]] = palm_pos
-        obs[sl["palm_rot"]] = v.palm_xmat[_FIRST_TWO_COLUMNS]
-        np.matmul(v.object_pos - palm_pos, palm_rot, out=obs[sl["object_pos"]])
-        obs[sl["object_rot"]] = (palm_rot.T @ v.object_rot).ravel()[_FIRST_TWO_COLUMNS]
+        parts["palm_pos"][:] = palm_pos
+        self._obs_palm_cols[:] = self._palm_cols
+        np.subtract(v.object_pos, palm_pos, out=gap)
+        np.matmul(gap, palm_rot, out=parts["object_pos"])
+        # (R_palm^T R_object)'s column j is R_palm^T r_j: as a row, r_j^T R_palm.
+        np.matmul(self._object_cols, palm_rot, out=self._obs_object_cols)
         self._classify_contacts()
-        obs[sl["contacts"]] = self._flags
+        parts["contacts"][:] = self._flags
         if self.n_obstacles:
             rel = v.mocap_pos[self._obstacle_mocap] - palm_pos
-            obs[sl["obstacles"]] = (rel @ palm_rot).ravel()
+            parts["obstacles"][:] = (rel @ palm_rot).ravel()
+        obs = self._obs
         # ufuncs rather than np.clip (see step)
         np.minimum(obs, self._obs_high, out=obs)
         np.maximum(obs, self._obs_low, out=obs)
@@ -705,5 +724,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     def _grasp_distance(self) -> float:
         """Distance from the grasp point (ahead of the palm, on its z axis) to the object [m]."""
         v = self._views
-        gap = v.object_pos - v.palm_pos - self.grasp_point_offset * v.palm_xmat[2::3]
+        gap = self._gap
+        np.subtract(v.object_pos, v.palm_pos, out=gap)
+        gap -= self.grasp_point_offset * v.palm_xmat[2::3]
         return math.sqrt(gap @ gap)
