@@ -247,6 +247,33 @@ class RunResult:
         }
 
 
+def failure_reasons(res: MovementResult) -> list[str]:
+    """Why a movement that ran failed, by the verdicts that failed it: the grip (contacts,
+    the object's drift in the hand) and the placement, each against its limit."""
+    out = []
+    if res.grasp_success is False:
+        if res.grasp_contacts is not None and res.grasp_contacts < GRASP_MIN_CONTACTS:
+            out.append(f"the hand holds '{res.object}' by {res.grasp_contacts} contacts "
+                       f"(needs {GRASP_MIN_CONTACTS})")
+        drift_m, drift_deg = res.grasp_drift_m or 0.0, res.grasp_drift_deg or 0.0
+        if drift_m > MAX_DRIFT_M or drift_deg > math.degrees(MAX_DRIFT_RAD):
+            out.append(f"'{res.object}' moved {1000 * drift_m:.1f} mm / {drift_deg:.1f} deg in "
+                       f"the hand (limits {1000 * MAX_DRIFT_M:.0f} mm / "
+                       f"{math.degrees(MAX_DRIFT_RAD):.0f} deg)")
+        if not out:
+            out.append(f"the hand lost its grip on '{res.object}'")
+    if res.placement_error_m is not None:
+        limit = STAND_PLACE_M if res.regrasp else MAX_PLACE_M
+        if res.placement_error_m > limit or \
+                res.placement_error_deg > math.degrees(MAX_PLACE_RAD):
+            out.append(f"'{res.object}' placed {1000 * res.placement_error_m:.1f} mm / "
+                       f"{res.placement_error_deg:.1f} deg off (limits {1000 * limit:.0f} mm"
+                       f" / {math.degrees(MAX_PLACE_RAD):.0f} deg)")
+    if not out and not res.plan_success:
+        out.append("planning failed")
+    return out
+
+
 class Executor:
     """Runs a scenario's movements one after another in one simulation."""
 
@@ -900,6 +927,8 @@ class Executor:
                 and res.placement_error_deg <= math.degrees(MAX_PLACE_RAD)
             )
         res.success = bool(ok)
+        if not ok and not res.message:  # say why (the collisions are listed as they are)
+            res.message = "; ".join(failure_reasons(res))
         return res
 
     def _panels(self, mv: MovementSpec, t0: float, phase_ends: list[float], t1: float) -> None:

@@ -282,6 +282,7 @@ def run_one(seed: int, index: int, scenario: Scenario | None = None,
             "verified_free": bool(m.plan_success and m.min_clearance_m is not None
                                   and m.min_clearance_m >= 0),
             "collisions": len(m.collisions), "grasp_success": m.grasp_success,
+            "grasp_drift_m": m.grasp_drift_m, "grasp_drift_deg": m.grasp_drift_deg,
             "placement_error_m": m.placement_error_m, "plan_cpu_s": m.plan_cpu_s,
             "with": m.with_movement, "delay_s": m.delay_s,
             "pair_clearance_m": m.pair_clearance_m, "apart": m.apart,

@@ -156,6 +156,10 @@ def test_a_grip_without_squeeze_is_reported(tmp_path: Path) -> None:
     assert r.returncode == 1
     assert grasp["grasp_success"] is False or carry["grasp_success"] is False \
         or carry["success"] is False
+    failed = next(m for m in doc["movements"] if not m["success"] and not m["skipped"])
+    # the result says why, against the limit it broke
+    assert any(w in failed["message"] for w in ("contacts", "in the hand", "placed", "grip",
+                                                "collision", "planning")), failed["message"]
 
 
 def test_the_embedded_sequence_completes(tmp_path: Path) -> None:
