@@ -21,7 +21,7 @@ Units: metres (sphere and ellipsoid constraints are scaled distances).
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import casadi as ca
@@ -68,6 +68,13 @@ class Obstacle:
     def params(self) -> np.ndarray:
         """The obstacle's NLP parameters, shape (15,)."""
         return np.concatenate([self.position, np.ravel(self.rotation), self.half_sizes])
+
+
+def grown(obstacle: Obstacle, by: float) -> Obstacle:
+    """``obstacle`` grown by ``by`` [m] on every side (a plane: moved along its normal)."""
+    if obstacle.kind == "plane":
+        return replace(obstacle, position=obstacle.position + by * obstacle.rotation[:, 2])
+    return replace(obstacle, half_sizes=obstacle.half_sizes + by)
 
 
 def _geom_primitive(model: mujoco.MjModel, g: int) -> tuple[str, np.ndarray, np.ndarray]:

@@ -21,6 +21,11 @@ spheres (and a held object's) clear of them at every interior sample t_i, as sph
 obstacles at their positions at t_i with the static obstacles' clearance; each Pa keeps
 the final posture clear of them where they are when its phase ends. :meth:`ArmPlanner.sweep`
 gives this arm's own plan as such spheres, for the next arm's planning.
+
+Every movement given ``data`` is checked in MuJoCo (:mod:`planners.verification`). Where the
+check finds the plan closer than ``verify_margin`` to an obstacle (the NLPs see the robot as
+spheres, which only approximate its geoms), the movement is planned again with that obstacle
+grown by the shortfall (:meth:`ArmPlanner._kept_clear`).
 """
 
 from __future__ import annotations
@@ -42,7 +47,7 @@ from planners.final_screened import ScreenedFinalSolver, SlotFinalProblem
 from planners.kinematics import name_to_id
 from planners.moving import MovingSpheres, SphereSamples, obstacles_at
 from planners.nlp import SubproblemResult, SubproblemStats, summed
-from planners.obstacles import Obstacle, colliding_geoms
+from planners.obstacles import Obstacle, colliding_geoms, grown
 from planners.plan import MovementPlan, Phase
 from planners.settings import PlannerSettings
 from planners.targets import Grasp, HeldObject, PalmTarget, Placement
@@ -60,6 +65,10 @@ REACH_MARGIN = 1e-6
 #: Moving spheres overlapping this arm's by more than this between Pb's samples ask for more
 #: samples [m] (less is rounding: Pa's and Pb's rows hold to IPOPT's tolerance).
 OVERLAP_TOL = 1e-6
+#: A plan that MuJoCo's check finds closer than the margin to an obstacle is planned again
+#: with that obstacle grown by the shortfall plus GROW_EXTRA [m], at most GROW_ROUNDS times.
+GROW_ROUNDS = 2
+GROW_EXTRA = 0.001
 
 
 class ArmPlanner:
@@ -316,6 +325,48 @@ class ArmPlanner:
                                     self._pairs(obstacles, nh), target, hand=hand, held=held,
                                     x0=x0, fallback=full, moving=samples, moving_pairs=mpairs)
 
+    def _kept_clear(self, run, obstacles: Sequence[Obstacle]) -> MovementPlan:
+        """``run(obstacles) -> MovementPlan``, planned again where MuJoCo's check finds it
+        closer than the margin to one of ``obstacles``.
+
+        The NLPs keep the robot's spheres off each obstacle's primitive, but the spheres only
+        approximate the robot's geoms: a finger link can pass a plate a few tenths of a
+        millimetre closer than the spheres do. The obstacle the check names is then grown
+        by the shortfall (plus :data:`GROW_EXTRA`) and everything is solved again, up to
+        :data:`GROW_ROUNDS` times. Where the grown obstacle leaves no posture, the plan before
+        stands, with the check that failed it. The returned plan's stats hold every round's
+        subproblems, in the order they ran.
+        """
+        obstacles = list(obstacles)
+        plan = run(obstacles)
+        stats = plan.stats
+        for _ in range(GROW_ROUNDS):
+            v = plan.verification
+            if plan.success or v is None or v.min_clearance >= self.settings.verify_margin:
+                break
+            k = self._obstacle_at(obstacles, v.where[3])
+            if k is None:
+                break
+            by = self.settings.verify_margin - v.min_clearance + GROW_EXTRA
+            LOG.info("%s: %.4f m from %s at %s %.2f s; planning again with it grown by "
+                     "%.4f m", plan.kind, v.min_clearance, obstacles[k].name, v.where[0],
+                     v.where[1], by)
+            obstacles[k] = grown(obstacles[k], by)
+            again = run(obstacles)
+            stats += again.stats
+            if not again.success and again.verification is None:
+                break  # no posture keeps that far: the plan before and its check stand
+            plan = again
+        return replace(plan, stats=stats) if stats is not plan.stats else plan
+
+    def _obstacle_at(self, obstacles: Sequence[Obstacle], geom_name: str) -> int | None:
+        """The index of the obstacle standing for the geom named ``geom_name`` (or
+        ``geom<id>``), None if none does."""
+        g = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, geom_name)
+        if g < 0 and geom_name.startswith("geom") and geom_name[4:].isdigit():
+            g = int(geom_name[4:])
+        return next((k for k, o in enumerate(obstacles) if g >= 0 and g in o.geoms), None)
+
     def _bounce(self, kind: str, build, data: mujoco.MjData | None, earlier: list,
                 moving: Sequence[MovingSpheres] = (), held: HeldObject | None = None,
                 **verify_kw) -> MovementPlan:
@@ -447,7 +498,12 @@ class ArmPlanner:
         ``moving``: moving spheres (times from this movement's start), kept clear of at
         the end (Pa) and at every interior sample (Pb)."""
         q0 = self._check_posture("q0", q0)
-        obstacles = list(obstacles)
+        return self._kept_clear(lambda obs: self._reach(q0, target, obs, data, T, moving),
+                                obstacles)
+
+    def _reach(self, q0: np.ndarray, target: PalmTarget, obstacles: list[Obstacle],
+               data: mujoco.MjData | None, T: float | None,
+               moving: Sequence[MovingSpheres]) -> MovementPlan:
         hand = q0[self.arm.n_arm:]
         T_end = T or self.settings.T
         res = self._solve_final("Pa", q0, target, hand, obstacles, moving=moving, at=T_end)
@@ -482,15 +538,17 @@ class ArmPlanner:
                     T: float | None, *,
                     moving: Sequence[MovingSpheres] = ()) -> MovementPlan:
         q0, qf = self._check_posture("q0", q0), self._check_posture("qf", qf)
-        obstacles = list(obstacles)
         name = "home" if kind == "return_home" else "request"
 
-        def build(n_t: int, x0: np.ndarray | None):  # noqa: ANN202
-            res = self._solve_bounce(self.arm.n_vars, obstacles, None, n_t, q0, qf, x0=x0,
-                                     moving=moving, T=T)
-            return res, [self.phase(name, q0, qf, res.x, T)]
+        def run(obstacles: list[Obstacle]) -> MovementPlan:
+            def build(n_t: int, x0: np.ndarray | None):  # noqa: ANN202
+                res = self._solve_bounce(self.arm.n_vars, obstacles, None, n_t, q0, qf,
+                                         x0=x0, moving=moving, T=T)
+                return res, [self.phase(name, q0, qf, res.x, T)]
 
-        return self._bounce(kind, build, data, [], moving)
+            return self._bounce(kind, build, data, [], moving)
+
+        return self._kept_clear(run, obstacles)
 
     def reach_to_grasp(self, q0: np.ndarray, grasps: Grasp | Sequence[Grasp],
                        target: Obstacle, obstacles: Sequence[Obstacle] = (),
@@ -523,7 +581,20 @@ class ArmPlanner:
         grasps = [grasps] if isinstance(grasps, Grasp) else list(grasps)
         if not grasps:
             raise InvalidInputError("no grasp candidates given")
-        obstacles = [o for o in obstacles if o.name != target.name]
+        first = [True]  # a Pa solved already serves the first round only
+
+        def run(obs: list[Obstacle]) -> MovementPlan:
+            given, first[0] = final if first[0] else None, False
+            return self._reach_to_grasp(q0, grasps, target, obs, data, target_body, T,
+                                        given, moving)
+
+        return self._kept_clear(run, [o for o in obstacles if o.name != target.name])
+
+    def _reach_to_grasp(self, q0: np.ndarray, grasps: list[Grasp], target: Obstacle,
+                        obstacles: list[Obstacle], data: mujoco.MjData | None,
+                        target_body: str | None, T: float | None,
+                        final: SubproblemResult | None,
+                        moving: Sequence[MovingSpheres]) -> MovementPlan:
         results: list[SubproblemResult] = []
         best = None
         for g in grasps:
@@ -587,7 +658,15 @@ class ArmPlanner:
         Pb) is not checked against them on the way.
         """
         q0 = self._check_posture("q0", q0)
-        obstacles = [o for o in obstacles if o.name != held.body]
+        return self._kept_clear(
+            lambda obs: self._transport(q0, placement, held, obs, data, T, T_insert,
+                                        approach_distance, moving),
+            [o for o in obstacles if o.name != held.body])
+
+    def _transport(self, q0: np.ndarray, placement: Placement, held: HeldObject,
+                   obstacles: list[Obstacle], data: mujoco.MjData | None, T: float | None,
+                   T_insert: float | None, approach_distance: float | None,
+                   moving: Sequence[MovingSpheres]) -> MovementPlan:
         n = self.arm.n_arm
         hand = self.description.hand.locked(held)
         q0 = np.concatenate([q0[:n], hand])

@@ -27,7 +27,7 @@ from planners import (
     Placement,
     PlannerSettings,
 )
-from planners.obstacles import from_geom, from_names
+from planners.obstacles import Obstacle, from_geom, from_names, grown
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 JOINTS = tuple(f"joint{k}" for k in range(1, 8))
@@ -287,3 +287,76 @@ def test_six_joint_arm_with_a_slide_reaches():
     data.qpos[adr] = plan.phases[0].thetaf
     mujoco.mj_kinematics(model, data)
     assert np.linalg.norm(data.site("branch_tip").xpos - target.position) < 1e-6
+
+
+def _gap_to(model: mujoco.MjModel, data: mujoco.MjData, desc: ArmDescription, q: np.ndarray,
+            geom: str) -> float:
+    """MuJoCo's distance between ``geom`` and the arm's geoms with the arm at planner
+    variables ``q`` (the hand's joints included)."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = data.qpos
+    for j, value in zip(desc.arm_joints, q, strict=False):
+        d.qpos[model.joint(j).qposadr[0]] = value
+    a, b = desc.hand_map()
+    if len(desc.hand_joints):
+        for j, value in zip(desc.hand_joints, a @ q[len(desc.arm_joints):] + b, strict=True):
+            d.qpos[model.joint(j).qposadr[0]] = value
+    mujoco.mj_kinematics(model, d)
+    g = model.geom(geom).id
+    root = model.body(model.joint(desc.arm_joints[0]).bodyid[0]).id
+    arm = [k for k in range(model.ngeom) if model.body_rootid[model.geom_bodyid[k]] ==
+           model.body_rootid[root] and model.geom_bodyid[k] != 0 and model.geom_contype[k]]
+    return min(mujoco.mj_geomDistance(model, d, k, g, 0.2, None) for k in arm)
+
+
+def test_a_plan_closer_than_the_margin_is_planned_again_around_the_grown_obstacle(monkeypatch):
+    """Planted: the Panda's final posture beside the pillar keeps its spheres off it, but
+    its true geoms come 28 mm close, inside a 30 mm margin. The planner grows the pillar by
+    the shortfall and plans again: the plan passes, and MuJoCo's own distance at the final
+    posture is at least the margin. With no growing allowed the same plan fails its check."""
+    model, desc = arm_scene("panda_like")
+    settings = PlannerSettings(T=2.0, verify_margin=0.03)
+    data = _home(model)
+    target = PalmTarget(np.array(TARGETS[0]), DOWN)
+
+    def plan():
+        planner = ArmPlanner(model, desc, settings)
+        q0 = planner.variables_from_qpos(data.qpos)
+        return planner.reach(q0, target, from_names(model, data, ["pillar", "table"]), data)
+
+    monkeypatch.setattr("planners.planner.GROW_ROUNDS", 0)
+    once = plan()
+    assert not once.success and once.message.startswith("verification")
+    assert once.verification.where[3] == "pillar"
+    assert _gap_to(model, data, desc, once.phases[0].thetaf, "pillar") < 0.03
+    monkeypatch.undo()
+    again = plan()
+    assert again.success, again.message
+    assert len(again.stats) > len(once.stats)  # both rounds' subproblems are reported
+    assert _gap_to(model, data, desc, again.phases[0].thetaf, "pillar") >= 0.03
+
+
+def test_where_the_grown_obstacle_leaves_no_posture_the_failed_check_stands():
+    """The iiwa's final posture beside the pillar is 17 mm from it: grown to a 30 mm margin,
+    the pillar leaves the target no posture, and the plan is refused with the check's own
+    reason (not the grown problem's infeasibility)."""
+    model, desc = arm_scene("iiwa_like")
+    planner = ArmPlanner(model, desc, PlannerSettings(T=2.0, verify_margin=0.03))
+    data = _home(model)
+    plan = planner.reach(planner.variables_from_qpos(data.qpos),
+                         PalmTarget(np.array(TARGETS[0]), DOWN),
+                         from_names(model, data, ["pillar", "table"]), data)
+    assert not plan.success and plan.message.startswith("verification"), plan.message
+    assert plan.verification.min_clearance < 0.03
+    assert any(not s.success for s in plan.stats)  # the grown round ran and found nothing
+
+
+def test_grown_obstacles_contain_the_original_by_the_distance():
+    model, _ = arm_scene("iiwa_like")
+    data = _home(model)
+    box = from_geom(model, data, "pillar")
+    bigger = grown(box, 0.01)
+    assert np.allclose(bigger.half_sizes, box.half_sizes + 0.01)
+    assert np.allclose(bigger.position, box.position) and bigger.geoms == box.geoms
+    plane = Obstacle("floor", "plane", np.zeros(3), np.eye(3), np.zeros(3))
+    assert np.allclose(grown(plane, 0.01).position, [0.0, 0.0, 0.01])

@@ -318,9 +318,9 @@ def test_a_lying_wheel_goes_on_its_axle_only_with_grasp_choice(tmp_path: Path) -
     """Planted (issue 18): a wheel lying on the table onto the far axle. With grasp choice off
     (the first feasible top pinch, the palm on the wheel's axis) the transport has no plan;
     with it on, the plan stands the wheel up at an edge and takes it again by its rim, and
-    the wheel ends on its axle. Planned for the wheel as it sat in the hand before the lift,
-    the carry's seated posture passes the base plate 0.5 mm close; the verified lift runs and
-    the rest is planned again for where the wheel sits then (reported re-planned). (From
+    the wheel ends on its axle. The carry's seated posture can pass the base plate 0.5 mm
+    close in MuJoCo's check (a finger link's spheres only approximate it; measured
+    2026-12-22): the plan is then made again with the plate grown by the shortfall. (From
     (-0.60, 0.40) it does not go on today: after the stand-up and a move home no grasp
     serves; measured 2026-12-16.)"""
     r, out = _run(tmp_path, LYING_WHEEL.format(choice="false"), "blind")
