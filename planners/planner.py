@@ -65,10 +65,13 @@ REACH_MARGIN = 1e-6
 #: Moving spheres overlapping this arm's by more than this between Pb's samples ask for more
 #: samples [m] (less is rounding: Pa's and Pb's rows hold to IPOPT's tolerance).
 OVERLAP_TOL = 1e-6
-#: A plan that MuJoCo's check finds closer than the margin to an obstacle is planned again
-#: with that obstacle grown by the shortfall plus GROW_EXTRA [m], at most GROW_ROUNDS times.
+#: A plan that MuJoCo's check finds closer than the margin to an obstacle, by at most
+#: GROW_MAX (what the robot's spheres can miss of its geoms, not a plan through the
+#: obstacle), is planned again with that obstacle grown by the shortfall plus GROW_EXTRA
+#: [m], at most GROW_ROUNDS times.
 GROW_ROUNDS = 2
 GROW_EXTRA = 0.001
+GROW_MAX = 0.005
 
 
 class ArmPlanner:
@@ -331,8 +334,10 @@ class ArmPlanner:
 
         The NLPs keep the robot's spheres off each obstacle's primitive, but the spheres only
         approximate the robot's geoms: a finger link can pass a plate a few tenths of a
-        millimetre closer than the spheres do. The obstacle the check names is then grown
-        by the shortfall (plus :data:`GROW_EXTRA`) and everything is solved again, up to
+        millimetre closer than the spheres do. Where the shortfall is at most
+        :data:`GROW_MAX` (more is a plan through the obstacle, which growing it would only
+        bend into a wild detour), the obstacle the check names is grown by the shortfall
+        (plus :data:`GROW_EXTRA`) and everything is solved again, up to
         :data:`GROW_ROUNDS` times. Where the grown obstacle leaves no posture, the plan before
         stands, with the check that failed it. The returned plan's stats hold every round's
         subproblems, in the order they ran.
@@ -342,12 +347,13 @@ class ArmPlanner:
         stats = plan.stats
         for _ in range(GROW_ROUNDS):
             v = plan.verification
-            if plan.success or v is None or v.min_clearance >= self.settings.verify_margin:
+            short = self.settings.verify_margin - v.min_clearance if v is not None else 0.0
+            if plan.success or not 0.0 < short <= GROW_MAX:
                 break
             k = self._obstacle_at(obstacles, v.where[3])
             if k is None:
                 break
-            by = self.settings.verify_margin - v.min_clearance + GROW_EXTRA
+            by = short + GROW_EXTRA
             LOG.info("%s: %.4f m from %s at %s %.2f s; planning again with it grown by "
                      "%.4f m", plan.kind, v.min_clearance, obstacles[k].name, v.where[0],
                      v.where[1], by)

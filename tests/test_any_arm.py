@@ -28,6 +28,7 @@ from planners import (
     PlannerSettings,
 )
 from planners.obstacles import Obstacle, from_geom, from_names, grown
+from planners.planner import GROW_MAX
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 JOINTS = tuple(f"joint{k}" for k in range(1, 8))
@@ -336,19 +337,32 @@ def test_a_plan_closer_than_the_margin_is_planned_again_around_the_grown_obstacl
     assert _gap_to(model, data, desc, again.phases[0].thetaf, "pillar") >= 0.03
 
 
-def test_where_the_grown_obstacle_leaves_no_posture_the_failed_check_stands():
-    """The iiwa's final posture beside the pillar is 17 mm from it: grown to a 30 mm margin,
-    the pillar leaves the target no posture, and the plan is refused with the check's own
-    reason (not the grown problem's infeasibility)."""
+def _iiwa_beside_the_pillar(margin: float):
     model, desc = arm_scene("iiwa_like")
-    planner = ArmPlanner(model, desc, PlannerSettings(T=2.0, verify_margin=0.03))
+    planner = ArmPlanner(model, desc, PlannerSettings(T=2.0, verify_margin=margin))
     data = _home(model)
-    plan = planner.reach(planner.variables_from_qpos(data.qpos),
+    return planner.reach(planner.variables_from_qpos(data.qpos),
                          PalmTarget(np.array(TARGETS[0]), DOWN),
                          from_names(model, data, ["pillar", "table"]), data)
+
+
+def test_where_the_grown_obstacle_leaves_no_posture_the_failed_check_stands():
+    """The iiwa's final posture beside the pillar is 17 mm from it: grown to a 20 mm margin,
+    the pillar leaves the target no posture, and the plan is refused with the check's own
+    reason (not the grown problem's infeasibility)."""
+    plan = _iiwa_beside_the_pillar(0.02)
     assert not plan.success and plan.message.startswith("verification"), plan.message
-    assert plan.verification.min_clearance < 0.03
-    assert any(not s.success for s in plan.stats)  # the grown round ran and found nothing
+    assert plan.verification.min_clearance < 0.02
+    assert len(plan.stats) == 3 and not plan.stats[-1].success  # the grown round's Pa
+
+
+def test_a_shortfall_beyond_what_spheres_miss_is_not_grown_around():
+    """13 mm short of a 30 mm margin is more than the spheres can miss of the geoms
+    (GROW_MAX): the check's failure stands as it is, with no second round."""
+    plan = _iiwa_beside_the_pillar(0.03)
+    assert not plan.success and plan.message.startswith("verification"), plan.message
+    assert 0.03 - plan.verification.min_clearance > GROW_MAX
+    assert len(plan.stats) == 2  # Pa and Pb, once
 
 
 def test_grown_obstacles_contain_the_original_by_the_distance():
