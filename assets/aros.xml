@@ -19,7 +19,7 @@
         <geom group="3" density="0" contype="2" conaffinity="3" rgba="0.4 0.6 0.9 0.4" friction="0.8 0.01 0.001"/>
       </default>
       <default class="pad">
-        <geom group="3" density="0" contype="2" conaffinity="3" condim="6" friction="1.5 0.02 0.008" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.1 0.1 0.1 0.5"/>
+        <geom group="3" density="0" contype="2" conaffinity="3" condim="6" friction="1.5 0.02 0.008" solref="0.004 1" solimp="0.9 0.95 0.001" priority="1" rgba="0.1 0.1 0.1 0.5"/>
       </default>
       <default class="arm_j1">
         <joint damping="2.0" armature="0.5"/>

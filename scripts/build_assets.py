@@ -275,10 +275,16 @@ def aros_xml() -> str:
     L.append(f'        <geom group="3" density="0" {ROBOT_COLLISION} rgba="0.4 0.6 0.9 0.4" '
              'friction="0.8 0.01 0.001"/>')
     L.append("      </default>")
+    # The pads' contact parameters are the contact's: priority 1 wins over the object's
+    # geom. Mixed with an object's default solref (0.02 s, the mix 0.012 s), the friction's
+    # damping is a third of the pads' and a held column creeps 4.4 mm along its axis while
+    # the hand turns it upright in 1.4 s; with the pads' own 0.004 s, 0.8 mm (measured
+    # 2026-12-22, replaying a sweep's transfer). solimp as MuJoCo's default: with 0.95-0.99
+    # at this time constant a wheel swung in a fingertip grip loses a finger's contact.
     L.append('      <default class="pad">')
     L.append(f'        <geom group="3" density="0" {ROBOT_COLLISION} condim="6" '
-             'friction="1.5 0.02 0.008" solref="0.004 1" solimp="0.95 0.99 0.001" '
-             'rgba="0.1 0.1 0.1 0.5"/>')
+             'friction="1.5 0.02 0.008" solref="0.004 1" solimp="0.9 0.95 0.001" '
+             'priority="1" rgba="0.1 0.1 0.1 0.5"/>')
     L.append("      </default>")
     for n in range(1, 8):
         L.append(f'      <default class="arm_j{n}">')
