@@ -110,12 +110,21 @@ def _session_pids(sid: int) -> list[int]:
     return pids
 
 
+def _sigint_as_from_a_terminal() -> None:
+    """In the child before it starts: SIGINT's default action, as under a terminal. A shell
+    without job control starts its background jobs with SIGINT ignored and their children
+    inherit that; Python then installs no KeyboardInterrupt handler, and a suite run so
+    (``pytest &``) would find every Ctrl-C lost."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _interrupt(args: list[str], *, ready, group: bool) -> tuple[subprocess.CompletedProcess, int]:
     """Start ``aros ARGS`` in a session of its own, wait for ``ready(pid)``, then Ctrl-C it:
     SIGINT to the whole process group as a terminal does, or (``group=False``) to the main
     process only, as ``kill -INT`` does."""
     p = subprocess.Popen([sys.executable, "-m", "aros_sim.cli", *args], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+                         stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=_sigint_as_from_a_terminal)
     try:
         deadline = time.monotonic() + 240
         while not ready(p.pid):
@@ -200,13 +209,15 @@ except KeyboardInterrupt:
 
 def test_ctrl_c_is_not_lost_in_an_ipopt_solve() -> None:
     plain = subprocess.run([sys.executable, "-c", STICKY_SCRIPT, "plain"], capture_output=True,
-                           text=True, timeout=120, check=False)
+                           text=True, timeout=120, check=False,
+                           preexec_fn=_sigint_as_from_a_terminal)
     # CasADi catches the KeyboardInterrupt: the solve fails, a warning, and the loop goes on.
     assert plain.stdout.split() == ["NonIpopt_Exception_Thrown", "Maximum_Iterations_Exceeded"], (
         plain.stdout + plain.stderr)
     assert "KeyboardInterruptException" in plain.stderr
     sticky = subprocess.run([sys.executable, "-c", STICKY_SCRIPT, "sticky"], capture_output=True,
-                            text=True, timeout=120, check=False)
+                            text=True, timeout=120, check=False,
+                            preexec_fn=_sigint_as_from_a_terminal)
     assert sticky.stdout.split() == ["interrupted"], sticky.stdout + sticky.stderr
     assert sticky.stderr == ""
 
