@@ -96,6 +96,18 @@ class Verification:
 
 
 @dataclass(frozen=True)
+class Detour:
+    """A bounce that doubling Pb's samples made much larger: the sparser answer passed
+    ``geom`` between its samples, ``shortfall`` [m] short of the margin; its Pb objective
+    ``sparse_obj``, the denser one's ``dense_obj``."""
+
+    geom: str
+    shortfall: float
+    sparse_obj: float
+    dense_obj: float
+
+
+@dataclass(frozen=True)
 class MovementPlan:
     """The answer to a movement request (check ``success`` first).
 
@@ -112,6 +124,9 @@ class MovementPlan:
         message: Why it failed, when it did.
         extras: Free-form annotations a caller may attach (the planner leaves it empty).
         palm_targets: The targets of the final-posture problems solved (Pa, or Pa1, Pa2).
+        detour: Set where more samples of Pb turned a bounce that grazed an obstacle
+            between its samples into a much larger one (the planner then tries the sparser
+            samples with that obstacle grown, :data:`~planners.planner.DETOUR_RATIO`).
     """
 
     kind: str
@@ -124,6 +139,7 @@ class MovementPlan:
     message: str = ""
     extras: dict = field(default_factory=dict)
     palm_targets: tuple[PalmTarget, ...] = ()
+    detour: Detour | None = None
 
     @property
     def duration(self) -> float:

@@ -48,7 +48,7 @@ from planners.kinematics import name_to_id
 from planners.moving import MovingSpheres, SphereSamples, obstacles_at
 from planners.nlp import SubproblemResult, SubproblemStats, summed
 from planners.obstacles import Obstacle, colliding_geoms, grown
-from planners.plan import MovementPlan, Phase
+from planners.plan import Detour, MovementPlan, Phase
 from planners.settings import PlannerSettings
 from planners.targets import Grasp, HeldObject, PalmTarget, Placement
 from planners.trajectory import Eq1Trajectory
@@ -72,6 +72,15 @@ OVERLAP_TOL = 1e-6
 GROW_ROUNDS = 2
 GROW_EXTRA = 0.001
 GROW_MAX = 0.005
+#: Where Pb's answer grazed an obstacle between its samples (by at most GROW_MAX) and the
+#: answer with twice the samples has an objective DETOUR_RATIO times that, and at least
+#: DETOUR_MIN, the movement is also planned with the sparser samples and that obstacle
+#: grown by the shortfall plus GROW_EXTRA; the smaller bounce of the two verified plans is
+#: kept. (Measured: a column carried from a hand-over to its socket grazed the base plate by
+#: 0.8 mm at N_T = 10; at N_T = 20 Pb's objective went from 0.39 to 5.0, a 1.2 m loop at
+#: 2 m/s that shook the column 7.9 mm in the hand.)
+DETOUR_RATIO = 4.0
+DETOUR_MIN = 0.5
 
 
 class ArmPlanner:
@@ -363,6 +372,18 @@ class ArmPlanner:
             if not again.success and again.verification is None:
                 break  # no posture keeps that far: the plan before and its check stand
             plan = again
+        d = plan.detour
+        k = None if d is None or not plan.success else self._obstacle_at(obstacles, d.geom)
+        if k is not None:
+            trial = list(obstacles)
+            trial[k] = grown(trial[k], d.shortfall + GROW_EXTRA)
+            LOG.info("%s: Pb's objective %.3g with twice the samples, %.3g with them grazing "
+                     "%s; planning again with it grown by %.4f m", plan.kind, d.dense_obj,
+                     d.sparse_obj, d.geom, d.shortfall + GROW_EXTRA)
+            again = run(trial)
+            stats += again.stats
+            if again.success and _bounce_objective(again) < d.dense_obj:
+                plan = again
         return replace(plan, stats=stats) if stats is not plan.stats else plan
 
     def _obstacle_at(self, obstacles: Sequence[Obstacle], geom_name: str) -> int | None:
@@ -382,7 +403,7 @@ class ArmPlanner:
         With ``moving`` spheres the Pb phase's spheres (``held``'s too) are also checked
         against them densely (:meth:`moving_gap`): an overlap between the samples asks for
         more samples the same way."""
-        plan, x0 = None, None
+        plan, x0, grazed = None, None, None
         for n_t in (self.settings.n_t, 2 * self.settings.n_t, 4 * self.settings.n_t):
             rb, phases = build(n_t, x0)
             if self.settings.solver.mode == "fast":
@@ -401,6 +422,13 @@ class ArmPlanner:
             if plan.success or not rb.success or v is None or v.collision_free:
                 break
             LOG.info("%s: collision between samples at N_T = %d, retrying", kind, n_t)
+            short = self.settings.verify_margin - v.min_clearance
+            if grazed is None and 0.0 < short <= GROW_MAX:
+                grazed = (v.where[3], short, rb.stats.obj)
+        if grazed is not None and plan.success and plan.stats[-1].name == "Pb":
+            dense = plan.stats[-1].obj
+            if dense >= DETOUR_MIN and dense > DETOUR_RATIO * grazed[2]:
+                plan = replace(plan, detour=Detour(grazed[0], grazed[1], grazed[2], dense))
         return plan
 
     def moving_gap(self, phases: Sequence[Phase], moving: Sequence[MovingSpheres],
@@ -724,3 +752,8 @@ class ArmPlanner:
         return self._bounce("transport", build, data, results, moving, held,
                             held_body=self._body_id(held.body), contact_window=1.0,
                             palm_targets=(insert, approach))
+
+
+def _bounce_objective(plan: MovementPlan) -> float:
+    """Pb's objective in ``plan`` (the last Pb solved), 0 where it has none."""
+    return next((s.obj for s in reversed(plan.stats) if s.name == "Pb"), 0.0)

@@ -6,6 +6,7 @@ physics with their own position actuators."""
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import casadi as ca
 import mujoco
@@ -27,8 +28,10 @@ from planners import (
     Placement,
     PlannerSettings,
 )
+from planners.nlp import SubproblemStats
 from planners.obstacles import Obstacle, from_geom, from_names, grown
-from planners.planner import GROW_MAX
+from planners.plan import Detour, MovementPlan, Verification
+from planners.planner import DETOUR_MIN, DETOUR_RATIO, GROW_EXTRA, GROW_MAX
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 JOINTS = tuple(f"joint{k}" for k in range(1, 8))
@@ -363,6 +366,85 @@ def test_a_shortfall_beyond_what_spheres_miss_is_not_grown_around():
     assert not plan.success and plan.message.startswith("verification"), plan.message
     assert 0.03 - plan.verification.min_clearance > GROW_MAX
     assert len(plan.stats) == 2  # Pa and Pb, once
+
+
+def _pb(obj: float) -> SubproblemStats:
+    return SubproblemStats("Pb", 7, 10, 0, 9, 0, 0, obj, 0.01, 0.01, 10, "Solve_Succeeded",
+                           True, 0.0)
+
+
+def _pillar_planner():
+    model, desc = arm_scene("iiwa_like")
+    data = _home(model)
+    return ArmPlanner(model, desc, PlannerSettings(T=2.0)), from_names(model, data,
+                                                                        ["pillar", "table"])
+
+
+@pytest.mark.parametrize(("again_obj", "again_ok", "kept"), [(0.4, True, "again"),
+                                                              (6.0, True, "first"),
+                                                              (0.4, False, "first")])
+def test_a_detour_is_planned_again_with_the_grazed_obstacle_grown(again_obj, again_ok, kept):
+    """A plan whose bounce more samples made a detour is planned once more with the obstacle
+    its sparser samples grazed grown by the shortfall; the smaller verified bounce stands,
+    and the statistics hold both rounds."""
+    planner, obstacles = _pillar_planner()
+    detour = Detour("pillar", 0.002, 0.4, 5.0)
+    first = MovementPlan("reach", True, stats=(_pb(5.0),), detour=detour)
+    again = MovementPlan("reach", again_ok, stats=(_pb(again_obj),))
+    calls = []
+
+    def run(obs):
+        calls.append(list(obs))
+        return first if len(calls) == 1 else again
+
+    plan = planner._kept_clear(run, obstacles)
+    assert len(calls) == 2
+    pillar = next(o for o in obstacles if o.name == "pillar")
+    bigger = next(o for o in calls[1] if o.name == "pillar")
+    assert np.allclose(bigger.half_sizes, pillar.half_sizes + 0.002 + GROW_EXTRA)
+    assert [o.name for o in calls[1]] == [o.name for o in obstacles]
+    assert plan.success and plan.detour is (None if kept == "again" else detour)
+    assert [s.obj for s in plan.stats] == [5.0, again_obj]
+
+
+def test_a_plan_without_a_detour_is_planned_once():
+    planner, obstacles = _pillar_planner()
+    calls = []
+
+    def run(obs):
+        calls.append(obs)
+        return MovementPlan("reach", True, stats=(_pb(5.0),))
+
+    assert planner._kept_clear(run, obstacles).success and len(calls) == 1
+
+
+@pytest.mark.parametrize(("dense", "short", "flagged"), [(5.0, 0.0008, True),
+                                                          (1.2, 0.0008, False),
+                                                          (5.0, GROW_MAX + 0.001, False)])
+def test_pb_with_more_samples_far_larger_is_a_detour(monkeypatch, dense, short, flagged):
+    """The sparse bounce (Obj 0.39) grazes the pillar between its samples by ``short``; the
+    one with twice the samples has Obj ``dense``: a detour when DETOUR_RATIO times larger
+    (and at least DETOUR_MIN) and the graze within GROW_MAX."""
+    planner, _ = _pillar_planner()
+    assert (dense >= DETOUR_MIN and dense > DETOUR_RATIO * 0.39) == (dense == 5.0)
+    objs = {10: 0.39, 20: dense}
+
+    def build(n_t, x0):
+        return SimpleNamespace(x=np.zeros(7), success=True, stats=_pb(objs[n_t])), ()
+
+    def finish(kind, results, phases, data, n_t=None, **kw):
+        ok = n_t == 20
+        v = Verification(0.01 if ok else -short, ("reach", 0.7, "link7", "pillar"), None,
+                         None, n_t, ok)
+        return MovementPlan(kind, ok, stats=tuple(r.stats for r in results), verification=v)
+
+    monkeypatch.setattr(planner, "_finish", finish)
+    plan = planner._bounce("reach", build, None, [])
+    assert plan.success and plan.stats[-1].obj == dense
+    if flagged:
+        assert plan.detour == Detour("pillar", pytest.approx(short), 0.39, dense)
+    else:
+        assert plan.detour is None
 
 
 def test_grown_obstacles_contain_the_original_by_the_distance():
