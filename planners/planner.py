@@ -77,8 +77,8 @@ GROW_MAX = 0.005
 #: DETOUR_MIN, the movement is also planned with the sparser samples and that obstacle
 #: grown by the shortfall plus GROW_EXTRA; the smaller bounce of the two verified plans is
 #: kept. (Measured: a column carried from a hand-over to its socket grazed the base plate by
-#: 0.8 mm at N_T = 10; at N_T = 20 Pb's objective went from 0.39 to 5.0, a 1.2 m loop at
-#: 2 m/s that shook the column 7.9 mm in the hand.)
+#: 0.8 mm at N_T = 10; at N_T = 20 Pb's objective went from 0.39 to 5.0, a palm path of
+#: 3.9 m for 0.17 m, at up to 2 m/s, that shook the column 7.9 mm in the hand.)
 DETOUR_RATIO = 4.0
 DETOUR_MIN = 0.5
 
@@ -348,8 +348,10 @@ class ArmPlanner:
         bend into a wild detour), the obstacle the check names is grown by the shortfall
         (plus :data:`GROW_EXTRA`) and everything is solved again, up to
         :data:`GROW_ROUNDS` times. Where the grown obstacle leaves no posture, the plan before
-        stands, with the check that failed it. The returned plan's stats hold every round's
-        subproblems, in the order they ran.
+        stands, with the check that failed it. A verified plan with a ``detour``
+        (:class:`~planners.plan.Detour`) is planned once more with the obstacle it grazed
+        grown (:data:`DETOUR_RATIO`), and the smaller bounce stands. The returned plan's
+        stats hold every round's subproblems, in the order they ran.
         """
         obstacles = list(obstacles)
         plan = run(obstacles)
