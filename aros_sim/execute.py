@@ -247,6 +247,18 @@ class RunResult:
         }
 
 
+def _place_limit(res: MovementResult) -> float:
+    """How far from its spot [m] the object may be put down (a regrasp's stand-up: further)."""
+    return STAND_PLACE_M if res.regrasp else MAX_PLACE_M
+
+
+def _misplaced(res: MovementResult) -> bool:
+    """The object was put down outside the limits."""
+    return res.placement_error_m is not None and (
+        res.placement_error_m > _place_limit(res)
+        or res.placement_error_deg > math.degrees(MAX_PLACE_RAD))
+
+
 def failure_reasons(res: MovementResult) -> list[str]:
     """Why a movement that ran failed, by the verdicts that failed it: the grip (contacts,
     the object's drift in the hand) and the placement, each against its limit."""
@@ -262,13 +274,11 @@ def failure_reasons(res: MovementResult) -> list[str]:
                        f"{math.degrees(MAX_DRIFT_RAD):.0f} deg)")
         if not out:
             out.append(f"the hand lost its grip on '{res.object}'")
-    if res.placement_error_m is not None:
-        limit = STAND_PLACE_M if res.regrasp else MAX_PLACE_M
-        if res.placement_error_m > limit or \
-                res.placement_error_deg > math.degrees(MAX_PLACE_RAD):
-            out.append(f"'{res.object}' placed {1000 * res.placement_error_m:.1f} mm / "
-                       f"{res.placement_error_deg:.1f} deg off (limits {1000 * limit:.0f} mm"
-                       f" / {math.degrees(MAX_PLACE_RAD):.0f} deg)")
+    if _misplaced(res):
+        limit = _place_limit(res)
+        out.append(f"'{res.object}' placed {1000 * res.placement_error_m:.1f} mm / "
+                   f"{res.placement_error_deg:.1f} deg off (limits {1000 * limit:.0f} mm"
+                   f" / {math.degrees(MAX_PLACE_RAD):.0f} deg)")
     if not out and not res.plan_success:
         out.append("planning failed")
     return out
@@ -917,15 +927,8 @@ class Executor:
     def _finish(self, res: MovementResult, errs: list[float]) -> MovementResult:
         res.t_end = self.data.time
         res.collisions = [c.to_dict() for c in self.monitor.for_movement(res.name)]
-        ok = res.plan_success and not res.collisions and not res.message
-        if res.grasp_success is not None:
-            ok = ok and res.grasp_success
-        if res.placement_error_m is not None:
-            ok = (
-                ok
-                and res.placement_error_m <= (STAND_PLACE_M if res.regrasp else MAX_PLACE_M)
-                and res.placement_error_deg <= math.degrees(MAX_PLACE_RAD)
-            )
+        ok = (res.plan_success and not res.collisions and not res.message
+              and res.grasp_success is not False and not _misplaced(res))
         res.success = bool(ok)
         if not ok and not res.message:  # say why (the collisions are listed as they are)
             res.message = "; ".join(failure_reasons(res))
