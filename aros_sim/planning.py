@@ -593,7 +593,10 @@ class MotionPlanner:
         than the verification asks, for an object that will not be exactly where it is
         assumed); the score is the sum of their objectives,
         and the cheapest candidate is taken. Returns it (None if none is feasible) and the
-        report: ``chosen``, ``tried`` and ``candidates`` (name, grip, objectives, cost).
+        report: ``chosen``, ``tried`` and ``candidates`` (name, grip, objectives, cost); with
+        a seat, also ``seated_rotation``: the object's frame (3x3, nested lists) where the
+        chosen grasp's insertion posture seats it (turned as it will be where the seat
+        leaves it free to turn).
         """
         x0 = np.concatenate([q0, hand0])
         pos, rot = data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy()
@@ -624,8 +627,8 @@ class MotionPlanner:
                 row["why"] = "not scored: its grasp alone costs more than the best"
                 continue
             if seat is not None:
-                extra, why, used = self._placement_cost(side, data, obj, kind, palm, closure,
-                                                        ra, others, seat, slack)
+                extra, why, used, seated = self._placement_cost(
+                    side, data, obj, kind, palm, closure, ra, others, seat, slack)
                 cpu += used
                 row["cpu_s"] += used
                 row.update(extra)
@@ -635,17 +638,20 @@ class MotionPlanner:
                 cost += sum(extra.values())
             row.update(feasible=True, cost=float(cost))
             if best is None or cost < best[0]:
-                best = (cost, row["name"], g)
+                best = (cost, row["name"], g, None if seat is None else seated)
         doc = {"chosen": None if best is None else best[1], "tried": len(report),
                "candidates": report, "cpu_s": cpu}
+        if best is not None and seat is not None:
+            doc["seated_rotation"] = best[3].tolist()
         return (None if best is None else best[2]), doc
 
     def _placement_cost(self, side: str, data, obj: int, kind: str, palm: PalmTarget,
                         closure, ra, obstacles, seat, slack: float = 0.0
-                        ) -> tuple[dict, str, float]:
+                        ) -> tuple[dict, str, float, np.ndarray | None]:
         """The transport's final postures with ``obj`` held as the grasp ``palm`` (answered
         by ``ra``) holds it: their objectives (``obj_insert``, ``obj_approach``), why they
-        are infeasible (empty if they are not) and their CPU time [s]."""
+        are infeasible (empty if they are not), their CPU time [s] and the object's frame
+        where the insertion posture seats it (None if infeasible)."""
         planner = self.arm(side)
         grip_hand = np.array([0.0, planner.description.hand.grip_value(closure)])
         qg = np.concatenate([ra.x, grip_hand])
@@ -656,7 +662,7 @@ class MotionPlanner:
         r1 = planner.final_posture(qg, insert_t, obstacles, hand=grip_hand, name="Pa1",
                                    delta=planner.settings.place_delta)
         if not r1.success:
-            return {}, f"insertion posture: {r1.stats.status}", r1.stats.cpu_s
+            return {}, f"insertion posture: {r1.stats.status}", r1.stats.cpu_s, None
         # The seated posture in MuJoCo, the object carried in this grip (its seating
         # contacts intended): the spheres of Pa1 can pass where a finger meets the base.
         qi = np.concatenate([r1.x, grip_hand])
@@ -665,15 +671,18 @@ class MotionPlanner:
                                                 held=obj, n_t=1)
         if not ok or clearance < self.settings.verify_margin + slack:
             return {}, f"insertion posture: {msg or f'clearance {clearance:.4f} m'}", \
-                r1.stats.cpu_s
+                r1.stats.cpu_s, None
         r2 = planner.final_posture(np.concatenate([r1.x, grip_hand]), approach_t, obstacles,
                                    hand=grip_hand, name="Pa2", start=r1,
                                    delta=planner.settings.place_delta,
                                    held=held.palm_spheres())
         used = r1.stats.cpu_s + r2.stats.cpu_s
         if not r2.success:
-            return {}, f"approach posture: {r2.stats.status}", used
-        return {"obj_insert": r1.stats.obj, "obj_approach": r2.stats.obj}, "", used
+            return {}, f"approach posture: {r2.stats.status}", used, None
+        # where the insertion posture seats the object (its turn, where it is free to turn)
+        palm_rot = self.posed(data, side, qi).site_xmat[self.model.site(f"{side}_palm").id]
+        seated = palm_rot.reshape(3, 3) @ held.rotation
+        return {"obj_insert": r1.stats.obj, "obj_approach": r2.stats.obj}, "", used, seated
 
     def _held_in(self, data, obj: int, kind: str, palm: PalmTarget,
                  hand: np.ndarray) -> HeldObject:

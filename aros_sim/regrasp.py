@@ -28,6 +28,7 @@ STEP = 0.10  # spots along each edge, this far apart [m]
 # room) [m].
 REACH = (0.45, 0.85)
 MAX_SPOTS = 12
+SET_DOWN_GAP = 0.002  # a spot's centre puts the piece's corners this far over the surface [m]
 
 
 def level_surfaces(model: mujoco.MjModel, data: mujoco.MjData,
@@ -50,7 +51,8 @@ def stand_spots(model: mujoco.MjModel, data: mujoco.MjData, obj: int, radius: fl
                 half_thickness: float, skip: set[int], shoulder: np.ndarray
                 ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """Poses (centre [m], rotation with z the piece's axis and x down) for standing ``obj``
-    (a disc of ``radius`` [m] to its corners and ``half_thickness`` [m]) on its rim just
+    (a disc of ``radius`` [m] to its corners and ``half_thickness`` [m]) on its rim, its
+    corners ``SET_DOWN_GAP`` over the surface, just
     inside an edge of a level surface, its axis pointing out over the edge; within
     ``REACH`` of the arm's ``shoulder`` [m], the nearest to where the piece is first, only
     those clear of everything else. ``skip``: bodies that are no surfaces (the robot, the
@@ -71,7 +73,7 @@ def stand_spots(model: mujoco.MjModel, data: mujoco.MjData, obj: int, radius: fl
                 edge = top + (size[k] - half_thickness - EDGE_INSET) * out
                 half = size[1 - k] - radius
                 for s in np.arange(-half, half + 1e-9, STEP):
-                    centre = edge + s * along + (radius + 0.002) * UP
+                    centre = edge + s * along + (radius + SET_DOWN_GAP) * UP
                     if REACH[0] <= np.linalg.norm(centre - shoulder) <= REACH[1]:
                         spots.append((float(np.linalg.norm(centre - here)), g, centre, out))
     spots.sort(key=lambda row: row[0])
@@ -93,3 +95,35 @@ def stand_spots(model: mujoco.MjModel, data: mujoco.MjData, obj: int, radius: fl
         found += 1
         if found == MAX_SPOTS:
             return
+
+
+def _about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """The rotation by ``angle`` [rad] about the unit ``axis``."""
+    out = np.zeros(9)
+    quat = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(quat, axis, angle)
+    mujoco.mju_quat2Mat(out, quat)
+    return out.reshape(3, 3)
+
+
+def rest_on_rim(centre: np.ndarray, rot: np.ndarray, corner_radius: float, sides: int,
+                surface: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where a piece let go above a level surface comes to rest: a regular ``sides``-gon
+    ring (corners ``corner_radius`` [m] from its axis, its flats' normals at the frame's
+    x axis and every ``1 / sides`` turn after it), its axis level, its centre at
+    ``centre`` [m] and frame ``rot`` over the surface at height ``surface`` [m]. It drops
+    onto its lowest corner and tips about it onto the flat nearest down (where the hand's
+    free turn left it between two flats, a person's fingers let it roll the same way).
+    Returns (centre [m], rotation)."""
+    axis = rot[:, 2]
+    step = 2.0 * np.pi / sides
+    corners = [corner_radius * (rot @ np.array([np.cos(a), np.sin(a), 0.0]))
+               for a in step * (np.arange(sides) + 0.5)]
+    low = min(corners, key=lambda c: float(c @ UP))
+    centre = centre - (float((centre + low) @ UP) - surface) * UP
+    normals = [rot @ np.array([np.cos(a), np.sin(a), 0.0]) for a in step * np.arange(sides)]
+    flat = max(normals, key=lambda n: float(-n @ UP))
+    angle = float(np.arctan2(np.cross(flat, -UP) @ axis, flat @ -UP))
+    turn = _about(axis, angle)
+    pivot = centre + low
+    return pivot + turn @ (centre - pivot), turn @ rot

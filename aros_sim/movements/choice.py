@@ -20,7 +20,7 @@ import numpy as np
 from aros_sim import names
 from aros_sim.objects import NUT_CIRCUMRADIUS, NUT_THICKNESS, WHEEL_RADIUS, WHEEL_THICKNESS
 from aros_sim.planning import UP
-from aros_sim.regrasp import stand_spots
+from aros_sim.regrasp import SET_DOWN_GAP, rest_on_rim, stand_spots
 from aros_sim.scenario import AUTO, GRIPS, MovementSpec
 
 # Standing a piece up turns it a quarter turn in a pinch of its rim: slowly [s].
@@ -28,8 +28,10 @@ STAND_S = 4.0
 # A spot is taken only if the stood-up piece's insertion has this much room to spare: it
 # will stand a little off its spot, and is taken again from where it stands [m].
 STAND_SLACK = 0.003
-# A piece stood on its rim: its centre this high over the table (its corners' radius) [m].
+# A piece stood on its rim: its centre this high over the table (its corners' radius) [m],
+# and the sides of its ring (its flats' normals at its x axis and every 1 / sides turn).
 STAND_RADIUS = {"wheel": WHEEL_RADIUS / math.cos(math.pi / 12), "nut": NUT_CIRCUMRADIUS}
+STAND_SIDES = {"wheel": 12, "nut": 6}
 
 
 def next_transport(ex, mv: MovementSpec, side: str) -> MovementSpec | None:
@@ -144,9 +146,10 @@ def _can_pick(doc: dict) -> bool:
 def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
     """What a person does when no grasp of a piece serves both its pick-up and its
     insertion: stand it up and take it again. For a wheel or nut lying flat, a spot
-    (:func:`aros_sim.regrasp.stand_spots`, at the edge of the table or the base plate) where,
-    stood on its rim, some grasp serves the insertion and some grasp of the lying piece
-    serves standing it there; the piece is picked up for that and stood up there (two
+    (:func:`aros_sim.regrasp.stand_spots`, at the edge of the table or the base plate) where
+    some grasp of the lying piece serves standing it there and, where it then rests (tipped
+    from the turn the hand sets it down at onto a flat of its rim, :func:`stand_rest`), some
+    grasp serves the insertion; the piece is picked up for that and stood up there (two
     movements, planned, verified and judged like any other, kept in the executor's
     ``inserted``), and ``mv`` then takes it again. Returns (the grasp choice for ``mv`` then,
     CPU of the search [s]): from where the stand-up left the hand, else (no grasp from there
@@ -164,15 +167,33 @@ def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
     skip = {*ex.robot_bodies, *(b for b in range(ex.model.nbody)
                                 if ex.model.body(b).name.startswith("human"))}
     thickness = WHEEL_THICKNESS if kind == "wheel" else NUT_THICKNESS
-    cpu = 0.0
     shoulder = ex.data.site_xpos[ex.model.site(names.arm_sites(side)[0]).id]
-    for spot in stand_spots(ex.model, ex.data, obj, STAND_RADIUS[kind], 0.5 * thickness, skip,
-                            shoulder):
-        standing = ex.planner.moved(ex.data, {obj: spot})
-        grasp, doc = choose_grasp(ex, mv, side, standing, nxt, slack=STAND_SLACK)
-        cpu += doc["cpu_s"]
-        if grasp is None:
-            continue
+    spots = stand_spots(ex.model, ex.data, obj, STAND_RADIUS[kind], 0.5 * thickness, skip,
+                        shoulder)
+    found, cpu = _stand_spot(ex, mv, side, kind, nxt, spots)
+    if found is None:
+        return None, cpu
+    pick, stand = found
+    for step in (pick, stand):
+        if not _run_added(ex, step):
+            return None, cpu
+    chosen = choose_grasp(ex, mv, side)
+    if chosen[0] is None:
+        cpu += chosen[1]["cpu_s"]
+        home = MovementSpec("return_home", side, name=f"{mv.name} (regrasp: home)")
+        ex.added.add(home.name)
+        if not _run_added(ex, home):
+            return None, cpu
+        chosen = choose_grasp(ex, mv, side)
+    return chosen, cpu
+
+
+def _stand_spot(ex, mv: MovementSpec, side: str, kind: str, nxt: MovementSpec,
+                spots) -> tuple[tuple | None, float]:
+    """The first of ``spots`` that serves :func:`regrasp`: its two movements (pick up,
+    stand up), registered with the executor, or None; and the CPU of the search [s]."""
+    obj, cpu = ex.model.body(mv.object).id, 0.0
+    for spot in spots:
         pick = replace(mv, name=f"{mv.name} (regrasp: pick up)", panels=())
         stand = MovementSpec("transport", side, mv.object, pos=tuple(spot[0]),
                              name=f"{mv.name} (regrasp: stand up)",
@@ -182,21 +203,27 @@ def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
         cpu += doc["cpu_s"]
         if grasp is None:
             continue
+        # The hand sets it down turned as its free turn holds it, likely on a corner: where
+        # it rests once it has tipped onto a flat, some grasp must serve the insertion.
+        rest = stand_rest(kind, spot, spot[0], np.asarray(doc["seated_rotation"]))
+        grasp, doc = choose_grasp(ex, mv, side, ex.planner.moved(ex.data, {obj: rest}), nxt,
+                                  slack=STAND_SLACK)
+        cpu += doc["cpu_s"]
+        if grasp is None:
+            continue
+        ex.rests[stand.name] = rest
         ex.then[pick.name] = stand
         ex.added.update((pick.name, stand.name))
-        for step in (pick, stand):
-            if not _run_added(ex, step):
-                return None, cpu
-        chosen = choose_grasp(ex, mv, side)
-        if chosen[0] is None:
-            cpu += chosen[1]["cpu_s"]
-            home = MovementSpec("return_home", side, name=f"{mv.name} (regrasp: home)")
-            ex.added.add(home.name)
-            if not _run_added(ex, home):
-                return None, cpu
-            chosen = choose_grasp(ex, mv, side)
-        return chosen, cpu
+        return (pick, stand), cpu
     return None, cpu
+
+
+def stand_rest(kind: str, spot: tuple, centre: np.ndarray, rot: np.ndarray) -> tuple:
+    """Where a wheel or nut set down at ``centre`` [m], turned as ``rot``, over the surface
+    of the stand-up ``spot`` (its centre, frame) comes to rest: tipped onto a flat of its
+    rim (:func:`aros_sim.regrasp.rest_on_rim`). Returns (centre [m], rotation)."""
+    surface = float(spot[0] @ UP) - STAND_RADIUS[kind] - SET_DOWN_GAP
+    return rest_on_rim(centre, rot, STAND_RADIUS[kind], STAND_SIDES[kind], surface)
 
 
 def _run_added(ex, mv: MovementSpec) -> bool:

@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from aros_sim.movements import reach_to_grasp as grasping
+from aros_sim.movements.choice import stand_rest
 from aros_sim.movements.steps import (
     HAND_TOLERANCE,
     Planned,
@@ -89,6 +90,10 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
         # arm, the partner) is checked against the arm as it will run.
         steps.insert(len(steps) - len(result.phases) + 1, Step(ALIGN, seconds=CORRECT_S))
     seated = carried(ex, data, side, obj, result.phases[-1].thetaf)
+    if mv.name in ex.spots:  # a piece stood up: where it rests, turned as this plan sets it
+        ex.rests[mv.name] = stand_rest(ex.object_kinds[obj], ex.spots[mv.name],
+                                       seated.xpos[obj].copy(),
+                                       seated.xmat[obj].reshape(3, 3).copy())
     opened = ex.hand_cmd[side].copy()
     opened[1:] = ex.release_angles(side, obj, seated)
     approach = result.phases[0].thetaf.copy()
@@ -268,7 +273,9 @@ def _execute(ex, p: Planned, res, before: list[float]):
         ex.released[side] = obj
     else:  # clear of it: from now on an obstacle like any other
         ex.released.pop(side, None)
-    seat_pos, seat_rot = ex._seat_pose(mv, obj)
+    # judged against where it will rest (a piece stood up on its rim: once it has tipped
+    # onto a flat), else its seat
+    seat_pos, seat_rot = ex.rests.get(mv.name) or ex._seat_pose(mv, obj)
     pos, rot = ex.body_pose(obj)
     res.placement_error_m = float(np.linalg.norm(pos - seat_pos))
     res.placement_error_deg = math.degrees(axis_angle_between(rot[:, 2], seat_rot[:, 2]))
