@@ -11,13 +11,13 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from aros_sim.envs import TOY_VEHICLE_ID
-from aros_sim.envs.toy_vehicle import STATUSES, ToyVehicleEnv, task_primitives
+from aros_sim.envs.toy_vehicle import DEFAULT_SCENARIO, STATUSES, ToyVehicleEnv, task_primitives
 from aros_sim.errors import EnvError
-from aros_sim.scenario import MovementSpec, Scenario, default_scenario
+from aros_sim.scenario import MovementSpec, Scenario, embedded_scenario
 
 
 def test_primitives_of_the_default_scenario() -> None:
-    prims = task_primitives(default_scenario())
+    prims = task_primitives(embedded_scenario(DEFAULT_SCENARIO))
     assert [p.name for p in prims] == [
         "request",
         "grasp_wheel1",
@@ -178,7 +178,7 @@ def test_object_jitter_is_seeded() -> None:
     a, b, c = nut_xy(1), nut_xy(2), nut_xy(1)
     np.testing.assert_array_equal(a, c)
     assert not np.allclose(a, b)
-    nominal = np.array(default_scenario().object("nut1").pos[:2])
+    nominal = np.array(embedded_scenario(DEFAULT_SCENARIO).object("nut1").pos[:2])
     assert np.abs(a - nominal).max() <= 0.02 + 1e-9
     with pytest.raises(EnvError, match="object_jitter"):
         ToyVehicleEnv(object_jitter=-1.0)

@@ -173,10 +173,14 @@ def test_the_embedded_sequence_completes(tmp_path: Path) -> None:
     moves = res["movements"]
     assert [m["type"] for m in moves if not m["regrasp"]].count("transport") == 3
     # A piece stood up and taken again (a regrasp) is judged as the executor judges it (it
-    # need only stand near its spot; its slip in the pinch is reported). The nut is handed
-    # over: the partner fetches it (the request names it) and presents it on its axle's line.
-    nut_request = next(m for m in moves if m["type"] == "request" and m["object"] == "nut1")
-    assert [p["name"] for p in nut_request["phases"]][:2] == ["partner reach", "partner carry"]
+    # need only stand near where it was to rest; its slip in the pinch is reported). The nut
+    # comes from the table, as in the paper's Figure 1: lying, no grasp can put it on the
+    # axle, so it is stood up on its rim and taken again across two flats.
+    assert not any(m["type"] == "request" and m["object"] == "nut1" for m in moves)
+    stand = [m for m in moves if m["regrasp"] and m["object"] == "nut1"]
+    assert [m["type"] for m in stand][:2] == ["reach_to_grasp", "transport"]
+    nut_grasp = next(m for m in moves if m["name"] == "grasp nut")
+    assert nut_grasp["grasp_choice"]["chosen"].startswith("flat pinch")
     for m in moves:
         assert m["success"] and m["plan_success"] and not m["collisions"], m["name"]
         stand_up = m["regrasp"] and m["type"] == "transport"

@@ -23,7 +23,7 @@ from aros_sim import names
 from aros_sim.envs.display import EnvDisplay, warn_no_render_mode
 from aros_sim.envs.reach_grasp import has_display
 from aros_sim.errors import EnvError
-from aros_sim.scenario import AUTO, MovementSpec, Scenario, default_scenario, load_scenario
+from aros_sim.scenario import AUTO, MovementSpec, Scenario, embedded_scenario, load_scenario
 from aros_sim.verdicts import axis_angle_between
 
 log = logging.getLogger(__name__)
@@ -44,6 +44,12 @@ class TaskPrimitive:
 
     name: str
     movement: MovementSpec
+
+
+# The environment's scenario unless one is given: the toy vehicle with the nut handed over by
+# the partner (the demo's toy_vehicle takes it from the table and stands it up first, a
+# regrasp whose spot search costs tens of seconds of planning in every step that grasps it).
+DEFAULT_SCENARIO = "toy_vehicle_handover"
 
 
 def task_primitives(scenario: Scenario) -> tuple[TaskPrimitive, ...]:
@@ -100,7 +106,8 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
     ## Action space
 
     ``Discrete(1 + 2 k + a + r)`` for the ``k`` objects the scenario inserts, the ``a`` arms
-    that work and the ``r`` objects it requests by name (default scenario: ``k = 3``, wheel1,
+    that work and the ``r`` objects it requests by name (default scenario, the embedded
+    ``toy_vehicle_handover``: ``k = 3``, wheel1,
     nut1, blue_column, ``a = 2``, ``r = 1``, nut1; 10 actions).
     ``env.unwrapped.primitive_names`` lists them:
 
@@ -182,7 +189,7 @@ class ToyVehicleEnv(gymnasium.Env[np.ndarray, np.int64]):
         if not (math.isfinite(object_jitter) and object_jitter >= 0.0):
             raise EnvError(f"object_jitter must be >= 0 [m], got {object_jitter}")
         if scenario is None:
-            scenario = default_scenario()
+            scenario = embedded_scenario(DEFAULT_SCENARIO)
         elif isinstance(scenario, str):
             scenario = load_scenario(scenario)
         self.scenario = scenario
