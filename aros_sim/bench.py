@@ -180,6 +180,9 @@ def planner_summary(table: dict[str, dict]) -> dict:
             "min_ratio": ratios[worst] if worst else None, "min_ratio_problem": worst}
 
 
+HANDOVER_SEQUENCE = "toy_vehicle_handover"  # the embedded sequence, the partner's nut
+
+
 def sequence(scenario_obj=None) -> dict:
     """Plan + simulate the embedded sequence without rendering: wall time, realtime factor
     (simulated time / the time spent in ``mj_step``, each call timed where it runs: the bare
@@ -385,9 +388,17 @@ def run_bench(repeats: int = 3, with_sequence: bool = True, render: bool = True,
         doc["realtime_factor"] = seq["realtime_factor"]
         doc["sequence_vs_bare"] = seq["vs_bare"]
         doc["sequence"] = seq
+        # ... and with the nut handed over (no regrasp to plan): the sequence as it was
+        # before the demo took the nut from the table, comparable with earlier runs
+        step("whole sequence, the nut handed over")
+        from aros_sim.scenario import embedded_scenario
+
+        doc["sequence_handover"] = hand = sequence(embedded_scenario(HANDOVER_SEQUENCE))
+        doc["sequence_handover_vs_bare"] = hand["vs_bare"]
     else:
         doc["sequence_s"] = None
         doc["sequence_vs_bare"] = None
+        doc["sequence_handover"] = doc["sequence_handover_vs_bare"] = None
         doc["realtime_factor"] = doc["physics_realtime_factor"]
     step("rendering")
     doc["render_fps"] = render_fps() if render else None

@@ -300,6 +300,11 @@ def _bench(args: argparse.Namespace) -> int:
         print(f"sequence plan + simulate: {doc['sequence_s']:.1f} s, bare mj_step "
               f"{seq['sim_wall_s']:.1f} s: {doc['sequence_vs_bare']:.2f}x bare time "
               f"(target <= {goal['sequence_vs_bare']:g}x)")
+    if doc.get("sequence_handover"):
+        hand = doc["sequence_handover"]
+        print(f"  the nut handed over (no regrasp): {hand['sequence_s']:.1f} s, plan "
+              f"{hand['plan_cpu_s']:.2f} s CPU, bare mj_step {hand['sim_wall_s']:.1f} s: "
+              f"{hand['vs_bare']:.2f}x bare time")
     if doc["render_fps"]:
         print("render fps 640x480: " + ", ".join(f"{k} {v:.1f}"
                                                  for k, v in doc["render_fps"].items()))

@@ -136,6 +136,11 @@ def speed_section(bench: _Doc) -> list[str]:
                     f"{bench['sequence.plan_cpu_s']:.2f} s CPU, "
                     f"{bench['sequence.movements_ok']} of {bench['sequence.movements']} "
                     f"movements ok (target <= {goal['sequence_s']:g} s)")
+        if bench.get("sequence_handover"):
+            rows.append(f"- the same with the nut handed over (`toy_vehicle_handover`, no "
+                        f"regrasp to plan): {bench['sequence_handover.sequence_s']:.1f} s "
+                        f"wall, planning {bench['sequence_handover.plan_cpu_s']:.2f} s CPU, "
+                        f"{bench['sequence_handover.vs_bare']:.2f}x its bare `mj_step` time")
     else:
         rows.append("- whole sequence: not measured (`--quick`)")
     rows.append(f"- real-time factor of the physics in the executor's loop: "
