@@ -159,6 +159,8 @@ class TargetNewton:
         for it in range(MAX_ITER):
             z[:n], z[n + 6:2 * n + 6], z[2 * n + 6] = x, fixed, reg
             self._eval()
+            if not np.isfinite(o[:n + 6]).all():  # the step or the multipliers of a
+                return None  # singular system: no start from here; IPOPT from the seed
             if o[3 * n + 6] < loose:  # KKT point of this active set
                 lam_x = -o[n + 6:2 * n + 6] * fixed  # CasADi's sign: grad L + lam_x = 0
                 wrong = fixed & (((x <= lo) & (lam_x > 0)) | ((x >= hi) & (lam_x < 0)))
