@@ -62,6 +62,9 @@ class ContactMonitor:
         self._allowed_hand = np.full(model.ngeom, -2)
         self._allowed_list = self._allowed_hand.tolist()
         self._hand_list = self.hand_of.tolist()
+        # The last set of contacts (geom pairs, whether each penetrates) that check() found
+        # free of collisions under the current rules: the same set again needs no rules.
+        self._clear: bytes | None = None
         self.movement = ""
         # Two arms at once: per hand index (0 right, 1 left) the movement of that arm; a
         # contact goes to the movement of the arm it touches (both: to both).
@@ -117,24 +120,33 @@ class ContactMonitor:
             hand[obj] = k
         self._allowed_hand = hand[self.geom_body]
         self._allowed_list = self._allowed_hand.tolist()
+        self._clear = None  # the rules changed: no contact set is known clear under them
 
     def check(self, data: mujoco.MjData) -> int:
         """Classify the current contacts (every one, every step); return the number of
         colliding contacts.
 
-        One vectorised filter keeps the penetrating contacts with a robot geom or a carried
-        object's geom in the pair (the only ones the rules can judge collisions; objects
-        resting on the table stop here); the rules then run on those few with Python lists
-        of the per-geom tables (cheaper than numpy on arrays this small).
+        A set of contacts found free of collisions under the current rules (the same geom
+        pairs, each penetrating or not, as the step before: a grip held, objects at rest)
+        is that again at once. Otherwise one vectorised filter keeps the penetrating
+        contacts with a robot geom or a carried object's geom in the pair (the only ones
+        the rules can judge collisions; objects resting on the table stop here); the rules
+        then run on those few with Python lists of the per-geom tables (cheaper than numpy
+        on arrays this small).
         """
         if data.ncon == 0:
             return 0
         con = data.contact
         pairs = con.geom
-        watched = self._watched[pairs]
         dist = con.dist
-        touching = np.flatnonzero((watched[:, 0] | watched[:, 1]) & (dist < 0))
+        penetrating = dist < 0
+        key = pairs.tobytes() + penetrating.tobytes()
+        if key == self._clear:
+            return 0
+        watched = self._watched[pairs]
+        touching = np.flatnonzero((watched[:, 0] | watched[:, 1]) & penetrating)
         if len(touching) == 0:
+            self._clear = key
             return 0
         robot, hand_of, allowed = self._robot, self._hand_list, self._allowed_list
         body, carried = self._body, self.carried
@@ -152,6 +164,8 @@ class ContactMonitor:
                     continue
             bad += 1
             self._record(data.time, a, b, float(-dist[i]))
+        if not bad:
+            self._clear = key
         return bad
 
     def _robot_contact_ok(self, robot_geom: int, other: int) -> bool:

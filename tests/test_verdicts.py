@@ -67,3 +67,34 @@ def test_free_motion_and_allowed_hand_contacts_are_not_collisions() -> None:
     assert monitor._robot_contact_ok(hand_geom, model.body_geomadr[obj])
     arm_geom = model.geom("right_forearm").id
     assert not monitor._robot_contact_ok(arm_geom, model.body_geomadr[obj])
+
+
+def test_a_contact_set_found_clear_is_judged_again_when_the_rules_change() -> None:
+    # The fingertips close on a wheel they may touch: clear, step after step (the same
+    # contacts are taken as clear at once). Forbid the wheel and the very same contacts are
+    # collisions; allow it again and they are clear again.
+    model, data = _world()
+    monitor = ContactMonitor(model)
+    monitor.begin("grip")
+    obj = model.body("wheel2").id
+    monitor.allow(obj, 0)
+    pad = model.geom("right_f1_pad").id
+    # the wheel's first geom centred on a fingertip pad: contacts pressing on the hand
+    hand_pos = data.geom_xpos[pad].copy()
+    adr = model.jnt_qposadr[model.body_jntadr[obj]]
+    mujoco.mj_forward(model, data)
+    wheel_geom = model.body_geomadr[obj]
+    data.qpos[adr:adr + 3] += hand_pos - data.geom_xpos[wheel_geom]
+    mujoco.mj_forward(model, data)
+    robot = set(aros_model.robot_body_ids(model).tolist())
+    touching = [c for c in data.contact[: data.ncon] if c.dist < 0 and obj in
+                {int(model.geom_bodyid[g]) for g in c.geom}
+                and robot & {int(model.geom_bodyid[g]) for g in c.geom}]
+    assert touching, "the wheel must press on the hand for this test"
+    assert monitor.check(data) == 0 and monitor.check(data) == 0
+    monitor.forbid(obj)
+    assert monitor.check(data) > 0 and monitor.events
+    monitor.allow(obj, 0)
+    before = len(monitor.events)
+    assert monitor.check(data) == 0 and monitor.check(data) == 0
+    assert len(monitor.events) == before
