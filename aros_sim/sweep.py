@@ -57,8 +57,9 @@ REQUEST_ROOM = 0.15
 # The partner starts this far beyond the hand-over place, on its side of the table [m].
 PARTNER_START = np.array([-0.35, 0.0, -0.05])
 HANDOVER_SLOT = "wheel1_slot"  # where a wheel taken from the partner goes
-# Slot insertions: a third of the scenes, a piece lying beside the base on either side.
-INSERTION_SHARE = 1.0 / 3.0
+# Slot insertions: every third scene (scenes 0, 3, 6, ...: at least a third of any sweep),
+# a piece lying beside the base on either side.
+INSERTION_EVERY = 3
 INSERTION_SLOTS = {"wheel": ("wheel1_slot", "wheel2_slot"), "nut": ("nut1_slot", "nut2_slot"),
                    "column": ("red_column_slot", "green_column_slot", "magenta_column_slot")}
 INSERT_X, INSERT_Y = (-0.72, -0.45), (0.38, 0.62)  # the right side; mirrored for the left
@@ -186,12 +187,12 @@ def scene(family: str, seed: int, index: int) -> Scenario:
 
 
 def random_scenario(seed: int, index: int) -> Scenario:
-    """Scene ``index`` of the sweep with ``seed``: a slot insertion one time in
-    ``1 / INSERTION_SHARE`` (drawn from a stream of its own, so the other scenes are those of
-    earlier sweeps), else a pick-and-place or a hand-over."""
-    own = np.random.default_rng([seed, index, 1])
-    if own.uniform() < INSERTION_SHARE:
-        return insertion_scenario(seed, index, own)
+    """Scene ``index`` of the sweep with ``seed``: a slot insertion every
+    ``INSERTION_EVERY``-th scene from scene 0 (at least a third of any sweep; drawn from a
+    stream of its own), else a pick-and-place or a hand-over (the scene of that index in
+    sweeps before slot insertions were drawn)."""
+    if index % INSERTION_EVERY == 0:
+        return insertion_scenario(seed, index, np.random.default_rng([seed, index, 1]))
     return pick_and_place_scenario(seed, index)
 
 

@@ -24,9 +24,12 @@ def test_scenes_are_deterministic_and_valid() -> None:
         aros_model.reset_home(model, data)
         check_placement(model, data, s)  # nothing starts inside anything
     assert {"wheel", "box"} <= kinds
-    inserts = [random_scenario(1, i) for i in range(30)]
-    inserts = [s for s in inserts if s.movements[1].slot and not s.objects[0].held_by_human]
-    assert len(inserts) >= 6  # slot insertions: about a third of the scenes
+    for n in (1, 2, 3, 10, 30):  # slot insertions: at least a third of any sweep
+        scenes = [random_scenario(1, i) for i in range(n)]
+        inserts = [s for s in scenes if s.movements[1].slot and not s.objects[0].held_by_human]
+        assert 3 * len(inserts) >= n
+    kinds = {s.objects[0].kind for s in inserts}
+    assert kinds == {"wheel", "nut", "column"}, kinds  # every kind, in 30 scenes
     assert all(s.movements[0].arm == "auto" and s.movements[0].grip is None for s in inserts)
 
 
