@@ -357,8 +357,8 @@ class Executor:
         self.following: list[MovementResult] = []  # movements a plan added after (a transfer)
         self.then: dict[str, MovementSpec] = {}  # added grasp -> the placement it serves
         self.spots: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # added placement -> pose
-        # ... and where the piece it puts down will rest (a stand-up: tipped onto a flat)
-        self.rests: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        # ... and where the piece it puts down may rest (a stand-up: tipped onto a flat)
+        self.rests: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
         self.index: int | None = None  # the scenario movement Executor.run is running
         self.robot_bodies = set(aros_model.robot_body_ids(self.model).tolist())
         self.sim_wall = 0.0  # in mj_step [s]

@@ -29,6 +29,10 @@ STEP = 0.10  # spots along each edge, this far apart [m]
 REACH = (0.45, 0.85)
 MAX_SPOTS = 12
 SET_DOWN_GAP = 0.002  # a spot's centre puts the piece's corners this far over the surface [m]
+# Set down this close to balancing on a corner, a piece may tip onto either flat beside it:
+# a wheel set down 1 deg off its corner rolled the other way, 38 mm from the rest predicted
+# (aros sweep --n 20 --seed 4, scene 6) [rad].
+TIE = np.radians(5.0)
 
 
 def level_surfaces(model: mujoco.MjModel, data: mujoco.MjData,
@@ -107,14 +111,16 @@ def _about(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 def rest_on_rim(centre: np.ndarray, rot: np.ndarray, corner_radius: float, sides: int,
-                surface: float) -> tuple[np.ndarray, np.ndarray]:
+                surface: float, other: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Where a piece let go above a level surface comes to rest: a regular ``sides``-gon
     ring (corners ``corner_radius`` [m] from its axis, its flats' normals at the frame's
     x axis and every ``1 / sides`` turn after it), its axis level, its centre at
     ``centre`` [m] and frame ``rot`` over the surface at height ``surface`` [m]. It drops
     onto its lowest corner and tips about it onto the flat nearest down (where the hand's
-    free turn left it between two flats, a person's fingers let it roll the same way).
-    Returns (centre [m], rotation)."""
+    free turn left it between two flats, a person's fingers let it roll the same way);
+    ``other``: onto the flat on the lowest corner's other side (set down all but on that
+    corner, it may go either way: :func:`tips_either_way`). Returns (centre [m],
+    rotation)."""
     axis = rot[:, 2]
     step = 2.0 * np.pi / sides
     corners = [corner_radius * (rot @ np.array([np.cos(a), np.sin(a), 0.0]))
@@ -122,8 +128,16 @@ def rest_on_rim(centre: np.ndarray, rot: np.ndarray, corner_radius: float, sides
     low = min(corners, key=lambda c: float(c @ UP))
     centre = centre - (float((centre + low) @ UP) - surface) * UP
     normals = [rot @ np.array([np.cos(a), np.sin(a), 0.0]) for a in step * np.arange(sides)]
-    flat = max(normals, key=lambda n: float(-n @ UP))
+    flat = sorted(normals, key=lambda n: float(n @ UP))[1 if other else 0]
     angle = float(np.arctan2(np.cross(flat, -UP) @ axis, flat @ -UP))
     turn = _about(axis, angle)
     pivot = centre + low
     return pivot + turn @ (centre - pivot), turn @ rot
+
+
+def tips_either_way(rot: np.ndarray, sides: int) -> bool:
+    """Whether a ring (as :func:`rest_on_rim`'s) turned ``rot`` stands within ``TIE`` of
+    balancing on a corner: which flat it tips onto is then down to the last nudge."""
+    step = 2.0 * np.pi / sides
+    corners = [rot @ np.array([np.cos(a), np.sin(a), 0.0]) for a in step * (np.arange(sides) + 0.5)]
+    return max(float(-c @ UP) for c in corners) > np.cos(TIE)

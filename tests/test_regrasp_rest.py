@@ -12,7 +12,7 @@ import pytest
 
 from aros_sim import model as aros_model
 from aros_sim import names
-from aros_sim.movements.choice import STAND_RADIUS, STAND_SIDES, stand_rest
+from aros_sim.movements.choice import STAND_RADIUS, STAND_SIDES, stand_rest, stand_rests
 from aros_sim.objects import NUT_CIRCUMRADIUS, NUT_THICKNESS, WHEEL_RADIUS, WHEEL_THICKNESS
 from aros_sim.planning import UP
 from aros_sim.regrasp import rest_on_rim, stand_spots
@@ -97,3 +97,21 @@ def test_a_piece_let_go_on_its_rim_rests_where_predicted_in_physics(kind, body, 
         assert math.degrees(math.acos(min(1.0, cos))) < 1.0, (kind, turn)
         moved.append(np.linalg.norm(d.xpos[obj] - spot[0]))
     assert max(moved) > 0.008  # the spot itself would have been centimetres off
+
+
+@pytest.mark.parametrize("kind", ["nut", "wheel"])
+def test_set_down_all_but_on_a_corner_it_may_rest_on_either_flat(kind) -> None:
+    sides, corner = STAND_SIDES[kind], STAND_RADIUS[kind]
+    step = 360.0 / sides
+    spot_rot = _standing(0.0, 0.0)
+    spot = (np.array([0.0, 0.0, 0.9 + corner + 0.002]), spot_rot)
+    assert len(stand_rests(kind, spot, spot[0], spot_rot)) == 1  # a flat down: it stays
+    assert len(stand_rests(kind, spot, spot[0], _turned(spot_rot, 0.3 * step))) == 1
+    near = _turned(spot_rot, 0.5 * step - 1.0)  # 1 deg short of balancing on a corner
+    (a, ra), (b, rb) = stand_rests(kind, spot, spot[0], near)
+    side = spot_rot[:, 1]  # along the edge, where the ring rolls
+    assert (a - spot[0]) @ side * ((b - spot[0]) @ side) < 0  # one either side of the corner
+    assert a @ UP == pytest.approx(b @ UP) == pytest.approx(0.9 + APOTHEM[kind])
+    for rot in (ra, rb):  # each with a flat down
+        assert max(float(-(rot @ np.array([math.cos(t), math.sin(t), 0.0])) @ UP)
+                   for t in np.radians(step * np.arange(sides))) == pytest.approx(1.0)

@@ -20,7 +20,7 @@ import numpy as np
 from aros_sim import names
 from aros_sim.objects import NUT_CIRCUMRADIUS, NUT_THICKNESS, WHEEL_RADIUS, WHEEL_THICKNESS
 from aros_sim.planning import UP
-from aros_sim.regrasp import SET_DOWN_GAP, rest_on_rim, stand_spots
+from aros_sim.regrasp import SET_DOWN_GAP, rest_on_rim, stand_spots, tips_either_way
 from aros_sim.scenario import AUTO, GRIPS, MovementSpec
 
 # Standing a piece up turns it a quarter turn in a pinch of its rim: slowly [s].
@@ -153,7 +153,8 @@ def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
     movements, planned, verified and judged like any other, kept in the executor's
     ``inserted``), and ``mv`` then takes it again. Returns (the grasp choice for ``mv`` then,
     CPU of the search [s]): from where the stand-up left the hand, else (no grasp from there
-    serves) from the park posture after a third movement home (a wheel stood up at
+    serves, or its reach does not plan) from the park posture after a third movement home
+    (a wheel stood up at
     (-0.38, 0.46): from beside it every grasp posture seats it with a finger 0.3-2.4 mm from
     the base plate; from home one serves). The choice is None if no spot will do, or a
     movement failed."""
@@ -178,7 +179,7 @@ def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
         if not _run_added(ex, step):
             return None, cpu
     chosen = choose_grasp(ex, mv, side)
-    if chosen[0] is None:
+    if chosen[0] is None or not _reaches(ex, mv, side, chosen[0]):
         cpu += chosen[1]["cpu_s"]
         home = MovementSpec("return_home", side, name=f"{mv.name} (regrasp: home)")
         ex.added.add(home.name)
@@ -204,26 +205,54 @@ def _stand_spot(ex, mv: MovementSpec, side: str, kind: str, nxt: MovementSpec,
         if grasp is None:
             continue
         # The hand sets it down turned as its free turn holds it, likely on a corner: where
-        # it rests once it has tipped onto a flat, some grasp must serve the insertion.
-        rest = stand_rest(kind, spot, spot[0], np.asarray(doc["seated_rotation"]))
-        grasp, doc = choose_grasp(ex, mv, side, ex.planner.moved(ex.data, {obj: rest}), nxt,
-                                  slack=STAND_SLACK)
+        # it rests once it has tipped onto a flat, some grasp must serve the insertion. (Set
+        # down all but on the corner it may tip onto the other flat: the stand-up is judged
+        # against both, and the grasp is chosen from where it is. Asking a grasp to serve
+        # at both ruled out the one spot that serves a wheel lying at (-0.62, 0.50),
+        # tests/test_execution.py.)
+        rests = stand_rests(kind, spot, spot[0], np.asarray(doc["seated_rotation"]))
+        grasp, doc = choose_grasp(ex, mv, side, ex.planner.moved(ex.data, {obj: rests[0]}),
+                                  nxt, slack=STAND_SLACK)
         cpu += doc["cpu_s"]
         if grasp is None:
             continue
-        ex.rests[stand.name] = rest
+        ex.rests[stand.name] = rests
         ex.then[pick.name] = stand
         ex.added.update((pick.name, stand.name))
         return (pick, stand), cpu
     return None, cpu
 
 
-def stand_rest(kind: str, spot: tuple, centre: np.ndarray, rot: np.ndarray) -> tuple:
+def stand_rest(kind: str, spot: tuple, centre: np.ndarray, rot: np.ndarray,
+               other: bool = False) -> tuple:
     """Where a wheel or nut set down at ``centre`` [m], turned as ``rot``, over the surface
     of the stand-up ``spot`` (its centre, frame) comes to rest: tipped onto a flat of its
-    rim (:func:`aros_sim.regrasp.rest_on_rim`). Returns (centre [m], rotation)."""
+    rim (:func:`aros_sim.regrasp.rest_on_rim`; ``other``: the flat on the far side of its
+    lowest corner). Returns (centre [m], rotation)."""
     surface = float(spot[0] @ UP) - STAND_RADIUS[kind] - SET_DOWN_GAP
-    return rest_on_rim(centre, rot, STAND_RADIUS[kind], STAND_SIDES[kind], surface)
+    return rest_on_rim(centre, rot, STAND_RADIUS[kind], STAND_SIDES[kind], surface, other)
+
+
+def stand_rests(kind: str, spot: tuple, centre: np.ndarray, rot: np.ndarray) -> list[tuple]:
+    """Where it may come to rest (:func:`stand_rest`): on the nearer flat, and on the other
+    one too where it is set down all but balancing on a corner."""
+    out = [stand_rest(kind, spot, centre, rot)]
+    if tips_either_way(rot, STAND_SIDES[kind]):
+        out.append(stand_rest(kind, spot, centre, rot, other=True))
+    return out
+
+
+def _reaches(ex, mv: MovementSpec, side: str, grasp) -> bool:
+    """Whether the reach to ``grasp`` plans and verifies from where the arm is now (the
+    hand just withdrawn from the piece it stood up can clip it on the way back: a wheel in
+    aros sweep --n 20 --seed 4, scene 6, 12 mm)."""
+    obj = ex.model.body(mv.object).id
+    q0, _, _ = ex.measured_state(side)
+    spec = ex.scenario.object(mv.object)
+    obstacles = ex.planner.obstacles(ex.data, side, ex._exclude(side, obj))
+    return ex.planner.reach_to_grasp(side, ex.data, q0, ex.hand_state(side), obj, spec.kind,
+                                     grasp.grip, obstacles, spec.size, T=mv.duration_s,
+                                     grasps=[grasp]).success
 
 
 def _run_added(ex, mv: MovementSpec) -> bool:

@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from aros_sim.movements import reach_to_grasp as grasping
-from aros_sim.movements.choice import stand_rest
+from aros_sim.movements.choice import stand_rests
 from aros_sim.movements.steps import (
     HAND_TOLERANCE,
     Planned,
@@ -91,9 +91,9 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
         steps.insert(len(steps) - len(result.phases) + 1, Step(ALIGN, seconds=CORRECT_S))
     seated = carried(ex, data, side, obj, result.phases[-1].thetaf)
     if mv.name in ex.spots:  # a piece stood up: where it rests, turned as this plan sets it
-        ex.rests[mv.name] = stand_rest(ex.object_kinds[obj], ex.spots[mv.name],
-                                       seated.xpos[obj].copy(),
-                                       seated.xmat[obj].reshape(3, 3).copy())
+        ex.rests[mv.name] = stand_rests(ex.object_kinds[obj], ex.spots[mv.name],
+                                        seated.xpos[obj].copy(),
+                                        seated.xmat[obj].reshape(3, 3).copy())
     opened = ex.hand_cmd[side].copy()
     opened[1:] = ex.release_angles(side, obj, seated)
     approach = result.phases[0].thetaf.copy()
@@ -274,9 +274,10 @@ def _execute(ex, p: Planned, res, before: list[float]):
     else:  # clear of it: from now on an obstacle like any other
         ex.released.pop(side, None)
     # judged against where it will rest (a piece stood up on its rim: once it has tipped
-    # onto a flat), else its seat
-    seat_pos, seat_rot = ex.rests.get(mv.name) or ex._seat_pose(mv, obj)
+    # onto a flat; the nearer of two where it may tip either way), else its seat
     pos, rot = ex.body_pose(obj)
+    seat_pos, seat_rot = min(ex.rests.get(mv.name) or [ex._seat_pose(mv, obj)],
+                             key=lambda rest: float(np.linalg.norm(pos - rest[0])))
     res.placement_error_m = float(np.linalg.norm(pos - seat_pos))
     res.placement_error_deg = math.degrees(axis_angle_between(rot[:, 2], seat_rot[:, 2]))
     return ex.judge(p, res, errs, errs_settle)
