@@ -16,7 +16,7 @@ from collections.abc import Iterator
 import mujoco
 import numpy as np
 
-from aros_sim.planning import UP, body_geoms
+from aros_sim.planning import UP, _tilted, body_geoms
 from aros_sim.verdicts import geom_gap
 
 MIN_SURFACE = 0.10  # a level box face at least this long each way can take a piece [m]
@@ -101,15 +101,6 @@ def stand_spots(model: mujoco.MjModel, data: mujoco.MjData, obj: int, radius: fl
             return
 
 
-def _about(axis: np.ndarray, angle: float) -> np.ndarray:
-    """The rotation by ``angle`` [rad] about the unit ``axis``."""
-    out = np.zeros(9)
-    quat = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(quat, axis, angle)
-    mujoco.mju_quat2Mat(out, quat)
-    return out.reshape(3, 3)
-
-
 def rest_on_rim(centre: np.ndarray, rot: np.ndarray, corner_radius: float, sides: int,
                 surface: float, other: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Where a piece let go above a level surface comes to rest: a regular ``sides``-gon
@@ -130,7 +121,7 @@ def rest_on_rim(centre: np.ndarray, rot: np.ndarray, corner_radius: float, sides
     normals = [rot @ np.array([np.cos(a), np.sin(a), 0.0]) for a in step * np.arange(sides)]
     flat = sorted(normals, key=lambda n: float(n @ UP))[1 if other else 0]
     angle = float(np.arctan2(np.cross(flat, -UP) @ axis, flat @ -UP))
-    turn = _about(axis, angle)
+    turn = _tilted(axis, angle)
     pivot = centre + low
     return pivot + turn @ (centre - pivot), turn @ rot
 
