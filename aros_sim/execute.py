@@ -148,6 +148,8 @@ class Recording:
         self._model: mujoco.MjModel | None = None
         self._bound: mujoco.MjData | None = None  # the data whose palm views _palm holds
         self._palm: tuple = ()
+        self._end = 0  # rows allocated (add() prepares more when it reaches them)
+        self._palm_rows = self._err_rows = np.zeros(0)
 
     def _grow(self, data: mujoco.MjData) -> None:
         m = self._model = data.model
@@ -169,17 +171,26 @@ class Recording:
         self._bound = None
 
     def add(self, data: mujoco.MjData, err: float) -> None:
+        i = self.n
+        if i == self._end or data is not self._bound:
+            self._prepare(data)
+        mujoco.mj_getState(self._model, data, self._state[i], RECORDED_STATE)
+        palm = self._palm_rows[i]
+        palm[0], palm[1] = self._palm
+        if err:  # the rows start at zero
+            self._err_rows[i] = err
+        self.n = i + 1
+
+    def _prepare(self, data: mujoco.MjData) -> None:
+        """Room for the next row, and the palm views of ``data`` bound (an MjData attribute
+        costs ~1 us, too much for every step)."""
         if self._state is None or self.n == len(self._state):
             self._grow(data)
-        if data is not self._bound:  # views bound once (an MjData attribute costs ~1 us)
+        self._end = len(self._state)
+        self._palm_rows, self._err_rows = self._buf["palm"], self._buf["err"]
+        if data is not self._bound:
             self._bound = data
             self._palm = (data.site_xpos[self.palm_sites[0]], data.site_xpos[self.palm_sites[1]])
-        i = self.n
-        mujoco.mj_getState(self._model, data, self._state[i], RECORDED_STATE)
-        palm = self._buf["palm"][i]
-        palm[0], palm[1] = self._palm
-        self._buf["err"][i] = err
-        self.n = i + 1
 
     def set_err(self, start: int, err: np.ndarray) -> None:
         """Set the tracking errors of the rows from ``start`` on [rad] (a loop that computes

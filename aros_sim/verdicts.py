@@ -62,9 +62,11 @@ class ContactMonitor:
         self._allowed_hand = np.full(model.ngeom, -2)
         self._allowed_list = self._allowed_hand.tolist()
         self._hand_list = self.hand_of.tolist()
-        # The last set of contacts (geom pairs, whether each penetrates) that check() found
-        # free of collisions under the current rules: the same set again needs no rules.
+        # The geom pairs of the last set of contacts that check() found free of collisions
+        # under the current rules, and which of them (watched, not penetrating then) must
+        # still not penetrate for the set to be clear again without the rules.
         self._clear: bytes | None = None
+        self._guard = np.zeros(0, dtype=int)
         self.movement = ""
         # Two arms at once: per hand index (0 right, 1 left) the movement of that arm; a
         # contact goes to the movement of the arm it touches (both: to both).
@@ -126,27 +128,31 @@ class ContactMonitor:
         """Classify the current contacts (every one, every step); return the number of
         colliding contacts.
 
-        A set of contacts found free of collisions under the current rules (the same geom
-        pairs, each penetrating or not, as the step before: a grip held, objects at rest)
-        is that again at once. Otherwise one vectorised filter keeps the penetrating
-        contacts with a robot geom or a carried object's geom in the pair (the only ones
-        the rules can judge collisions; objects resting on the table stop here); the rules
-        then run on those few with Python lists of the per-geom tables (cheaper than numpy
-        on arrays this small).
+        A set of contacts found free of collisions under the current rules is that again
+        at once while the geom pairs are the same as then and none of its watched contacts
+        that did not penetrate then (``_guard``) penetrates now: a grip held, objects at
+        rest. Otherwise one vectorised filter keeps the penetrating contacts with a robot
+        geom or a carried object's geom in the pair (the only ones the rules can judge
+        collisions; objects resting on the table stop here); the rules then run on those
+        few with Python lists of the per-geom tables (cheaper than numpy on arrays this
+        small).
         """
         if data.ncon == 0:
             return 0
         con = data.contact
         pairs = con.geom
+        key = pairs.tobytes()
+        if key == self._clear:
+            guard = self._guard
+            if not len(guard) or not (con.dist[guard] < 0).any():
+                return 0
         dist = con.dist
         penetrating = dist < 0
-        key = pairs.tobytes() + penetrating.tobytes()
-        if key == self._clear:
-            return 0
         watched = self._watched[pairs]
-        touching = np.flatnonzero((watched[:, 0] | watched[:, 1]) & penetrating)
+        either = watched[:, 0] | watched[:, 1]
+        touching = np.flatnonzero(either & penetrating)
         if len(touching) == 0:
-            self._clear = key
+            self._clear, self._guard = key, np.flatnonzero(either)
             return 0
         robot, hand_of, allowed = self._robot, self._hand_list, self._allowed_list
         body, carried = self._body, self.carried
@@ -165,7 +171,7 @@ class ContactMonitor:
             bad += 1
             self._record(data.time, a, b, float(-dist[i]))
         if not bad:
-            self._clear = key
+            self._clear, self._guard = key, np.flatnonzero(either & ~penetrating)
         return bad
 
     def _robot_contact_ok(self, robot_geom: int, other: int) -> bool:

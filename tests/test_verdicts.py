@@ -98,3 +98,39 @@ def test_a_contact_set_found_clear_is_judged_again_when_the_rules_change() -> No
     before = len(monitor.events)
     assert monitor.check(data) == 0 and monitor.check(data) == 0
     assert len(monitor.events) == before
+
+
+def test_a_clear_contact_set_whose_near_contact_starts_to_penetrate_is_judged_again() -> None:
+    # A carried nut held flat 4 mm over the table, whose top has a 10 mm contact margin:
+    # contacts that do not penetrate, clear. Lowered 8 mm, the very same geom pairs
+    # penetrate: the set of pairs is unchanged, and still it is a collision.
+    model, data = _world()
+    table = model.geom("table_top").id
+    model.geom_margin[table] = model.body_margin[model.geom_bodyid[table]] = 0.01
+    nut = model.body("nut2").id
+    geoms = set(range(model.body_geomadr[nut], model.body_geomadr[nut] + model.body_geomnum[nut]))
+    monitor = ContactMonitor(model)
+    monitor.begin("carry")
+    monitor.carry(nut, set())
+    adr = model.jnt_qposadr[model.body_jntadr[nut]]
+    mujoco.mj_forward(model, data)
+    # lying flat on the table top (as the scene puts it), moved to a corner with nothing there
+    rest = data.qpos[adr:adr + 7].copy()
+    rest[:2] = data.geom_xpos[table, :2] - 0.7 * model.geom_size[table, :2]
+
+    def place(gap: float) -> list[tuple[int, int, float]]:
+        data.qpos[adr:adr + 7] = rest + [0, 0, gap, 0, 0, 0, 0]
+        mujoco.mj_forward(model, data)
+        return [(int(c.geom[0]), int(c.geom[1]), float(c.dist))
+                for c in data.contact[: data.ncon] if geoms & {int(g) for g in c.geom}]
+
+    near = place(0.004)
+    assert near and all(table in (a, b) and d > 0 for a, b, d in near)
+    assert monitor.check(data) == 0 and monitor.check(data) == 0
+    pairs = data.contact.geom[: data.ncon].tobytes()
+    pressed = place(-0.004)
+    assert pressed and all(d < 0 for *_, d in pressed)
+    assert data.contact.geom[: data.ncon].tobytes() == pairs, "the same geom pairs"
+    assert monitor.check(data) > 0
+    assert {e.geom1 for e in monitor.events} | {e.geom2 for e in monitor.events} >= {
+        "table_top"}
