@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from aros_sim.execute import Executor
-from aros_sim.sweep import random_scenario
+from aros_sim.sweep import pick_and_place_scenario
 
 
 def _rz(deg: float) -> np.ndarray:
@@ -29,7 +29,7 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     ((0.05, 0.05, 0.06), 20.0, 20.0),  # already the nearest
 ])
 def test_a_box_seat_turns_by_its_symmetry_to_the_nearest_frame(size, offset, expect):
-    sc = random_scenario(0, 0)
+    sc = pick_and_place_scenario(0, 0)  # a box on the table
     assert sc.objects[0].kind == "box"
     sc = replace(sc, objects=(replace(sc.objects[0], size=size),))
     ex = Executor(sc)
