@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
@@ -582,8 +583,8 @@ class MotionPlanner:
         return res
 
     def choose_grasp(self, side, data, q0, hand0, obj: int, kind: str, grips: tuple[str, ...],
-                     obstacles, size=None, seat=None,
-                     slack: float = 0.0) -> tuple[Grasp | None, dict]:
+                     obstacles, size=None, seat=None, slack: float = 0.0,
+                     skip: Mapping[str, str] | None = None) -> tuple[Grasp | None, dict]:
         """End-state comfort (Rosenbaum): the grasp chosen with the placement in view.
 
         Every candidate (every grasp frame of the object, every grip in ``grips``) is scored
@@ -596,7 +597,8 @@ class MotionPlanner:
         report: ``chosen``, ``tried`` and ``candidates`` (name, grip, objectives, cost); with
         a seat, also ``seated_rotation``: the object's frame (3x3, nested lists) where the
         chosen grasp's insertion posture seats it (turned as it will be where the seat
-        leaves it free to turn).
+        leaves it free to turn). ``skip``: candidates (by name) not to try, each with the
+        reason the report gives.
         """
         x0 = np.concatenate([q0, hand0])
         pos, rot = data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy()
@@ -606,6 +608,9 @@ class MotionPlanner:
         for name, g in self._named_grasps(side, kind, pos, rot, grips, size):
             row = {"name": name, "grip": g.grip, "feasible": False, "cost": None}
             report.append(row)
+            if skip and name in skip:
+                row["why"] = skip[name]
+                continue
             aim = self._grasp_target(side, g)
             if aim is None:
                 row["why"] = "no finger closure"
@@ -639,8 +644,11 @@ class MotionPlanner:
             row.update(feasible=True, cost=float(cost))
             if best is None or cost < best[0]:
                 best = (cost, row["name"], g, None if seat is None else seated)
-        doc = {"chosen": None if best is None else best[1], "tried": len(report),
+        skipped = sum(1 for row in report if skip and row["name"] in skip)
+        doc = {"chosen": None if best is None else best[1], "tried": len(report) - skipped,
                "candidates": report, "cpu_s": cpu}
+        if skipped:
+            doc["skipped"] = skipped
         if best is not None and seat is not None:
             doc["seated_rotation"] = best[3].tolist()
         return (None if best is None else best[2]), doc

@@ -115,3 +115,33 @@ def test_set_down_all_but_on_a_corner_it_may_rest_on_either_flat(kind) -> None:
     for rot in (ra, rb):  # each with a flat down
         assert max(float(-(rot @ np.array([math.cos(t), math.sin(t), 0.0])) @ UP)
                    for t in np.radians(step * np.arange(sides))) == pytest.approx(1.0)
+
+
+def test_the_choice_after_a_stand_up_skips_only_what_the_solver_failed_at_that_rest() -> None:
+    # The grasp choice at the predicted rest: one served, two postures had no answer, one
+    # failed only the clearance the prediction spares, one was not scored. Taken again with
+    # the piece 6 mm from that rest, only the two without an answer are skipped; tipped
+    # onto the other flat (30 deg turned) or 25 mm off, none is.
+    from types import SimpleNamespace
+
+    from aros_sim.movements.choice import _failed_at_rest
+
+    planned = {"candidates": [
+        {"name": "a", "feasible": True},
+        {"name": "b", "why": "grasp posture: Maximum_Iterations_Exceeded"},
+        {"name": "c", "why": "insertion posture: Infeasible_Problem_Detected"},
+        {"name": "d", "why": "insertion posture: clearance 0.0011 m"},
+        {"name": "e", "why": "not scored: its grasp alone costs more than the best"},
+        {"name": "f", "why": "no finger closure"},
+    ]}
+    centre, rot = np.array([-0.5, 0.3, 0.95]), _turned(np.eye(3), 20.0)
+
+    def lying(pos, r):
+        return SimpleNamespace(data=SimpleNamespace(xpos=np.array([pos]),
+                                                    xmat=np.array([r.ravel()])))
+
+    skip = _failed_at_rest(lying(centre + [0.006, 0, 0], rot), 0, (centre, rot), planned)
+    assert set(skip) == {"b", "c", "f"}
+    assert skip["b"].startswith("not tried: ") and "Maximum_Iterations_Exceeded" in skip["b"]
+    assert _failed_at_rest(lying(centre, _turned(rot, 30.0)), 0, (centre, rot), planned) == {}
+    assert _failed_at_rest(lying(centre + [0, 0.025, 0], rot), 0, (centre, rot), planned) == {}

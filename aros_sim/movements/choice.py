@@ -32,6 +32,9 @@ STAND_SLACK = 0.003
 # and the sides of its ring (its flats' normals at its x axis and every 1 / sides turn).
 STAND_RADIUS = {"wheel": WHEEL_RADIUS / math.cos(math.pi / 12), "nut": NUT_CIRCUMRADIUS}
 STAND_SIDES = {"wheel": 12, "nut": 6}
+# A stood-up piece this close to the rest its plan predicted (position [m], turn [rad]) is
+# taken again from the same grasp candidates, less those whose postures failed there.
+REST_SAME = (0.02, math.radians(10.0))
 
 
 def next_transport(ex, mv: MovementSpec, side: str) -> MovementSpec | None:
@@ -51,11 +54,12 @@ def next_transport(ex, mv: MovementSpec, side: str) -> MovementSpec | None:
 
 
 def choose_grasp(ex, mv: MovementSpec, side: str, data=None, then: MovementSpec | None = None,
-                 slack: float = 0.0, placement: bool = True, grips=None) -> tuple:
+                 slack: float = 0.0, placement: bool = True, grips=None, skip=None) -> tuple:
     """The grasp of ``mv`` chosen with the placement that follows in view: ``then`` or the
     scenario's next transport of the object, if any; only the scenario's grip, if it names
-    one. ``data``: the scene as it will be (default: now). Returns (grasp or None, report);
-    the report says whether a placement was in view."""
+    one. ``data``: the scene as it will be (default: now); ``skip``: candidates not to try
+    (name -> the reason reported). Returns (grasp or None, report); the report says whether
+    a placement was in view."""
     data = ex.data if data is None else data
     obj = ex.model.body(mv.object).id
     spec = ex.scenario.object(mv.object)
@@ -68,7 +72,7 @@ def choose_grasp(ex, mv: MovementSpec, side: str, data=None, then: MovementSpec 
     obstacles = ex.planner.obstacles(data, side, ex._exclude(side, obj, ex.held.get(side)))
     grips = grips or (GRIPS if mv.grip is None else (mv.grip,))
     grasp, doc = ex.planner.choose_grasp(side, data, q0, ex.hand_state(side), obj, spec.kind,
-                                         grips, obstacles, spec.size, seat, slack)
+                                         grips, obstacles, spec.size, seat, slack, skip)
     doc["placement"] = None if nxt is None else (nxt.slot or "free")
     return grasp, doc
 
@@ -174,11 +178,18 @@ def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
     found, cpu = _stand_spot(ex, mv, side, kind, nxt, spots)
     if found is None:
         return None, cpu
-    pick, stand = found
+    pick, stand, planned = found
     for step in (pick, stand):
         if not _run_added(ex, step):
             return None, cpu
-    chosen = choose_grasp(ex, mv, side)
+    chosen = None
+    known = _failed_at_rest(ex, obj, ex.rests[stand.name][0], planned)
+    if known:  # where the plan had it rest: the candidates that failed there are not tried
+        chosen = choose_grasp(ex, mv, side, skip=known)
+        if chosen[0] is None:  # (none of the others serves: every one is tried)
+            cpu += chosen[1]["cpu_s"]
+            chosen = None
+    chosen = chosen or choose_grasp(ex, mv, side)
     if chosen[0] is None or not _reaches(ex, mv, side, chosen[0]):
         cpu += chosen[1]["cpu_s"]
         home = MovementSpec("return_home", side, name=f"{mv.name} (regrasp: home)")
@@ -192,7 +203,8 @@ def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
 def _stand_spot(ex, mv: MovementSpec, side: str, kind: str, nxt: MovementSpec,
                 spots) -> tuple[tuple | None, float]:
     """The first of ``spots`` that serves :func:`regrasp`: its two movements (pick up,
-    stand up), registered with the executor, or None; and the CPU of the search [s]."""
+    stand up), registered with the executor, and the grasp choice's report at the rest
+    predicted there; or None; and the CPU of the search [s]."""
     obj, cpu = ex.model.body(mv.object).id, 0.0
     for spot in spots:
         pick = replace(mv, name=f"{mv.name} (regrasp: pick up)", panels=())
@@ -219,8 +231,35 @@ def _stand_spot(ex, mv: MovementSpec, side: str, kind: str, nxt: MovementSpec,
         ex.rests[stand.name] = rests
         ex.then[pick.name] = stand
         ex.added.update((pick.name, stand.name))
-        return (pick, stand), cpu
+        return (pick, stand, doc), cpu
     return None, cpu
+
+
+def _failed_at_rest(ex, obj: int, rest: tuple, planned: dict) -> dict[str, str]:
+    """The candidates whose grasp or insertion posture the solver found no answer for (or
+    whose fingers cannot close) where the plan had the stood-up piece rest (``rest``: centre
+    [m], rotation; ``planned``: the grasp choice's report there), as a ``skip`` for the
+    choice from where it is: none if it is not lying there (it tipped onto the other flat,
+    or it is more than ``REST_SAME`` off), so that every candidate is tried then. (The
+    nut of ``aros demo``: 7 of its 10 candidates, 6.8 s of the choice's CPU; those that
+    failed only the clearance the prediction asks to spare are tried again.)"""
+    centre, rot = rest
+    now = ex.data.xmat[obj].reshape(3, 3)
+    turned = np.arccos(np.clip((np.trace(rot.T @ now) - 1) / 2, -1.0, 1.0))
+    if np.linalg.norm(ex.data.xpos[obj] - centre) > REST_SAME[0] or turned > REST_SAME[1]:
+        return {}
+    return {c["name"]: f"not tried: failed where the stand-up was planned to leave it "
+                       f"({c['why']})"
+            for c in planned["candidates"] if _solver_failed(c.get("why", ""))}
+
+
+def _solver_failed(why: str) -> bool:
+    """Whether a candidate's ``why`` is the solver's failure on one of its postures (an
+    IPOPT status) or a finger closure that does not exist, not a clearance or check."""
+    if why == "no finger closure":
+        return True
+    phase, _, status = why.partition(": ")
+    return phase.endswith("posture") and status.replace("_", "").isalpha() and "_" in status
 
 
 def stand_rest(kind: str, spot: tuple, centre: np.ndarray, rot: np.ndarray,
