@@ -594,7 +594,9 @@ class MotionPlanner:
         than the verification asks, for an object that will not be exactly where it is
         assumed); the score is the sum of their objectives,
         and the cheapest candidate is taken. Returns it (None if none is feasible) and the
-        report: ``chosen``, ``tried`` and ``candidates`` (name, grip, objectives, cost); with
+        report: ``chosen``, ``tried`` and ``candidates`` (name, grip, objectives, cost,
+        ``why`` not, and ``unsolved`` where the solver found no posture or the fingers no
+        closure, not where a check failed); with
         a seat, also ``seated_rotation``: the object's frame (3x3, nested lists) where the
         chosen grasp's insertion posture seats it (turned as it will be where the seat
         leaves it free to turn). ``skip``: candidates (by name) not to try, each with the
@@ -604,23 +606,24 @@ class MotionPlanner:
         pos, rot = data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy()
         target = object_obstacle(self.model, data, obj, kind)
         others = [o for o in obstacles if o.name != target.name]
-        cpu, report, ready = 0.0, [], []
+        cpu, report, ready, skipped = 0.0, [], [], 0
         for name, g in self._named_grasps(side, kind, pos, rot, grips, size):
             row = {"name": name, "grip": g.grip, "feasible": False, "cost": None}
             report.append(row)
             if skip and name in skip:
                 row["why"] = skip[name]
+                skipped += 1
                 continue
             aim = self._grasp_target(side, g)
             if aim is None:
-                row["why"] = "no finger closure"
+                row.update(why="no finger closure", unsolved=True)
                 continue
             closure, palm, hand = aim
             ra = self._grasp_pa(side, x0, palm, hand, target, others)
             cpu += ra.stats.cpu_s
             row.update(obj_grasp=ra.stats.obj, cpu_s=ra.stats.cpu_s)
             if not ra.success:
-                row["why"] = f"grasp posture: {ra.stats.status}"
+                row.update(why=f"grasp posture: {ra.stats.status}", unsolved=True)
                 continue
             ready.append((ra.stats.obj, len(report) - 1, g, palm, closure, ra))
         best = None
@@ -644,7 +647,6 @@ class MotionPlanner:
             row.update(feasible=True, cost=float(cost))
             if best is None or cost < best[0]:
                 best = (cost, row["name"], g, None if seat is None else seated)
-        skipped = sum(1 for row in report if skip and row["name"] in skip)
         doc = {"chosen": None if best is None else best[1], "tried": len(report) - skipped,
                "candidates": report, "cpu_s": cpu}
         if skipped:
@@ -657,9 +659,10 @@ class MotionPlanner:
                         closure, ra, obstacles, seat, slack: float = 0.0
                         ) -> tuple[dict, str, float, np.ndarray | None]:
         """The transport's final postures with ``obj`` held as the grasp ``palm`` (answered
-        by ``ra``) holds it: their objectives (``obj_insert``, ``obj_approach``), why they
-        are infeasible (empty if they are not), their CPU time [s] and the object's frame
-        where the insertion posture seats it (None if infeasible)."""
+        by ``ra``) holds it: their objectives (``obj_insert``, ``obj_approach``; where the
+        solver found no posture, ``unsolved``), why they are infeasible (empty if they are
+        not), their CPU time [s] and the object's frame where the insertion posture seats it
+        (None if infeasible)."""
         planner = self.arm(side)
         grip_hand = np.array([0.0, planner.description.hand.grip_value(closure)])
         qg = np.concatenate([ra.x, grip_hand])
@@ -670,7 +673,8 @@ class MotionPlanner:
         r1 = planner.final_posture(qg, insert_t, obstacles, hand=grip_hand, name="Pa1",
                                    delta=planner.settings.place_delta)
         if not r1.success:
-            return {}, f"insertion posture: {r1.stats.status}", r1.stats.cpu_s, None
+            return {"unsolved": True}, f"insertion posture: {r1.stats.status}", \
+                r1.stats.cpu_s, None
         # The seated posture in MuJoCo, the object carried in this grip (its seating
         # contacts intended): the spheres of Pa1 can pass where a finger meets the base.
         qi = np.concatenate([r1.x, grip_hand])
@@ -686,7 +690,7 @@ class MotionPlanner:
                                    held=held.palm_spheres())
         used = r1.stats.cpu_s + r2.stats.cpu_s
         if not r2.success:
-            return {}, f"approach posture: {r2.stats.status}", used, None
+            return {"unsolved": True}, f"approach posture: {r2.stats.status}", used, None
         # where the insertion posture seats the object (its turn, where it is free to turn)
         palm_rot = self.posed(data, side, qi).site_xmat[self.model.site(f"{side}_palm").id]
         seated = palm_rot.reshape(3, 3) @ held.rotation

@@ -128,11 +128,11 @@ def test_the_choice_after_a_stand_up_skips_only_what_the_solver_failed_at_that_r
 
     planned = {"candidates": [
         {"name": "a", "feasible": True},
-        {"name": "b", "why": "grasp posture: Maximum_Iterations_Exceeded"},
-        {"name": "c", "why": "insertion posture: Infeasible_Problem_Detected"},
+        {"name": "b", "why": "grasp posture: Maximum_Iterations_Exceeded", "unsolved": True},
+        {"name": "c", "why": "insertion posture: Infeasible_Problem_Detected", "unsolved": True},
         {"name": "d", "why": "insertion posture: clearance 0.0011 m"},
         {"name": "e", "why": "not scored: its grasp alone costs more than the best"},
-        {"name": "f", "why": "no finger closure"},
+        {"name": "f", "why": "no finger closure", "unsolved": True},
     ]}
     centre, rot = np.array([-0.5, 0.3, 0.95]), _turned(np.eye(3), 20.0)
 

@@ -22,6 +22,7 @@ from aros_sim.objects import NUT_CIRCUMRADIUS, NUT_THICKNESS, WHEEL_RADIUS, WHEE
 from aros_sim.planning import UP
 from aros_sim.regrasp import SET_DOWN_GAP, rest_on_rim, stand_spots, tips_either_way
 from aros_sim.scenario import AUTO, GRIPS, MovementSpec
+from aros_sim.verdicts import rotation_angle
 
 # Standing a piece up turns it a quarter turn in a pinch of its rim: slowly [s].
 STAND_S = 4.0
@@ -182,14 +183,12 @@ def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
     for step in (pick, stand):
         if not _run_added(ex, step):
             return None, cpu
-    chosen = None
+    # where the plan had it rest: the candidates the solver failed there are not tried
     known = _failed_at_rest(ex, obj, ex.rests[stand.name][0], planned)
-    if known:  # where the plan had it rest: the candidates that failed there are not tried
-        chosen = choose_grasp(ex, mv, side, skip=known)
-        if chosen[0] is None:  # (none of the others serves: every one is tried)
-            cpu += chosen[1]["cpu_s"]
-            chosen = None
-    chosen = chosen or choose_grasp(ex, mv, side)
+    chosen = choose_grasp(ex, mv, side, skip=known)
+    if chosen[0] is None and known:  # none of the others serves: every one is tried
+        cpu += chosen[1]["cpu_s"]
+        chosen = choose_grasp(ex, mv, side)
     if chosen[0] is None or not _reaches(ex, mv, side, chosen[0]):
         cpu += chosen[1]["cpu_s"]
         home = MovementSpec("return_home", side, name=f"{mv.name} (regrasp: home)")
@@ -244,22 +243,12 @@ def _failed_at_rest(ex, obj: int, rest: tuple, planned: dict) -> dict[str, str]:
     nut of ``aros demo``: 7 of its 10 candidates, 6.8 s of the choice's CPU; those that
     failed only the clearance the prediction asks to spare are tried again.)"""
     centre, rot = rest
-    now = ex.data.xmat[obj].reshape(3, 3)
-    turned = np.arccos(np.clip((np.trace(rot.T @ now) - 1) / 2, -1.0, 1.0))
+    turned = rotation_angle(rot.T @ ex.data.xmat[obj].reshape(3, 3))
     if np.linalg.norm(ex.data.xpos[obj] - centre) > REST_SAME[0] or turned > REST_SAME[1]:
         return {}
     return {c["name"]: f"not tried: failed where the stand-up was planned to leave it "
                        f"({c['why']})"
-            for c in planned["candidates"] if _solver_failed(c.get("why", ""))}
-
-
-def _solver_failed(why: str) -> bool:
-    """Whether a candidate's ``why`` is the solver's failure on one of its postures (an
-    IPOPT status) or a finger closure that does not exist, not a clearance or check."""
-    if why == "no finger closure":
-        return True
-    phase, _, status = why.partition(": ")
-    return phase.endswith("posture") and status.replace("_", "").isalpha() and "_" in status
+            for c in planned["candidates"] if c.get("unsolved")}
 
 
 def stand_rest(kind: str, spot: tuple, centre: np.ndarray, rot: np.ndarray,
