@@ -29,6 +29,11 @@ rows' multipliers and IPOPT's warm-start options). If that fails, or lands more 
 keeps the answer on the previous one's branch; the nearer answer is kept), and the IK seeds
 only if both fail.
 
+Two refusals come before any solve, where IPOPT would only run to its iteration limit
+from every seed: the hand itself cannot be at the target (:mod:`planners.hand_blocked`,
+``Hand_Blocked``), or no IK walk, from theta0 or the bank's starts, gets within ``FAR`` of
+it (``Seeds_Far_Off``).
+
 A relaxed solve that fails moves on to the next IK seed, as the full Pa does; when no seed
 succeeds the failure is the answer (a relaxation that is locally infeasible from every
 seed leaves the full problem no better start).
@@ -53,11 +58,13 @@ import numpy as np
 
 from planners.arm_model import ArmModel
 from planners.final_posture import pa_parameters, pa_values
+from planners.hand_blocked import BLOCKED_TOL, HandBlock
 from planners.ik_seed import IkSeed
 from planners.nlp import (
     BufferedCall,
     NlpStructure,
     SubproblemResult,
+    SubproblemStats,
     combine_tries,
     summed,
     with_cpu,
@@ -94,9 +101,31 @@ LEVER = 2.0
 CHAIN_JUMP = 0.5
 #: Relaxed solves per seed before the full transcription decides.
 MAX_ROUNDS = 3
+#: Pa is not tried where every IK walk (from theta0 and from each of the bank's starts)
+#: ends further than this from its target (the walks' task error: metres, and 0.3 per
+#: unit of axis error): a target far out of the arm's reach, or turned where the wrist
+#: cannot take it. IPOPT then runs to its iteration limit from the seeds and fails
+#: (0.1-0.2 s each). Measured 2026-12-24 on every Pa of aros sweep --n 30 --seed 1 (1714
+#: Pa's, 167 s of CPU): those IPOPT solved although no walk reached the target (within
+#: ``ik_seed.REACHED``) had walks ending at most 0.064 off; 294 that failed had every walk
+#: over this (31 s). aros demo and aros demo assembly: none solved so; 60 over this (8.4 s
+#: of 72 s).
+FAR = 0.15
 #: Obstacle slots per kind, and entries per slot, are rounded up to one of these.
 SLOT_BUCKETS = (1, 2, 4, 6, 8, 12, 16, 24, 32)
 ENTRY_BUCKETS = (2, 4, 8, 16, 32, 64)
+
+
+def _refused(name: str, x: np.ndarray, status: str, violation: float, cpu_s: float,
+             wall_s: float) -> SubproblemResult:
+    """Pa's answer without a solve: ``Seeds_Far_Off`` when no IK walk gets within ``FAR``
+    of its target (violation: the walks' smallest task error), ``Hand_Blocked`` when the
+    hand cannot be at it (:mod:`planners.hand_blocked`; violation: how far it is blocked
+    [m])."""
+    n = len(x)
+    stats = SubproblemStats(name, n, 0, 0, 0, 0, 0, 0.0, cpu_s, wall_s, 0, status, False,
+                            float(violation))
+    return SubproblemResult(np.asarray(x, dtype=float).copy(), np.zeros(0), np.zeros(n), stats)
 
 
 class SlotFinalProblem:
@@ -179,6 +208,7 @@ class ScreenedFinalSolver:
                                      [geo.centres, geo.palm_pos, geo.palm_rot],
                                      ["q", "hand"], ["centres", "palm_pos", "palm_rot"])
         self._geometry_call = BufferedCall(self._geometry)
+        self.hand_block = HandBlock(arm, self._geometry_call)
         self.finger_idx = arm.part_index(("finger",))
         self._build_s = 0.0  # CPU seconds of structure builds inside a timed screening
 
@@ -215,6 +245,12 @@ class ScreenedFinalSolver:
         if target_obstacle is not None:
             allowed.append(np.array(self.finger_idx, dtype=int))
         radii = np.concatenate([arm.radii, held_v[3::4]])
+        c0, w0 = time.process_time(), time.perf_counter()
+        blocked = self.hand_block.slack(theta0, hand, target, held_v, obs, allowed, radii,
+                                        common["delta"], s.body.exponent)
+        if blocked < -BLOCKED_TOL:  # the hand cannot be at the target (planners.hand_blocked)
+            return _refused(name, theta0[:n], "Hand_Blocked", -blocked,
+                            time.process_time() - c0, time.perf_counter() - w0)
         params = [o.params() for o in obs]
         lo, hi = arm.var_lower[:n], arm.var_upper[:n]
         entries = self.frames.entries(radii, held_v)
@@ -326,9 +362,22 @@ class ScreenedFinalSolver:
             LOG.debug("%s: the nearby answer's posture failed (%s), trying the IK seeds",
                       name, tries[-1].stats.status)
         stop = s.solver.ik_seed_tol
-        t0 = time.process_time()  # the IK seeds' CPU counts in the try they start
-        starts = [x0] if x0 is not None else [
-            self.seed.solve(theta0[:n], hand, target, tol=stop)[0]]
+        # the IK seeds' CPU counts in the try they start
+        t0, w0 = time.process_time(), time.perf_counter()
+        more = None  # the bank's seeds that reach the target (walked once)
+        if x0 is not None:
+            starts = [x0]
+        else:
+            first, err = self.seed.solve(theta0[:n], hand, target, tol=stop)
+            starts = [first]
+            if err > FAR:  # far off from theta0: does any of the bank's walks get near?
+                more, least = self.seed.bank_seeds(theta0[:n], hand, target, stop=stop)
+                if least > FAR:
+                    tries.append(_refused(name, first, "Seeds_Far_Off", min(err, least),
+                                          time.process_time() - t0,
+                                          time.perf_counter() - w0))
+                    best = combine_tries(tries)
+                    return replace(best, stats=replace(best.stats, name=name))
         seed_s = [time.process_time() - t0]
         k = 0
         while k < len(starts):
@@ -337,7 +386,8 @@ class ScreenedFinalSolver:
                 break
             if x0 is None and k == 0:
                 t0 = time.process_time()
-                more = self.seed.candidates(theta0[:n], hand, target, stop=stop)[1:]
+                if more is None:
+                    more = self.seed.bank_seeds(theta0[:n], hand, target, stop=stop)[0]
                 seed_s += [(time.process_time() - t0) / max(len(more), 1)] * len(more)
                 starts += more
             k += 1

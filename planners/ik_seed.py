@@ -18,6 +18,10 @@ from planners.linalg import ldl_solve
 from planners.nlp import BufferedCall
 from planners.targets import PalmTarget
 
+#: A walk whose task error ends below this reaches the target (weighted: metres, and 0.3
+#: per unit of axis error).
+REACHED = 1e-3
+
 
 def _primes(count: int) -> list[int]:
     out: list[int] = []
@@ -127,16 +131,24 @@ class IkSeed:
         return q, err_norm
 
     def candidates(self, theta0: np.ndarray, hand: np.ndarray, target: PalmTarget,
-                   count: int = 3, tol: float = 1e-3,
+                   count: int = 3, tol: float = REACHED,
                    stop: float = 1e-6) -> list[np.ndarray]:
         """Up to ``count`` seeds: the one from theta0, then bank seeds that reach the
         target (task error < ``tol``), nearest to theta0 first; each walk stops below
         ``stop``."""
         first, _ = self.solve(theta0, hand, target, tol=stop)
-        found = []
+        return [first] + self.bank_seeds(theta0, hand, target, count - 1, tol, stop)[0]
+
+    def bank_seeds(self, theta0: np.ndarray, hand: np.ndarray, target: PalmTarget,
+                   count: int = 2, tol: float = REACHED, stop: float = 1e-6
+                   ) -> tuple[list[np.ndarray], float]:
+        """Up to ``count`` bank seeds that reach the target (task error < ``tol``), nearest
+        to theta0 first, and the smallest task error of all the bank's walks."""
+        found, least = [], np.inf
         for start in self.bank:
             q, err = self.solve(start, hand, target, tol=stop)
+            least = min(least, err)
             if err < tol:
                 found.append(q)
         found.sort(key=lambda q: float(np.sum((q - theta0) ** 2)))
-        return [first] + found[:count - 1]
+        return found[:count], least
