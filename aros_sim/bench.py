@@ -183,18 +183,23 @@ def planner_summary(table: dict[str, dict]) -> dict:
 HANDOVER_SEQUENCE = "toy_vehicle_handover"  # the embedded sequence, the partner's nut
 
 
-def sequence(scenario_obj=None) -> dict:
-    """Plan + simulate the embedded sequence without rendering: wall time, realtime factor
-    (simulated time / the time spent in ``mj_step``, each call timed where it runs: the bare
-    physics of the run's own states) and ``vs_bare``, the whole time over that bare time."""
+def sequence(scenario_obj=None, workers: int | None = None) -> dict:
+    """Plan + simulate the embedded sequence without rendering, as ``aros demo`` does (its
+    grasp choices in ``workers`` processes, default :func:`aros_sim.parallel.default_workers`):
+    wall time, realtime factor (simulated time / the time spent in ``mj_step``, each call
+    timed where it runs: the bare physics of the run's own states) and ``vs_bare``, the
+    whole time over that bare time."""
     from aros_sim.execute import Executor
+    from aros_sim.parallel import default_workers
     from aros_sim.scenario import default_scenario
 
+    workers = workers or default_workers()
     t0 = time.perf_counter()
-    ex = Executor(scenario_obj or default_scenario())
+    ex = Executor(scenario_obj or default_scenario(), workers=workers)
     result = ex.run()
     wall = time.perf_counter() - t0
-    return {"sequence_s": wall, "plan_cpu_s": result.plan_cpu_s,
+    return {"sequence_s": wall, "plan_cpu_s": result.plan_cpu_s, "plan_workers": workers,
+            "plan_saved_s": result.plan_saved_s,
             "sim_time_s": result.sim_time_s, "sim_wall_s": result.sim_wall_s,
             "realtime_factor": result.sim_time_s / max(result.sim_wall_s, 1e-9),
             "vs_bare": wall / max(result.sim_wall_s, 1e-9),

@@ -190,7 +190,9 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
     from aros_sim.outputs import write_run
 
     out = Path(args.out) if args.out else Path("out") / scenario.name
-    executor = Executor(scenario)
+    from aros_sim.parallel import default_workers
+
+    executor = Executor(scenario, workers=args.plan_workers or default_workers())
     bar, movement_done = _movement_bar(scenario, _show_progress(args))
     with _video_during_run(executor, render, args) as video:
         t0 = time.perf_counter()
@@ -198,6 +200,7 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
             result = executor.run(progress=_also(movement_done, video, executor.recording),
                                   keep_going=args.keep_going)
         run_s = time.perf_counter() - t0
+        plan_s = result.plan_cpu_s - result.plan_saved_s
         print(_format_tables(result))
         print()
         print(_format_summary(result))
@@ -209,10 +212,13 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
             camera=args.camera,
             size=args.size,
             progress=_show_progress(args),
-            # The planning's CPU seconds, the stepping loops' wall seconds, and the rest of
-            # the run (the plans' verification, the grasp and placement checks between phases).
-            timings={"plan": result.plan_cpu_s, "simulate": result.loop_wall_s,
-                     "other": max(0.0, run_s - result.plan_cpu_s - result.loop_wall_s)},
+            # The planning's wall seconds (its CPU seconds in every process, less what the
+            # grasp choices' other processes saved), the stepping loops' wall seconds, and
+            # the rest of the run (the plans' verification, the grasp and placement checks
+            # between phases).
+            timings={"plan": plan_s, "plan_cpu": result.plan_cpu_s,
+                     "simulate": result.loop_wall_s,
+                     "other": max(0.0, run_s - plan_s - result.loop_wall_s)},
             video=video,
         )
     print(f"wrote {out}/")
@@ -366,6 +372,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--keep-going", action="store_true",
                    help="after a failed movement, run the rest anyway, each planned from the "
                         "state then (default: stop there and report the rest as skipped)")
+    p.add_argument("--plan-workers", type=_positive_int, default=None, metavar="N",
+                   help="processes a grasp choice scores its candidates in; the plans are the "
+                        "same with any N (default: the cores this process may use, at most 4)")
     _add_quiet(p)
 
 

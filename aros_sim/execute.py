@@ -241,6 +241,9 @@ class RunResult:
     loop_wall_s: float = 0.0
     # Simulated seconds the loose objects took to come to rest before the run (unrecorded).
     settle_s: float = 0.0
+    # Wall seconds the grasp choices' other processes saved (aros_sim.parallel): planning
+    # took about plan_cpu_s - plan_saved_s of the run's wall time [s].
+    plan_saved_s: float = 0.0
 
     def to_dict(self) -> dict:
         return {
@@ -251,6 +254,7 @@ class RunResult:
             "panels": [{"time": t, "letter": k, "caption": c} for t, k, c in self.panels],
             "collisions": self.collisions,
             "plan_cpu_s": self.plan_cpu_s,
+            "plan_saved_s": self.plan_saved_s,
             "sim_wall_s": self.sim_wall_s,
             "loop_wall_s": self.loop_wall_s,
             "sim_time_s": self.sim_time_s,
@@ -298,7 +302,9 @@ def failure_reasons(res: MovementResult) -> list[str]:
 class Executor:
     """Runs a scenario's movements one after another in one simulation."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, workers: int = 1) -> None:
+        """``workers``: processes a grasp choice scores its candidates in
+        (:attr:`aros_sim.planning.MotionPlanner.workers`; the plans are the same)."""
         self.scenario = scenario
         self.spec, self.model = compile_world(scenario)
         # The arms' PD runs inside MuJoCo (servos); the loops feed it per-phase targets.
@@ -335,6 +341,7 @@ class Executor:
         self.monitor = ContactMonitor(self.model)
         self.object_kinds = {self.model.body(o.name).id: o.kind for o in scenario.objects}
         self.planner = MotionPlanner(self.model, scenario.settings, self.object_kinds)
+        self.planner.workers = max(1, int(workers))
         self.recording = Recording(
             palm_sites=(self.arms["right"].palm_site, self.arms["left"].palm_site)
         )
@@ -1062,6 +1069,7 @@ class Executor:
             recording=self.recording,
             collisions=[c.to_dict() for c in self.monitor.events],
             plan_cpu_s=plan_cpu,
+            plan_saved_s=min(self.planner.tally.saved_s, plan_cpu),
             sim_wall_s=self.sim_wall,
             loop_wall_s=self.loop_wall,
             sim_time_s=float(self.data.time),

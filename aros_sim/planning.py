@@ -27,6 +27,7 @@ from aros_sim.objects import (
     WHEEL_RADIUS,
     WHEEL_THICKNESS,
 )
+from aros_sim.parallel import ForkTally, fork_map
 from aros_sim.robot import REQUEST_POSTURE_DEG, arm_description
 from aros_sim.verdicts import geom_gap
 from planners.line_motion import line_phase
@@ -413,6 +414,10 @@ class MotionPlanner:
         self._request: dict[str, np.ndarray] = {}
         # Grasp postures (Pa) solved so far, by their exact inputs (see :meth:`_grasp_pa`).
         self._grasp_pas: dict[bytes, SubproblemResult] = {}
+        # Processes a grasp choice scores its candidates in (aros_sim.parallel): its NLPs
+        # do not depend on each other; 1 scores them here, one after another.
+        self.workers = 1
+        self.tally = ForkTally()  # the wall seconds those processes saved
         self.hands_close = False  # see hands_together
         # Per arm: another arm's plan as moving spheres (times from the start of the movement
         # being planned), kept clear by that arm's Pa and Pb (see aros_sim.concurrent).
@@ -566,21 +571,54 @@ class MotionPlanner:
         regrasp's search that scores the same pick-up for several spots) solve it once. A
         remembered answer comes with its CPU time at 0 (counted where it was solved).
         ``solve=False``: only a remembered answer (None if there is none)."""
-        parts = [np.asarray(x0, float), palm.position, palm.approach, palm.point,
-                 palm.x_axis if palm.x_axis is not None else [np.nan], np.asarray(hand, float),
-                 *(o.params() for o in (target, *others))]
-        key = side.encode() + "|".join(o.name for o in (target, *others)).encode() + \
-            np.concatenate([np.ravel(v) for v in parts]).tobytes()
+        key = self._grasp_pa_key(side, x0, palm, hand, target, others)
         if key in self._grasp_pas:
             res = self._grasp_pas[key]
             return replace(res, stats=replace(res.stats, cpu_s=0.0, wall_s=0.0))
         if not solve:
             return None
-        planner = self.arm(side)
-        res = planner.final_posture(x0, palm, others, hand=hand, name="Pa",
-                                    delta=planner.settings.grasp_delta, target_obstacle=target)
+        res = self._solve_grasp_pa(side, x0, palm, hand, target, others)
         self._grasp_pas[key] = res
         return res
+
+    @staticmethod
+    def _grasp_pa_key(side: str, x0: np.ndarray, palm: PalmTarget, hand: np.ndarray,
+                      target: Obstacle, others: list[Obstacle]) -> bytes:
+        parts = [np.asarray(x0, float), palm.position, palm.approach, palm.point,
+                 palm.x_axis if palm.x_axis is not None else [np.nan], np.asarray(hand, float),
+                 *(o.params() for o in (target, *others))]
+        return side.encode() + "|".join(o.name for o in (target, *others)).encode() + \
+            np.concatenate([np.ravel(v) for v in parts]).tobytes()
+
+    def _solve_grasp_pa(self, side: str, x0: np.ndarray, palm: PalmTarget, hand: np.ndarray,
+                        target: Obstacle, others: list[Obstacle]) -> SubproblemResult:
+        planner = self.arm(side)
+        return planner.final_posture(x0, palm, others, hand=hand, name="Pa",
+                                     delta=planner.settings.grasp_delta, target_obstacle=target)
+
+    def _grasp_pas_of(self, side: str, x0: np.ndarray, aims: list, target: Obstacle,
+                      others: list[Obstacle]) -> list[SubproblemResult]:
+        """:meth:`_grasp_pa` of each ``(closure, palm, hand)`` of ``aims``, those not
+        remembered solved in :attr:`workers` processes (the same answers as one after
+        another: each is a function of its inputs; a repeated one costs once)."""
+        keys = [self._grasp_pa_key(side, x0, palm, hand, target, others)
+                for _, palm, hand in aims]
+        new = list(dict.fromkeys(k for k in keys if k not in self._grasp_pas))
+        first = {k: aims[keys.index(k)] for k in new}
+        answers = fork_map(lambda k: self._solve_grasp_pa(side, x0, first[k][1], first[k][2],
+                                                          target, others),
+                           new, self.workers, self.tally)
+        self._grasp_pas.update(zip(new, answers, strict=True))
+        fresh = set(new)
+        out = []
+        for k in keys:
+            res = self._grasp_pas[k]
+            if k in fresh:  # its CPU counts once, where it was solved
+                fresh.discard(k)
+                out.append(res)
+            else:
+                out.append(replace(res, stats=replace(res.stats, cpu_s=0.0, wall_s=0.0)))
+        return out
 
     def choose_grasp(self, side, data, q0, hand0, obj: int, kind: str, grips: tuple[str, ...],
                      obstacles, size=None, seat=None, slack: float = 0.0,
@@ -593,20 +631,24 @@ class MotionPlanner:
         object held in that grip, all feasible (the seated posture ``slack`` [m] clearer
         than the verification asks, for an object that will not be exactly where it is
         assumed); the score is the sum of their objectives,
-        and the cheapest candidate is taken. Returns it (None if none is feasible) and the
+        and the cheapest candidate is taken. The candidates are scored in :attr:`workers`
+        processes (:mod:`aros_sim.parallel`), with the same answers as one after another.
+        Returns it (None if none is feasible) and the
         report: ``chosen``, ``tried`` and ``candidates`` (name, grip, objectives, cost,
         ``why`` not, and ``unsolved`` where the solver found no posture or the fingers no
         closure, not where a check failed); with
         a seat, also ``seated_rotation``: the object's frame (3x3, nested lists) where the
         chosen grasp's insertion posture seats it (turned as it will be where the seat
         leaves it free to turn). ``skip``: candidates (by name) not to try, each with the
-        reason the report gives.
+        reason the report gives. ``cpu_s``: the CPU seconds of every solve of the choice,
+        in whichever process; of them ``cpu_s_scored_ahead`` (where there are any): the
+        placements scored alongside another that then ruled them out.
         """
         x0 = np.concatenate([q0, hand0])
         pos, rot = data.xpos[obj].copy(), data.xmat[obj].reshape(3, 3).copy()
         target = object_obstacle(self.model, data, obj, kind)
         others = [o for o in obstacles if o.name != target.name]
-        cpu, report, ready, skipped = 0.0, [], [], 0
+        cpu, report, aims, skipped = 0.0, [], [], 0
         for name, g in self._named_grasps(side, kind, pos, rot, grips, size):
             row = {"name": name, "grip": g.grip, "feasible": False, "cost": None}
             report.append(row)
@@ -618,25 +660,44 @@ class MotionPlanner:
             if aim is None:
                 row.update(why="no finger closure", unsolved=True)
                 continue
-            closure, palm, hand = aim
-            ra = self._grasp_pa(side, x0, palm, hand, target, others)
+            aims.append((len(report) - 1, g, aim))
+        ready = []
+        answers = self._grasp_pas_of(side, x0, [aim for _, _, aim in aims], target, others)
+        for (k, g, (closure, palm, _)), ra in zip(aims, answers, strict=True):
+            row = report[k]
             cpu += ra.stats.cpu_s
             row.update(obj_grasp=ra.stats.obj, cpu_s=ra.stats.cpu_s)
             if not ra.success:
                 row.update(why=f"grasp posture: {ra.stats.status}", unsolved=True)
                 continue
-            ready.append((ra.stats.obj, len(report) - 1, g, palm, closure, ra))
+            ready.append((ra.stats.obj, k, g, palm, closure, ra))
         best = None
+        placed: dict[int, tuple] = {}  # placements scored ahead, by place in ``order``
+
+        def placement(n: int) -> tuple:
+            """The placement of ``order[n]`` (:meth:`_placement_cost`), scored together
+            with the next candidates the best so far does not rule out, one per worker
+            (those that then turn out to be ruled out cost CPU, not time)."""
+            if n not in placed:
+                batch = [m for m in range(n, len(order))
+                         if best is None or order[m][0] < best[0]][:self.workers]
+                placed.update(zip(batch, fork_map(
+                    lambda m: self._placement_cost(side, data, obj, kind, order[m][3],
+                                                   order[m][4], order[m][5], others, seat,
+                                                   slack),
+                    batch, self.workers, self.tally), strict=True))
+            return placed.pop(n)
+
         # Cheapest grasps first: once a grasp alone costs more than the best grasp and
         # placement together, no later one can win (the placement's objectives are >= 0).
-        for cost, k, g, palm, closure, ra in sorted(ready, key=lambda r: (r[0], r[1])):
+        order = sorted(ready, key=lambda r: (r[0], r[1]))
+        for n, (cost, k, g, *_) in enumerate(order):
             row = report[k]
             if best is not None and cost >= best[0]:
                 row["why"] = "not scored: its grasp alone costs more than the best"
                 continue
             if seat is not None:
-                extra, why, used, seated = self._placement_cost(
-                    side, data, obj, kind, palm, closure, ra, others, seat, slack)
+                extra, why, used, seated = placement(n)
                 cpu += used
                 row["cpu_s"] += used
                 row.update(extra)
@@ -647,8 +708,12 @@ class MotionPlanner:
             row.update(feasible=True, cost=float(cost))
             if best is None or cost < best[0]:
                 best = (cost, row["name"], g, None if seat is None else seated)
+        unused = sum(p[2] for p in placed.values())  # scored ahead, then ruled out
+        cpu += unused
         doc = {"chosen": None if best is None else best[1], "tried": len(report) - skipped,
                "candidates": report, "cpu_s": cpu}
+        if unused:
+            doc["cpu_s_scored_ahead"] = unused
         if skipped:
             doc["skipped"] = skipped
         if best is not None and seat is not None:

@@ -133,8 +133,8 @@ def test_aros_run_renders_the_video_of_a_serial_rendering(model, tmp_path) -> No
                        text=True, timeout=300, check=False)
     assert r.returncode == 0, r.stderr
     doc = json.loads((out / "result.json").read_text())
-    assert set(doc["timings"]) == {"plan", "simulate", "other", "write", "render", "encode",
-                                   "plots"}
+    assert set(doc["timings"]) == {"plan", "plan_cpu", "simulate", "other", "write", "render",
+                                   "encode", "plots"}
     assert (out / "panels.png").is_file() == bool(doc["panels"])
     assert len(list(out.glob("panel_*.png"))) == len(doc["panels"])
     rec = dict(np.load(out / "trajectory.npz"))
