@@ -199,7 +199,7 @@ def sequence(scenario_obj=None, workers: int | None = None) -> dict:
     result = ex.run()
     wall = time.perf_counter() - t0
     return {"sequence_s": wall, "plan_cpu_s": result.plan_cpu_s, "plan_workers": workers,
-            "plan_saved_s": result.plan_saved_s,
+            "plan_wall_s": wall - result.exec_wall_s,
             "sim_time_s": result.sim_time_s, "sim_wall_s": result.sim_wall_s,
             "realtime_factor": result.sim_time_s / max(result.sim_wall_s, 1e-9),
             "vs_bare": wall / max(result.sim_wall_s, 1e-9),

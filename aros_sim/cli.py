@@ -200,7 +200,6 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
             result = executor.run(progress=_also(movement_done, video, executor.recording),
                                   keep_going=args.keep_going)
         run_s = time.perf_counter() - t0
-        plan_s = result.plan_cpu_s - result.plan_saved_s
         print(_format_tables(result))
         print()
         print(_format_summary(result))
@@ -212,13 +211,13 @@ def _run_scenario(scenario, args: argparse.Namespace) -> int:
             camera=args.camera,
             size=args.size,
             progress=_show_progress(args),
-            # The planning's wall seconds (its CPU seconds in every process, less what the
-            # grasp choices' other processes saved), the stepping loops' wall seconds, and
-            # the rest of the run (the plans' verification, the grasp and placement checks
-            # between phases).
-            timings={"plan": plan_s, "plan_cpu": result.plan_cpu_s,
-                     "simulate": result.loop_wall_s,
-                     "other": max(0.0, run_s - plan_s - result.loop_wall_s)},
+            # Wall seconds: planning (all but the movements' execution; plan_cpu, its
+            # solves' CPU seconds in every process), the stepping loops, and the rest of the
+            # execution (the grasp and placement checks between phases, the phases planned
+            # again at run time).
+            timings={"plan": max(0.0, run_s - result.exec_wall_s),
+                     "plan_cpu": result.plan_cpu_s, "simulate": result.loop_wall_s,
+                     "other": max(0.0, result.exec_wall_s - result.loop_wall_s)},
             video=video,
         )
     print(f"wrote {out}/")

@@ -241,9 +241,9 @@ class RunResult:
     loop_wall_s: float = 0.0
     # Simulated seconds the loose objects took to come to rest before the run (unrecorded).
     settle_s: float = 0.0
-    # Wall seconds the grasp choices' other processes saved (aros_sim.parallel): planning
-    # took about plan_cpu_s - plan_saved_s of the run's wall time [s].
-    plan_saved_s: float = 0.0
+    # Wall seconds while movements executed: loop_wall_s, the checks between phases and
+    # the phases planned again at run time; the rest of the run planned [s].
+    exec_wall_s: float = 0.0
 
     def to_dict(self) -> dict:
         return {
@@ -254,7 +254,7 @@ class RunResult:
             "panels": [{"time": t, "letter": k, "caption": c} for t, k, c in self.panels],
             "collisions": self.collisions,
             "plan_cpu_s": self.plan_cpu_s,
-            "plan_saved_s": self.plan_saved_s,
+            "exec_wall_s": self.exec_wall_s,
             "sim_wall_s": self.sim_wall_s,
             "loop_wall_s": self.loop_wall_s,
             "sim_time_s": self.sim_time_s,
@@ -381,6 +381,10 @@ class Executor:
         self.robot_bodies = set(aros_model.robot_body_ids(self.model).tolist())
         self.sim_wall = 0.0  # in mj_step [s]
         self.loop_wall = 0.0  # in the stepping loops, mj_step included [s]
+        # executing planned movements (their loops, the checks between their phases and
+        # what they plan again at run time); the rest of a run is planning [s]
+        self.exec_wall = 0.0
+        self._exec_depth, self._exec_since, self._exec_lock = 0, 0.0, threading.Lock()
         self._scratch = mujoco.MjData(self.model)
         self._fingers = {s: self._finger_table(s) for s in names.SIDES}
         self.settle_s = self._settle_objects()
@@ -753,7 +757,24 @@ class Executor:
         mv = planned.mv
         if mv.arm in self.released and mv.type != "transport":
             self.monitor.allow(self.released[mv.arm], self.hand_index(mv.arm))
-        return module.execute(self, planned, res)
+        with self._executing():
+            return module.execute(self, planned, res)
+
+    @contextmanager
+    def _executing(self):  # noqa: ANN202
+        """Count the wall time while some movement executes (:attr:`exec_wall`; two at
+        once, in their lanes, count once)."""
+        with self._exec_lock:
+            if self._exec_depth == 0:
+                self._exec_since = time.perf_counter()
+            self._exec_depth += 1
+        try:
+            yield
+        finally:
+            with self._exec_lock:
+                self._exec_depth -= 1
+                if self._exec_depth == 0:
+                    self.exec_wall += time.perf_counter() - self._exec_since
 
     def run_planned(self, module, planned, res: MovementResult) -> MovementResult:
         """Run a movement planned earlier (a pair's first, run alone after all): its
@@ -1069,7 +1090,7 @@ class Executor:
             recording=self.recording,
             collisions=[c.to_dict() for c in self.monitor.events],
             plan_cpu_s=plan_cpu,
-            plan_saved_s=min(self.planner.tally.saved_s, plan_cpu),
+            exec_wall_s=self.exec_wall,
             sim_wall_s=self.sim_wall,
             loop_wall_s=self.loop_wall,
             sim_time_s=float(self.data.time),

@@ -24,9 +24,7 @@ import signal
 import struct
 import tempfile
 import threading
-import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import TypeVar
 
 T = TypeVar("T")
@@ -39,21 +37,6 @@ CHILD_NICE = 10
 #: Items one map may have: their indices are written to the claims pipe at once, and
 #: must fit its buffer (64 KiB on Linux).
 MAX_ITEMS = 16384
-
-
-@dataclass
-class ForkTally:
-    """What maps have saved: ``items_s``, the wall seconds their items took, each where it
-    was computed (what the maps would have taken here, one after another); ``wall_s``, the
-    wall seconds the maps took."""
-
-    items_s: float = 0.0
-    wall_s: float = 0.0
-
-    @property
-    def saved_s(self) -> float:
-        """Wall seconds the maps' other processes saved [s]."""
-        return max(0.0, self.items_s - self.wall_s)
 
 
 def default_workers(limit: int = 4) -> int:
@@ -71,25 +54,22 @@ def can_fork() -> bool:
     return hasattr(os, "fork") and threading.current_thread() is threading.main_thread()
 
 
-def fork_map(fn: Callable[[T], R], items: Sequence[T], workers: int,
-             tally: ForkTally | None = None) -> list[R]:
+def fork_map(fn: Callable[[T], R], items: Sequence[T], workers: int) -> list[R]:
     """``[fn(x) for x in items]``, computed by up to ``workers`` processes (see the module
-    docstring). ``workers`` below 1 counts as 1; at most ``MAX_ITEMS`` items. ``tally``:
-    where to add the items' and the map's wall seconds."""
+    docstring). ``workers`` below 1 counts as 1; at most ``MAX_ITEMS`` items."""
     n = len(items)
     if n > MAX_ITEMS:
         raise ValueError(f"fork_map takes at most {MAX_ITEMS} items, got {n}")
     workers = min(max(int(workers), 1), n)
     if workers <= 1 or not can_fork():
         return [fn(x) for x in items]
-    t0 = time.perf_counter()
     read_end, write_end = os.pipe()  # the items' indices: each process reads the next one
     try:
         os.write(write_end, b"".join(_INDEX.pack(i) for i in range(n)))
     finally:
         os.close(write_end)
     children: dict[int, object] = {}  # pid: the file its results come back in
-    results: dict[int, tuple[R, float]] = {}  # index: (result, its wall seconds)
+    results: dict[int, R] = {}
     try:
         for _ in range(workers - 1):
             out = tempfile.TemporaryFile()
@@ -98,7 +78,7 @@ def fork_map(fn: Callable[[T], R], items: Sequence[T], workers: int,
                 _child(fn, items, read_end, out)
             children[pid] = out
         for i in _claims(read_end):
-            results[i] = _timed(fn, items[i])
+            results[i] = fn(items[i])
         for pid in list(children):
             _, status = os.waitpid(pid, 0)
             out = children.pop(pid)
@@ -117,16 +97,8 @@ def fork_map(fn: Callable[[T], R], items: Sequence[T], workers: int,
             out.close()
     for i in range(n):  # a failed child's items
         if i not in results:
-            results[i] = _timed(fn, items[i])
-    if tally is not None:
-        tally.items_s += sum(t for _, t in results.values())
-        tally.wall_s += time.perf_counter() - t0
-    return [results[i][0] for i in range(n)]
-
-
-def _timed(fn: Callable[[T], R], item: T) -> tuple[R, float]:
-    t0 = time.perf_counter()
-    return fn(item), time.perf_counter() - t0
+            results[i] = fn(items[i])
+    return [results[i] for i in range(n)]
 
 
 def _claims(read_end: int):  # noqa: ANN202
@@ -145,7 +117,7 @@ def _child(fn: Callable, items: Sequence, read_end: int, out) -> None:  # noqa: 
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         os.nice(CHILD_NICE)
-        done = {i: _timed(fn, items[i]) for i in _claims(read_end)}
+        done = {i: fn(items[i]) for i in _claims(read_end)}
         pickle.dump(done, out, protocol=pickle.HIGHEST_PROTOCOL)
         out.flush()
         code = 0

@@ -27,7 +27,7 @@ from aros_sim.objects import (
     WHEEL_RADIUS,
     WHEEL_THICKNESS,
 )
-from aros_sim.parallel import ForkTally, fork_map
+from aros_sim.parallel import fork_map
 from aros_sim.robot import REQUEST_POSTURE_DEG, arm_description
 from aros_sim.verdicts import geom_gap
 from planners.line_motion import line_phase
@@ -417,7 +417,6 @@ class MotionPlanner:
         # Processes a grasp choice scores its candidates in (aros_sim.parallel): its NLPs
         # do not depend on each other; 1 scores them here, one after another.
         self.workers = 1
-        self.tally = ForkTally()  # the wall seconds those processes saved
         self.hands_close = False  # see hands_together
         # Per arm: another arm's plan as moving spheres (times from the start of the movement
         # being planned), kept clear by that arm's Pa and Pb (see aros_sim.concurrent).
@@ -607,7 +606,7 @@ class MotionPlanner:
         first = {k: aims[keys.index(k)] for k in new}
         answers = fork_map(lambda k: self._solve_grasp_pa(side, x0, first[k][1], first[k][2],
                                                           target, others),
-                           new, self.workers, self.tally)
+                           new, self.workers)
         self._grasp_pas.update(zip(new, answers, strict=True))
         fresh = set(new)
         out = []
@@ -685,7 +684,7 @@ class MotionPlanner:
                     lambda m: self._placement_cost(side, data, obj, kind, order[m][3],
                                                    order[m][4], order[m][5], others, seat,
                                                    slack),
-                    batch, self.workers, self.tally), strict=True))
+                    batch, self.workers), strict=True))
             return placed.pop(n)
 
         # Cheapest grasps first: once a grasp alone costs more than the best grasp and
