@@ -618,6 +618,7 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
     plan_b = res_b = None
     delay = None
     clearance, where = None, None
+    spent = 0.0  # the second's planning CPU in this world, every start tried [s]
     coordination = ex.scenario.settings.coordination
     if why is None:
         # Coordinated: the second is planned in the world the first leaves, with the first's
@@ -625,7 +626,6 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
         # two-arm check asks it (and planned again for that start). Apart: as if alone.
         world = world_after(ex, tl_a) if coordination else ex.data
         delays = np.arange(0.0, tl_a.duration, DELAY_STEP_S) if coordination else [0.0]
-        spent = 0.0
         for d in delays:
             moving = {mv_b_arm(ex, first, second): (moving_of(ex, tl_a, float(d)),)} \
                 if coordination else {}
@@ -665,6 +665,7 @@ def run_pair(ex, first: MovementSpec, second: MovementSpec) -> list:
         LOG.info("%s runs after %s: %s", second.name, first.name, why)
         results.append(ex.run_planned(mod_a, plan_a, res_a))
         res_b = _after(ex, second, first, why)
+        res_b.plan_cpu_s += spent  # its plans for the pair count too
         return [*results, *ex.take_inserted(), res_b]
     res_b.with_movement = first.name
     res_b.delay_s = delay

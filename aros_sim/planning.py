@@ -392,7 +392,7 @@ def _result(plan: MovementPlan) -> PlanResult:
     v = plan.verification
     return PlanResult(
         success=plan.success, phases=list(plan.phases), subproblems=_stats(plan),
-        cpu_s=float(sum(st.cpu_s for st in plan.stats)),
+        cpu_s=plan.cpu_s,
         min_clearance_m=None if v is None else v.min_clearance,
         grip_angle=OPEN_FINGER if plan.grip_angle is None else plan.grip_angle,
         finger_angles=None if plan.closure is None else tuple(plan.closure.angles),
@@ -849,8 +849,10 @@ class MotionPlanner:
                 if clearance >= self.settings.verify_margin:
                     break
             else:
+                out = result  # its subproblems and CPU count with the next candidate's
                 out.message = (f"hand-over: the arriving {target.name} comes "
                                f"{clearance:.4f} m from the arm at t = {when:.2f} s")
+                out.success, out.phases = False, []
                 continue
             planned = result.min_clearance_m
             result.min_clearance_m = clearance if planned is None else min(planned, clearance)

@@ -127,6 +127,8 @@ class MovementPlan:
         detour: Set where more samples of Pb turned a bounce that grazed an obstacle
             between its samples into a much larger one (the planner then tries the sparser
             samples with that obstacle grown, :data:`~planners.planner.DETOUR_RATIO`).
+        unused_cpu_s: CPU seconds of solves that ran for the plan but whose answers it did
+            not keep (a Pb solved again with more samples, where the first answer stands).
     """
 
     kind: str
@@ -140,6 +142,12 @@ class MovementPlan:
     extras: dict = field(default_factory=dict)
     palm_targets: tuple[PalmTarget, ...] = ()
     detour: Detour | None = None
+    unused_cpu_s: float = 0.0
+
+    @property
+    def cpu_s(self) -> float:
+        """CPU seconds of every solve the plan took, those it did not keep included."""
+        return float(sum(st.cpu_s for st in self.stats)) + self.unused_cpu_s
 
     @property
     def duration(self) -> float:

@@ -355,7 +355,7 @@ class ArmPlanner:
         """
         obstacles = list(obstacles)
         plan = run(obstacles)
-        stats = plan.stats
+        stats, unused = plan.stats, plan.unused_cpu_s
         for _ in range(GROW_ROUNDS):
             v = plan.verification
             short = self.settings.verify_margin - v.min_clearance if v is not None else 0.0
@@ -370,7 +370,7 @@ class ArmPlanner:
                      v.where[1], by)
             obstacles[k] = grown(obstacles[k], by)
             again = run(obstacles)
-            stats += again.stats
+            stats, unused = stats + again.stats, unused + again.unused_cpu_s
             if not again.success and again.verification is None:
                 break  # no posture keeps that far: the plan before and its check stand
             plan = again
@@ -383,10 +383,12 @@ class ArmPlanner:
                      "%s; planning again with it grown by %.4f m", plan.kind, d.dense_obj,
                      d.sparse_obj, d.geom, d.shortfall + GROW_EXTRA)
             again = run(trial)
-            stats += again.stats
+            stats, unused = stats + again.stats, unused + again.unused_cpu_s
             if again.success and _bounce_objective(again) < d.dense_obj:
                 plan = again
-        return replace(plan, stats=stats) if stats is not plan.stats else plan
+        if stats is plan.stats and unused == plan.unused_cpu_s:
+            return plan
+        return replace(plan, stats=stats, unused_cpu_s=unused)
 
     def _obstacle_at(self, obstacles: Sequence[Obstacle], geom_name: str) -> int | None:
         """The index of the obstacle standing for the geom named ``geom_name`` (or
@@ -406,13 +408,17 @@ class ArmPlanner:
         against them densely (:meth:`moving_gap`): an overlap between the samples asks for
         more samples the same way."""
         plan, x0, grazed = None, None, None
+        unused = 0.0  # the CPU of the rounds whose answer is not kept
         for n_t in (self.settings.n_t, 2 * self.settings.n_t, 4 * self.settings.n_t):
             rb, phases = build(n_t, x0)
             if self.settings.solver.mode == "fast":
                 x0 = rb.x
             retry = self._finish(kind, earlier + [rb], phases, data, n_t=n_t, **verify_kw)
             if plan is not None and not rb.success:
+                unused += rb.stats.cpu_s
                 break  # keep the first answer: its NLP converged, its check explains why not
+            if plan is not None:
+                unused += plan.stats[-1].cpu_s  # the round this one replaces
             plan = retry
             if rb.success and moving:
                 gap = self.moving_gap(phases[:1], moving, held, samples=10 * n_t, ends=False)
@@ -431,7 +437,7 @@ class ArmPlanner:
             dense = plan.stats[-1].obj
             if dense >= DETOUR_MIN and dense > DETOUR_RATIO * grazed[2]:
                 plan = replace(plan, detour=Detour(grazed[0], grazed[1], grazed[2], dense))
-        return plan
+        return replace(plan, unused_cpu_s=plan.unused_cpu_s + unused) if unused else plan
 
     def moving_gap(self, phases: Sequence[Phase], moving: Sequence[MovingSpheres],
                    held: HeldObject | None = None, t0: float = 0.0, samples: int = 100,

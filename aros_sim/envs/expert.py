@@ -175,7 +175,7 @@ class PlannerExpert:
             q0, grasps, target, obstacles, d, target_body=m.body(obj).name
         )
         stats = [_stat(s) for s in reach.stats]
-        cpu = float(sum(s.cpu_s for s in reach.stats))
+        cpu = reach.cpu_s
         ok, verified, message = self._judge(reach)
         if not ok:
             return self._failed(message, cpu, stats, lay.n)
@@ -209,7 +209,7 @@ class PlannerExpert:
             q_grasp, placement, held, obstacles, scratch, approach_distance=approach
         )
         stats += [_stat(s) for s in lift.stats]
-        cpu += float(sum(s.cpu_s for s in lift.stats))
+        cpu += lift.cpu_s
         ok, lift_verified, lift_message = self._judge(lift)
         if not ok:
             return self._failed(lift_message, cpu, stats, lay.n)
