@@ -142,6 +142,22 @@ class _DataViews:
                    data.xmat[body].reshape(3, 3))
 
 
+def _part(array: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``array[idx]`` as a view when ``idx`` runs consecutively, else ``idx`` itself."""
+    idx = np.asarray(idx)
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return array[int(idx[0]):int(idx[0]) + len(idx)]
+    return idx
+
+
+def _write(array: np.ndarray, part: np.ndarray, values: np.ndarray) -> None:
+    """``array[part] = values`` for a :func:`_part` of ``array``."""
+    if part.dtype.kind in "iu":  # indices
+        array[part] = values
+    else:
+        part[:] = values
+
+
 def has_display() -> bool:
     """Whether an on-screen window can be opened (for ``render_mode="human"``)."""
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
@@ -329,6 +345,13 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.data = mujoco.MjData(self.model)
         self._resolve_indices()
         self._views = _DataViews.bind(self.data, self.arm.palm_site, self._object_body)
+        # The step's writes as views where the indices run consecutively (a view's slice
+        # assignment costs less than a fancy-index one), else the index arrays.
+        self._ctrl_hand = _part(self.data.ctrl, self.arm.hand_act)
+        if self.scene_config.native_pd is not None:
+            self._ctrl_arm = _part(self.data.ctrl, self.arm.arm_act)
+            self._ctrl_ff = _part(self.data.ctrl, self._ff_act)
+            self._act_arm = _part(self.data.act, self._arm_actadr)
 
         self.dt = self.model.opt.timestep * self.frame_skip
         fps = round(1.0 / self.dt)
@@ -536,13 +559,13 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         delta = target[arm_part] - start
         np.divide(delta, self.dt, out=self._arm_vel)
         v = self._views
-        v.ctrl[self.arm.hand_act] = target[hand_part]  # as set_hand(): spread, then fingers
+        _write(v.ctrl, self._ctrl_hand, target[hand_part])  # as set_hand(): spread, fingers
         if self.controller_kind == "native":
             # One control for all frame_skip physics steps, which run in one call.
-            v.ctrl[self.arm.arm_act] = self._arm_vel
-            v.ctrl[self._ff_act] = self._kd * self._arm_vel
+            _write(v.ctrl, self._ctrl_arm, self._arm_vel)
+            _write(v.ctrl, self._ctrl_ff, self._kd * self._arm_vel)
             mujoco.mj_step(m, d, self.frame_skip)
-            v.act[self._arm_actadr] = target[arm_part]  # drop the integrator's rounding
+            _write(v.act, self._act_arm, target[arm_part])  # drop the integrator's rounding
         else:
             np.multiply(self._frac, delta, out=self._arm_ref)
             self._arm_ref += start
@@ -565,7 +588,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
         terms = {
             "reward_reach": self.reach_weight * (1.0 - math.tanh(self.reach_scale * distance)),
-            "reward_grasp": self.grasp_weight * float(flags.sum()) / len(flags),
+            "reward_grasp": self.grasp_weight * float(np.add.reduce(flags)) / len(flags),
             "reward_lift": (
                 self.lift_weight * min(max(lift / self.lift_height, 0.0), 1.0) if grasped else 0.0
             ),
@@ -651,7 +674,7 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             raise EnvError(f"action must have shape {self._action_shape}, got {a.shape}")
         # A NaN or an inf makes the sum non-finite; a cheap first test (huge finite values
         # may overflow it too: then the indices tell).
-        if not math.isfinite(a.sum()):
+        if not math.isfinite(np.add.reduce(a)):
             bad = np.flatnonzero(~np.isfinite(a)).tolist()
             if bad:
                 raise EnvError(
@@ -722,9 +745,9 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         )
 
     def _grasp_distance(self) -> float:
-        """Distance from the grasp point (ahead of the palm, on its z axis) to the object [m]."""
+        """Distance from the grasp point (ahead of the palm, on its z axis) to the object [m];
+        right after :meth:`_observe` (it takes the palm-to-object gap that left)."""
         v = self._views
         gap = self._gap
-        np.subtract(v.object_pos, v.palm_pos, out=gap)
         gap -= self.grasp_point_offset * v.palm_xmat[2::3]
         return math.sqrt(gap @ gap)
