@@ -131,10 +131,13 @@ def speed_section(bench: _Doc) -> list[str]:
     goal = bench["targets"]
     rows = []
     if bench["sequence_s"] is not None:
+        workers = bench["sequence"].get("plan_workers")
         rows.append(f"- whole sequence (the embedded scenario, plan + simulate): "
                     f"{bench['sequence_s']:.1f} s wall, planning "
-                    f"{bench['sequence.plan_cpu_s']:.2f} s CPU, "
-                    f"{bench['sequence.movements_ok']} of {bench['sequence.movements']} "
+                    f"{bench['sequence.plan_cpu_s']:.2f} s CPU"
+                    + (f" (grasp choices in {workers} processes, as `aros demo` runs them)"
+                       if workers else "")
+                    + f", {bench['sequence.movements_ok']} of {bench['sequence.movements']} "
                     f"movements ok (target <= {goal['sequence_s']:g} s)")
         if bench.get("sequence_handover"):
             rows.append(f"- the same with the nut handed over (`toy_vehicle_handover`, no "

@@ -337,5 +337,10 @@ def test_view_replays_in_headless_chromium(run_dir, tmp_path):
     finally:
         if server.poll() is None:
             server.send_signal(signal.SIGINT)  # Ctrl-C, as a user stops it
-        _, err = server.communicate(timeout=30)
+        try:
+            _, err = server.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            server.kill()  # not left running behind the test
+            server.communicate()
+            raise
     assert server.returncode == 130 and err == "aros: interrupted\n", (server.returncode, err)
