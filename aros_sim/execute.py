@@ -323,7 +323,7 @@ class Executor:
         self._arm_ctrl = np.concatenate([a.arm_act for a in drives])
         n_arm = len(self.arms[names.SIDES[0]].qpos)
         self._slots = {s: slice(n_arm * k, n_arm * (k + 1)) for k, s in enumerate(names.SIDES)}
-        self._hand_ctrl = {s: _as_slice(a.hand_act) for s, a in self.arms.items()}
+        self._hand_ctrl = {s: aros_model.as_slice(a.hand_act) for s, a in self.arms.items()}
         self.home = {s: self.data.qpos[a.qpos].copy() for s, a in self.arms.items()}
         self.hold_ref = dict(self.home)
         self.hand_cmd = {s: self.data.ctrl[a.hand_act].copy() for s, a in self.arms.items()}
@@ -1108,10 +1108,3 @@ def _arms_at(results: list[MovementResult], t: float) -> str:
             for side in arms:
                 doing.setdefault(side, r.name)
     return ", ".join(f"{side}: {doing.get(side, '-')}" for side in names.SIDES)
-
-
-def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
-    """A run of consecutive indices as a slice (cheaper to assign through), else as is."""
-    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
-        return slice(int(idx[0]), int(idx[0]) + len(idx))
-    return idx

@@ -93,6 +93,13 @@ def robot_body_ids(model: mujoco.MjModel) -> np.ndarray:
     return np.array([b for b in range(model.nbody) if _descends(model, b, root)])
 
 
+def as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """A run of consecutive indices as a slice (cheaper to assign through), else as is."""
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
+
+
 def reset_home(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     """Reset ``data`` to the ``home`` keyframe and compute positions."""
     key = name_to_id(model, mujoco.mjtObj.mjOBJ_KEY, names.HOME_KEY, "keyframe")

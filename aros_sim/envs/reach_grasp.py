@@ -142,22 +142,6 @@ class _DataViews:
                    data.xmat[body].reshape(3, 3))
 
 
-def _part(array: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """``array[idx]`` as a view when ``idx`` runs consecutively, else ``idx`` itself."""
-    idx = np.asarray(idx)
-    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
-        return array[int(idx[0]):int(idx[0]) + len(idx)]
-    return idx
-
-
-def _write(array: np.ndarray, part: np.ndarray, values: np.ndarray) -> None:
-    """``array[part] = values`` for a :func:`_part` of ``array``."""
-    if part.dtype.kind in "iu":  # indices
-        array[part] = values
-    else:
-        part[:] = values
-
-
 def has_display() -> bool:
     """Whether an on-screen window can be opened (for ``render_mode="human"``)."""
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
@@ -345,13 +329,13 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.data = mujoco.MjData(self.model)
         self._resolve_indices()
         self._views = _DataViews.bind(self.data, self.arm.palm_site, self._object_body)
-        # The step's writes as views where the indices run consecutively (a view's slice
-        # assignment costs less than a fancy-index one), else the index arrays.
-        self._ctrl_hand = _part(self.data.ctrl, self.arm.hand_act)
+        # The step's writes by slices where the indices run consecutively (cheaper than
+        # fancy indexing), else by the index arrays.
+        self._ctrl_hand = aros_model.as_slice(self.arm.hand_act)
         if self.scene_config.native_pd is not None:
-            self._ctrl_arm = _part(self.data.ctrl, self.arm.arm_act)
-            self._ctrl_ff = _part(self.data.ctrl, self._ff_act)
-            self._act_arm = _part(self.data.act, self._arm_actadr)
+            self._ctrl_arm = aros_model.as_slice(self.arm.arm_act)
+            self._ctrl_ff = aros_model.as_slice(self._ff_act)
+            self._act_arm = aros_model.as_slice(self._arm_actadr)
 
         self.dt = self.model.opt.timestep * self.frame_skip
         fps = round(1.0 / self.dt)
@@ -559,13 +543,13 @@ class ReachGraspEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         delta = target[arm_part] - start
         np.divide(delta, self.dt, out=self._arm_vel)
         v = self._views
-        _write(v.ctrl, self._ctrl_hand, target[hand_part])  # as set_hand(): spread, fingers
+        v.ctrl[self._ctrl_hand] = target[hand_part]  # as set_hand(): spread, then fingers
         if self.controller_kind == "native":
             # One control for all frame_skip physics steps, which run in one call.
-            _write(v.ctrl, self._ctrl_arm, self._arm_vel)
-            _write(v.ctrl, self._ctrl_ff, self._kd * self._arm_vel)
+            v.ctrl[self._ctrl_arm] = self._arm_vel
+            v.ctrl[self._ctrl_ff] = self._kd * self._arm_vel
             mujoco.mj_step(m, d, self.frame_skip)
-            _write(v.act, self._act_arm, target[arm_part])  # drop the integrator's rounding
+            v.act[self._act_arm] = target[arm_part]  # drop the integrator's rounding
         else:
             np.multiply(self._frac, delta, out=self._arm_ref)
             self._arm_ref += start
