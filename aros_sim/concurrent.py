@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -544,6 +545,7 @@ class LockStep:
         """Run the shortest remaining stretch of the live lanes with both arms' references
         (an arm without one holds ``hold_ref``); hand each finished stretch its errors."""
         ex = self.ex
+        t_loop = time.perf_counter()
         n = min(len(lane.stretch.q) - lane.stretch.done for lane in live)
         partners = [lane for lane in live if lane.stretch.partner is not None]
         if len(partners) > 1:
@@ -579,6 +581,7 @@ class LockStep:
                 errs = np.abs(st.q - np.vstack([st.q_start, rows])).max(axis=1)
                 ex.recording.set_err(st.first, errs)
                 st.errs = errs.tolist()
+        ex.loop_wall += time.perf_counter() - t_loop  # as the executor's own loop counts it
 
 
 WAIT_S = 0.1  # a lane waiting for the other holds still in steps of this [s]
