@@ -388,6 +388,12 @@ def _stats_of(stats) -> list[dict]:
     ]
 
 
+def _counted_elsewhere(res: SubproblemResult) -> SubproblemResult:
+    """``res`` with its CPU and wall time at 0: a remembered answer, counted where it was
+    solved."""
+    return replace(res, stats=replace(res.stats, cpu_s=0.0, wall_s=0.0))
+
+
 def _result(plan: MovementPlan) -> PlanResult:
     v = plan.verification
     return PlanResult(
@@ -562,23 +568,13 @@ class MotionPlanner:
         return closure, palm, planner.open_hand(closure)
 
     def _grasp_pa(self, side: str, x0: np.ndarray, palm: PalmTarget, hand: np.ndarray,
-                  target: Obstacle, others: list[Obstacle], solve: bool = True
-                  ) -> SubproblemResult | None:
+                  target: Obstacle, others: list[Obstacle]) -> SubproblemResult | None:
         """The grasp's final posture (Pa, the grasp's tolerance, the open fingers clear of
-        ``target``), exactly as :meth:`ArmPlanner.reach_to_grasp` solves it, remembered by
-        its inputs: a grasp choice that scores it and the reach that then takes it (or a
-        regrasp's search that scores the same pick-up for several spots) solve it once. A
-        remembered answer comes with its CPU time at 0 (counted where it was solved).
-        ``solve=False``: only a remembered answer (None if there is none)."""
-        key = self._grasp_pa_key(side, x0, palm, hand, target, others)
-        if key in self._grasp_pas:
-            res = self._grasp_pas[key]
-            return replace(res, stats=replace(res.stats, cpu_s=0.0, wall_s=0.0))
-        if not solve:
-            return None
-        res = self._solve_grasp_pa(side, x0, palm, hand, target, others)
-        self._grasp_pas[key] = res
-        return res
+        ``target``) as a grasp choice solved it (:meth:`_grasp_pas_of`), remembered by its
+        inputs, for the reach that then takes it; None if none was solved. Its CPU time
+        comes at 0 (counted where it was solved)."""
+        res = self._grasp_pas.get(self._grasp_pa_key(side, x0, palm, hand, target, others))
+        return None if res is None else _counted_elsewhere(res)
 
     @staticmethod
     def _grasp_pa_key(side: str, x0: np.ndarray, palm: PalmTarget, hand: np.ndarray,
@@ -597,9 +593,11 @@ class MotionPlanner:
 
     def _grasp_pas_of(self, side: str, x0: np.ndarray, aims: list, target: Obstacle,
                       others: list[Obstacle]) -> list[SubproblemResult]:
-        """:meth:`_grasp_pa` of each ``(closure, palm, hand)`` of ``aims``, those not
-        remembered solved in :attr:`workers` processes (the same answers as one after
-        another: each is a function of its inputs; a repeated one costs once)."""
+        """The grasp's final posture (Pa, exactly as :meth:`ArmPlanner.reach_to_grasp` solves
+        it) of each ``(closure, palm, hand)`` of ``aims``, remembered by its inputs (a
+        regrasp's search scores the same pick-up for several spots): those not remembered
+        solved in :attr:`workers` processes (the same answers as one after another: each is
+        a function of its inputs). A remembered or repeated one comes with its CPU at 0."""
         keys = [self._grasp_pa_key(side, x0, palm, hand, target, others)
                 for _, palm, hand in aims]
         new = list(dict.fromkeys(k for k in keys if k not in self._grasp_pas))
@@ -616,7 +614,7 @@ class MotionPlanner:
                 fresh.discard(k)
                 out.append(res)
             else:
-                out.append(replace(res, stats=replace(res.stats, cpu_s=0.0, wall_s=0.0)))
+                out.append(_counted_elsewhere(res))
         return out
 
     def choose_grasp(self, side, data, q0, hand0, obj: int, kind: str, grips: tuple[str, ...],
@@ -782,9 +780,9 @@ class MotionPlanner:
         target = object_obstacle(self.model, data, obj, kind)
         x0 = np.concatenate([q0, hand0])
         aim = self._grasp_target(side, grasps[0]) if grasps else None
+        # the grasp choice's answer for the first candidate, if it has one
         final = None if aim is None else self._grasp_pa(
-            side, x0, aim[1], aim[2], target, [o for o in obstacles if o.name != target.name],
-            solve=False)  # the grasp choice's answer for the first candidate, if it has one
+            side, x0, aim[1], aim[2], target, [o for o in obstacles if o.name != target.name])
         moving = self.moving.get(side, ())
         plan = planner.reach_to_grasp(x0, grasps, target, obstacles, data,
                                       target_body=self.model.body(obj).name, T=T,

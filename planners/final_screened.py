@@ -64,8 +64,8 @@ from planners.nlp import (
     BufferedCall,
     NlpStructure,
     SubproblemResult,
-    SubproblemStats,
     combine_tries,
+    refused,
     summed,
     with_cpu,
 )
@@ -114,18 +114,6 @@ FAR = 0.15
 #: Obstacle slots per kind, and entries per slot, are rounded up to one of these.
 SLOT_BUCKETS = (1, 2, 4, 6, 8, 12, 16, 24, 32)
 ENTRY_BUCKETS = (2, 4, 8, 16, 32, 64)
-
-
-def _refused(name: str, x: np.ndarray, status: str, violation: float, cpu_s: float,
-             wall_s: float) -> SubproblemResult:
-    """Pa's answer without a solve: ``Seeds_Far_Off`` when no IK walk gets within ``FAR``
-    of its target (violation: the walks' smallest task error), ``Hand_Blocked`` when the
-    hand cannot be at it (:mod:`planners.hand_blocked`; violation: how far it is blocked
-    [m])."""
-    n = len(x)
-    stats = SubproblemStats(name, n, 0, 0, 0, 0, 0, 0.0, cpu_s, wall_s, 0, status, False,
-                            float(violation))
-    return SubproblemResult(np.asarray(x, dtype=float).copy(), np.zeros(0), np.zeros(n), stats)
 
 
 class SlotFinalProblem:
@@ -249,7 +237,7 @@ class ScreenedFinalSolver:
         blocked = self.hand_block.slack(theta0, hand, target, held_v, obs, allowed, radii,
                                         common["delta"], s.body.exponent)
         if blocked < -BLOCKED_TOL:  # the hand cannot be at the target (planners.hand_blocked)
-            return _refused(name, theta0[:n], "Hand_Blocked", -blocked,
+            return refused(name, theta0[:n], "Hand_Blocked", -blocked,
                             time.process_time() - c0, time.perf_counter() - w0)
         params = [o.params() for o in obs]
         lo, hi = arm.var_lower[:n], arm.var_upper[:n]
@@ -373,7 +361,7 @@ class ScreenedFinalSolver:
             if err > FAR:  # far off from theta0: does any of the bank's walks get near?
                 more, least = self.seed.bank_seeds(theta0[:n], hand, target, stop=stop)
                 if least > FAR:
-                    tries.append(_refused(name, first, "Seeds_Far_Off", min(err, least),
+                    tries.append(refused(name, first, "Seeds_Far_Off", min(err, least),
                                           time.process_time() - t0,
                                           time.perf_counter() - w0))
                     best = combine_tries(tries)

@@ -80,6 +80,17 @@ def summed(res: SubproblemResult, tries: list[SubproblemResult]) -> SubproblemRe
     return replace(res, stats=stats)
 
 
+def refused(name: str, x: np.ndarray, status: str, violation: float, cpu_s: float = 0.0,
+            wall_s: float = 0.0) -> SubproblemResult:
+    """A final posture's answer without a solve (e.g. ``Out_Of_Reach``, ``Hand_Blocked``,
+    ``Seeds_Far_Off``): not successful, at ``x`` (the arm joints), with ``status``, the
+    reason's measure as its violation and the CPU and wall seconds the check took."""
+    n = len(x)
+    stats = SubproblemStats(name, n, 0, 0, 0, 0, 0, 0.0, cpu_s, wall_s, 0, status, False,
+                            float(violation))
+    return SubproblemResult(np.asarray(x, dtype=float).copy(), np.zeros(0), np.zeros(n), stats)
+
+
 def with_cpu(res: SubproblemResult, extra_s: float) -> SubproblemResult:
     """``res`` with ``extra_s`` more seconds of CPU (work outside the solve: an IK seed, a
     screening's numerics)."""

@@ -46,7 +46,7 @@ from planners.final_posture import FinalPostureProblem
 from planners.final_screened import ScreenedFinalSolver, SlotFinalProblem
 from planners.kinematics import name_to_id
 from planners.moving import MovingSpheres, SphereSamples, obstacles_at
-from planners.nlp import SubproblemResult, SubproblemStats, summed
+from planners.nlp import SubproblemResult, refused, summed
 from planners.obstacles import Obstacle, colliding_geoms, grown
 from planners.plan import Detour, MovementPlan, Phase
 from planners.settings import PlannerSettings
@@ -289,11 +289,7 @@ class ArmPlanner:
                - np.linalg.norm(target.point) - self.arm.palm_reach)
         if not gap > REACH_MARGIN:
             return None
-        n = self.arm.n_arm
-        stats = SubproblemStats(name, n, 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0,
-                                "Out_Of_Reach", False, float(gap))
-        return SubproblemResult(np.asarray(q0[:n], dtype=float).copy(), np.zeros(0),
-                                np.zeros(n), stats)
+        return refused(name, q0[:self.arm.n_arm], "Out_Of_Reach", gap)
 
     def _bounce_problem(self, nj: int, obstacles: Sequence[Obstacle], target: Obstacle | None,
                         held: int, n_t: int, moving: int = 0,
