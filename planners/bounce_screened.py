@@ -14,7 +14,8 @@ sample) triples are far apart along the path, so they are left out of the NLP:
 3. *Check*: at the solution, every triple left out must clear by ``PAD`` [m] (more than
    the smooth constraints' conservativeness); otherwise the triples closer than ``ADD``
    join the slots and the solve repeats from the last solution. A relaxed solve that
-   fails, or ``MAX_ROUNDS`` failed checks, fall back to the full transcription.
+   fails (other than as locally infeasible, see ``INFEASIBLE``), or ``MAX_ROUNDS`` failed
+   checks, fall back to the full transcription.
 
 Per sample, the slots' constraint values are aggregated by one smooth minimum (never above
 the true minimum, so still conservative), and the joint limits along the trajectory are
@@ -70,6 +71,17 @@ ADD = 0.04
 MAX_ROUNDS = 4
 #: Slot counts per kind and sample are rounded up to one of these.
 BUCKETS = (2, 4, 8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256)
+#: IPOPT's verdict on a relaxed solve after which the full transcription is not tried. The
+#: relaxed problem keeps the full one's demand on every triple it holds and leaves the
+#: others out (the rows differ beyond that only by the smooth minima's conservativeness,
+#: at most ln(#values) / sharpness); where IPOPT stops at a point of locally least
+#: violation that is still infeasible, the full problem has no feasible posture near it
+#: either. The verdict is local, and the full transcription would start from the direct
+#: movement instead; measured 2026-12-24 over aros demo (toy_vehicle, assembly, bimanual),
+#: aros sweep --n 30 --seed 1, --n 20 --seed 4 and --family bimanual --n 20 --seed 5: 5
+#: such fallbacks (N_T 20-40, each a denser retry from a sparser answer), none feasible,
+#: 14-60 s of CPU each.
+INFEASIBLE = "Infeasible_Problem_Detected"
 #: Largest constraint violation of the direct movement for which Pb is warm-started there.
 NEARLY_DIRECT = 5e-3
 
@@ -294,8 +306,9 @@ class ScreenedBounceSolver:
         """Pb from the direct movement. Arguments as :meth:`BouncePostureProblem.solve`;
         ``pairs``: per obstacle, the spheres the reach pruning keeps; ``fallback(x0)``
         solves the full transcription from ``x0`` (None: the direct movement) when a
-        relaxed solve fails or the checks keep failing (without one, the last relaxed
-        solution is returned, as not converged if its checks failed). The statistics add
+        relaxed solve fails (other than as locally infeasible: ``INFEASIBLE``) or the
+        checks keep failing (without one, the last relaxed solution is returned, as not
+        converged if its checks failed). The statistics add
         up the CPU time and iterations of all the solves. ``x0``: screen along, and start
         from, that bounce posture instead of the direct movement. ``moving``: spheres at
         the interior samples, kept clear of the spheres ``moving_pairs`` (arm and held
@@ -398,7 +411,10 @@ class ScreenedBounceSolver:
                       res.stats.status, res.stats.iterations, 1e3 * res.stats.cpu_s,
                       res.stats.obj)
             if not res.success:
-                if fallback is None:
+                if fallback is None or res.stats.status == INFEASIBLE:
+                    if fallback is not None:
+                        LOG.info("Pb: the relaxed problem is locally infeasible (%.2e); "
+                                 "the full one is not tried", res.stats.max_violation)
                     return summed(res, tries)
                 LOG.info("Pb: relaxed solve failed (%s), solving the full transcription",
                          res.stats.status)

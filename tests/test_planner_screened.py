@@ -324,3 +324,40 @@ def test_a_warm_start_that_goes_far_is_solved_cold_too_and_the_nearer_answer_kep
     assert again.success
     np.testing.assert_allclose(again.x, cold.x, atol=1e-5)  # the cold, near answer
     assert fs.CHAIN_JUMP < 1.0
+
+
+def test_a_locally_infeasible_relaxed_pb_does_not_fall_back_to_the_full_one(monkeypatch):
+    # A 5 cm box on the start posture's forearm: the samples next to the start cannot leave
+    # it. The relaxed Pb is locally infeasible, and so is the full one (checked here);
+    # the full transcription is not tried after the relaxed verdict. A relaxed solve that
+    # fails otherwise (here: at its iteration limit) still falls back.
+    from dataclasses import replace
+
+    from planners import bounce_screened as bs
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = _planner(model)
+    box = _forearm_box(model, planner, Q0[:7])
+    calls = []
+
+    def fallback(x0):
+        calls.append(x0)
+        return planner._bounce_problem(9, [box], None, 0, 10).solve(Q0, QF, [box], None)
+
+    def solve():
+        return planner._screened.solve(9, 10, Q0, QF, [box], planner._pairs([box], 0),
+                                       fallback=fallback)
+
+    res = solve()
+    assert res.stats.status == bs.INFEASIBLE and not res.success and not calls
+    full = fallback(None)
+    assert not full.success and full.stats.max_violation > 0.01  # [m] inside the box
+    calls.clear()
+    relaxed = bs.SlotBounceProblem.solve
+
+    def at_limit(self, *args, **kwargs):
+        out = relaxed(self, *args, **kwargs)
+        return replace(out, stats=replace(out.stats, status="Maximum_Iterations_Exceeded"))
+
+    monkeypatch.setattr(bs.SlotBounceProblem, "solve", at_limit)
+    res = solve()
+    assert len(calls) == 1 and res.stats.status == bs.INFEASIBLE  # the full one's verdict
