@@ -37,13 +37,15 @@ class Geometry:
 
 
 class ArmModel:
-    """Kinematics, spheres and joint limits of ``arm`` in ``model``, built once."""
+    """Kinematics, spheres and joint limits of ``arm`` in ``model``, built once; ``qpos``:
+    the model posture that holds the tree's joints the planner does not drive (None:
+    ``qpos0``, see :class:`~planners.kinematics.TreeKinematics`)."""
 
     def __init__(self, model: mujoco.MjModel, arm: ArmDescription,
-                 body: BodyModelSettings) -> None:
+                 body: BodyModelSettings, qpos: np.ndarray | None = None) -> None:
         arm.validate(model)
         self.arm = arm
-        self.kin = TreeKinematics(model, arm.driven_joints)
+        self.kin = TreeKinematics(model, arm.driven_joints, qpos)
         self.spheres: tuple[BodySphere, ...] = build_spheres(self.kin, arm, body)
         self.radii = np.array([s.radius for s in self.spheres])
         self.palm = self.kin.site_frame(arm.palm_site)

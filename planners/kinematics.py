@@ -4,7 +4,9 @@ The tree is the set of bodies below the topmost body that carries a driven joint
 chain with its finger subchains). Every body pose is computed exactly as ``mj_kinematics``
 does: ``body_pos``/``body_quat`` relative to the parent, then each hinge (about ``jnt_axis``
 through ``jnt_pos``) or slide joint, with the joint value taken relative to ``qpos0``.
-Joints of the tree that are not driven stay at ``qpos0``. The tree's root must hang from a
+Joints of the tree that are not driven stay at ``qpos0``, or where given at their value in a
+model posture (``qpos``: e.g. a hand the planner does not drive, curled in the start
+keyframe). The tree's root must hang from a
 body that does not move (no joints between it and the world).
 
 Units: metres and radians (slide joints: metres).
@@ -69,9 +71,12 @@ class TreeKinematics:
     Args:
         model: The MuJoCo model (read once; later changes to it are not seen).
         joint_names: The driven hinge/slide joints, in the order of the vector ``q``.
+        qpos: A model posture (``nq`` values) holding the tree's joints that are not driven
+            (hinge, slide and ball joints); None: ``qpos0``.
     """
 
-    def __init__(self, model: mujoco.MjModel, joint_names: Sequence[str]) -> None:
+    def __init__(self, model: mujoco.MjModel, joint_names: Sequence[str],
+                 qpos: np.ndarray | None = None) -> None:
         self.joint_names = tuple(joint_names)
         self.joint_ids = tuple(
             name_to_id(model, mujoco.mjtObj.mjOBJ_JOINT, "joint", n) for n in self.joint_names)
@@ -104,6 +109,31 @@ class TreeKinematics:
         self.root = root
         self.n = len(self.joint_ids)
         self._index = {j: i for i, j in enumerate(self.joint_ids)}
+        self._held = self._held_joints(qpos)
+
+    def _held_joints(self, qpos: np.ndarray | None) -> dict[int, np.ndarray]:
+        """The undriven joints of the tree that ``qpos`` holds away from ``qpos0``: their
+        value relative to it (a ball joint: its quaternion)."""
+        if qpos is None:
+            return {}
+        m = self._model
+        qpos = np.asarray(qpos, dtype=float).ravel()
+        if qpos.shape != (m.nq,) or not np.all(np.isfinite(qpos)):
+            raise InvalidInputError(f"qpos must be {m.nq} finite values (the model's nq), "
+                                    f"got shape {qpos.shape}")
+        held = {}
+        for b in self.bodies:
+            for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
+                if j in self._index:
+                    continue
+                a = int(m.jnt_qposadr[j])
+                if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_BALL):
+                    quat = qpos[a:a + 4] / np.linalg.norm(qpos[a:a + 4])
+                    if not np.array_equal(qpos[a:a + 4], m.qpos0[a:a + 4]):
+                        held[j] = quat
+                elif qpos[a] != m.qpos0[a]:
+                    held[j] = np.array([qpos[a] - m.qpos0[a]])
+        return held
 
     def _depth(self, b: int) -> int:
         d = 0
@@ -132,9 +162,18 @@ class TreeKinematics:
             pos = pp + pr @ ca.DM(m.body_pos[b])
             rot = pr @ ca.DM(quat_to_mat(m.body_quat[b]))
             for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
-                if j not in self._index:
-                    continue  # undriven joints stay at qpos0: identity
-                val = q[self._index[j]] - m.qpos0[m.jnt_qposadr[j]]
+                if j in self._index:
+                    val = q[self._index[j]] - m.qpos0[m.jnt_qposadr[j]]
+                elif j in self._held:  # an undriven joint held by the posture given
+                    val = self._held[j]
+                    if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_BALL):
+                        anchor = pos + rot @ ca.DM(m.jnt_pos[j])
+                        rot = rot @ ca.DM(quat_to_mat(val))
+                        pos = anchor - rot @ ca.DM(m.jnt_pos[j])
+                        continue
+                    val = float(val[0])
+                else:
+                    continue  # undriven joints at qpos0: identity
                 axis = m.jnt_axis[j] / np.linalg.norm(m.jnt_axis[j])
                 if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE):
                     anchor = pos + rot @ ca.DM(m.jnt_pos[j])

@@ -92,14 +92,19 @@ class ArmPlanner:
             "palm", hand)``).
         settings: Planner settings (paper defaults).
         verify: Check every successful plan with MuJoCo geom distances (needs ``data``).
+        qpos: The model posture that holds the joints of the arm's tree the planner does
+            not drive (a hand without a hand interface, a passive joint), as they will be
+            when the plans run, e.g. the start state's ``data.qpos``; None: ``qpos0``. The
+            body spheres sit where these joints put them.
     """
 
     def __init__(self, model: mujoco.MjModel, arm: ArmDescription,
-                 settings: PlannerSettings | None = None, verify: bool = True) -> None:
+                 settings: PlannerSettings | None = None, verify: bool = True,
+                 qpos: np.ndarray | None = None) -> None:
         self.model = model
         self.description = arm
         self.settings = settings or PlannerSettings()
-        self.arm = ArmModel(model, arm, self.settings.body)
+        self.arm = ArmModel(model, arm, self.settings.body, qpos)
         self.closure = arm.hand.closure_solver(model, arm) if arm.hand.can_grasp else None
         self.verify = verify
         palm_body = int(model.site_bodyid[model.site(arm.palm_site).id])

@@ -184,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
     model = place_obstacle(spec, centre, half)
     data = start_state(model, args.keyframe)
     desc = describe(model, args)
-    planner = ArmPlanner(model, desc, PlannerSettings(T=args.duration))
+    planner = ArmPlanner(model, desc, PlannerSettings(T=args.duration), qpos=data.qpos)
     others = [model.geom(g).name for g in range(model.ngeom)
               if model.geom(g).name and int(model.geom_bodyid[g]) not in
               ArmRun(model, data, desc).arm_bodies and model.geom_type[g] !=

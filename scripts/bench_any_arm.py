@@ -63,7 +63,8 @@ def bench_arm(name: str, repeats: int) -> dict[str, list[float]]:
         target, centre, half = tool.task(args, start, model.site(palm).id)
         model = tool.place_obstacle(spec, centre, half)
         data = tool.start_state(model, None)
-        planner = ArmPlanner(model, tool.describe(model, args), PlannerSettings(T=2.0))
+        planner = ArmPlanner(model, tool.describe(model, args), PlannerSettings(T=2.0),
+                             qpos=data.qpos)
         obstacles = from_names(model, data, [tool.OBSTACLE])
         q0 = planner.variables_from_qpos(data.qpos)
         for k in range(repeats):

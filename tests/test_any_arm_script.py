@@ -53,3 +53,17 @@ def test_bad_input_is_one_line_and_code_2(tmp_path, capsys, args, field):
     err = capsys.readouterr().err.strip()
     assert field in err and "\n" not in err
     assert not out.exists()
+
+
+def test_reach_on_an_arm_whose_undriven_hand_is_curled(tmp_path):
+    # ARoS's own MJCF through the any-arm path, its arm driven and its hand not: the start
+    # keyframe curls the fingers (distal joints at 1.28 rad, qpos0 0.87); the planner's
+    # finger spheres must sit there, else its plan passes a fingertip through the obstacle
+    # (the verification found one 11 mm inside before the planner took the start posture).
+    out = tmp_path / "run"
+    rc = _script().main([str(REPO / "assets" / "aros.xml"), "--joints",
+                         *[f"right_j{k}" for k in range(1, 8)], "--palm-site", "right_palm",
+                         "--out", str(out), "--no-render"])
+    doc = json.loads((out / "result.json").read_text())
+    assert rc == 0 and doc["success"] and doc["collisions"] == [], doc["message"]
+    assert doc["min_clearance_m"] > 0 and doc["actuation"] == "motor"

@@ -52,6 +52,67 @@ def test_irregular_arm_matches_mujoco():
            seed=2)
 
 
+BALL_ARM = """
+<mujoco>
+  <worldbody>
+    <body name="base" pos="0 0 0.5">
+      <joint name="h1" axis="0 0 1"/>
+      <geom type="capsule" size="0.03" fromto="0 0 0 0 0 0.2"/>
+      <body name="upper" pos="0 0 0.2">
+        <joint name="ball" type="ball" pos="0 0 0.02"/>
+        <geom type="capsule" size="0.03" fromto="0 0 0 0.2 0 0"/>
+        <body name="slider" pos="0.2 0 0">
+          <joint name="slide" type="slide" axis="1 0 0"/>
+          <joint name="h2" axis="0 1 0" pos="0.01 0 0"/>
+          <geom type="capsule" size="0.02" fromto="0 0 0 0 0 -0.15"/>
+          <body name="tip" pos="0 0 -0.15">
+            <joint name="passive" axis="1 0 0" ref="0.3"/>
+            <geom type="sphere" size="0.01"/>
+            <site name="tool" pos="0 0.02 -0.05"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.mark.parametrize("xml, joints, sites", [
+    (BALL_ARM, ["h1", "h2"], ["tool"]),
+    (None, [f"right_j{k}" for k in range(1, 8)], [f"right_{s}" for s in SITES]),
+])
+def test_undriven_joints_held_at_a_given_posture_match_mujoco(xml, joints, sites):
+    # Joints of the tree the planner does not drive (a ball, a slide, a hinge with a ref;
+    # ARoS's hand when only its arm is driven) sit where a given qpos puts them, as in
+    # MuJoCo; without one at qpos0.
+    model = mujoco.MjModel.from_xml_string(xml) if xml else aros_like_model()
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(4)
+    ids = [model.joint(j).qposadr[0] for j in joints]
+    for _ in range(5):
+        qpos = model.qpos0 + rng.uniform(-1, 1, model.nq)
+        for j in range(model.njnt):  # ball joints: a unit quaternion
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL:
+                a = model.jnt_qposadr[j]
+                qpos[a:a + 4] /= np.linalg.norm(qpos[a:a + 4])
+        kin = TreeKinematics(model, joints, qpos)
+        fk = kin.function([kin.site_frame(s) for s in sites])
+        q = rng.uniform(-2, 2, len(joints))
+        data.qpos[:] = qpos
+        data.qpos[ids] = q
+        mujoco.mj_kinematics(model, data)
+        pos, rot = (np.array(v) for v in fk(q))
+        for k, s in enumerate(sites):
+            np.testing.assert_allclose(pos[:, k], data.site(s).xpos, atol=1e-9)
+            np.testing.assert_allclose(rot[:, 3 * k:3 * k + 3],
+                                       data.site(s).xmat.reshape(3, 3), atol=1e-9)
+        at_qpos0 = TreeKinematics(model, joints).function([kin.site_frame(sites[-1])])
+        assert np.abs(np.array(at_qpos0(q)[0]).ravel() - data.site(sites[-1]).xpos).max() > 1e-3
+    with pytest.raises(InvalidInputError, match="qpos"):
+        TreeKinematics(model, joints, np.zeros(model.nq + 1))
+
+
 def test_unknown_joint_lists_available():
     with pytest.raises(UnknownNameError, match="a1"):
         TreeKinematics(irregular_arm_model(), ["a1", "nope"])
