@@ -21,15 +21,17 @@ def _models():
     return out
 
 
-def _check(model, joints, sites, seed, n=20):
-    kin = TreeKinematics(model, joints)
+def _check(model, joints, sites, seed, n=20, qpos=None):
+    """FK of ``sites`` equals MuJoCo's at ``n`` random values of ``joints``, the others at
+    ``qpos`` (given to the kinematics too) or else at qpos0; returns the last MjData."""
+    kin = TreeKinematics(model, joints, qpos)
     fk = kin.function([kin.site_frame(s) for s in sites])
     data = mujoco.MjData(model)
     rng = np.random.default_rng(seed)
     ids = [model.joint(j).qposadr[0] for j in joints]
     for _ in range(n):
         q = rng.uniform(-3, 3, len(joints))
-        data.qpos[:] = model.qpos0
+        data.qpos[:] = model.qpos0 if qpos is None else qpos
         data.qpos[ids] = q
         mujoco.mj_kinematics(model, data)
         pos, rot = (np.array(v) for v in fk(q))
@@ -38,6 +40,7 @@ def _check(model, joints, sites, seed, n=20):
             np.testing.assert_allclose(pos[:, k], data.site(s).xpos, atol=1e-9)
             np.testing.assert_allclose(rot[:, 3 * k:3 * k + 3],
                                        data.site(s).xmat.reshape(3, 3), atol=1e-9)
+    return data, q
 
 
 @pytest.mark.parametrize("name,model", _models())
@@ -87,27 +90,16 @@ def test_undriven_joints_held_at_a_given_posture_match_mujoco(xml, joints, sites
     # ARoS's hand when only its arm is driven) sit where a given qpos puts them, as in
     # MuJoCo; without one at qpos0.
     model = mujoco.MjModel.from_xml_string(xml) if xml else aros_like_model()
-    data = mujoco.MjData(model)
     rng = np.random.default_rng(4)
-    ids = [model.joint(j).qposadr[0] for j in joints]
     for _ in range(5):
         qpos = model.qpos0 + rng.uniform(-1, 1, model.nq)
         for j in range(model.njnt):  # ball joints: a unit quaternion
             if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_BALL:
                 a = model.jnt_qposadr[j]
                 qpos[a:a + 4] /= np.linalg.norm(qpos[a:a + 4])
-        kin = TreeKinematics(model, joints, qpos)
-        fk = kin.function([kin.site_frame(s) for s in sites])
-        q = rng.uniform(-2, 2, len(joints))
-        data.qpos[:] = qpos
-        data.qpos[ids] = q
-        mujoco.mj_kinematics(model, data)
-        pos, rot = (np.array(v) for v in fk(q))
-        for k, s in enumerate(sites):
-            np.testing.assert_allclose(pos[:, k], data.site(s).xpos, atol=1e-9)
-            np.testing.assert_allclose(rot[:, 3 * k:3 * k + 3],
-                                       data.site(s).xmat.reshape(3, 3), atol=1e-9)
-        at_qpos0 = TreeKinematics(model, joints).function([kin.site_frame(sites[-1])])
+        data, q = _check(model, joints, sites, seed=5, n=3, qpos=qpos)
+        kin = TreeKinematics(model, joints)  # the same joints at qpos0 instead
+        at_qpos0 = kin.function([kin.site_frame(sites[-1])])
         assert np.abs(np.array(at_qpos0(q)[0]).ravel() - data.site(sites[-1]).xpos).max() > 1e-3
     with pytest.raises(InvalidInputError, match="qpos"):
         TreeKinematics(model, joints, np.zeros(model.nq + 1))
