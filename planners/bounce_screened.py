@@ -308,11 +308,11 @@ class ScreenedBounceSolver:
         solves the full transcription from ``x0`` (None: the direct movement) when a
         relaxed solve fails (other than as locally infeasible: ``INFEASIBLE``) or the
         checks keep failing (without one, the last relaxed solution is returned, as not
-        converged if its checks failed). The statistics add
-        up the CPU time and iterations of all the solves. ``x0``: screen along, and start
-        from, that bounce posture instead of the direct movement. ``moving``: spheres at
-        the interior samples, kept clear of the spheres ``moving_pairs`` (arm and held
-        object indices) as sphere obstacles at their sample's position."""
+        converged if its checks failed). The statistics add up the CPU time and iterations
+        of all the solves. ``x0``: screen along, and start from, that bounce posture
+        instead of the direct movement. ``moving``: spheres at the interior samples, kept
+        clear of the spheres ``moving_pairs`` (arm and held object indices) as sphere
+        obstacles at their sample's position."""
         s, arm = self.settings, self.arm
         nh = 0 if held is None else len(held) // 4
         zeros = np.zeros(nj)

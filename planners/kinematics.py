@@ -6,8 +6,8 @@ does: ``body_pos``/``body_quat`` relative to the parent, then each hinge (about 
 through ``jnt_pos``) or slide joint, with the joint value taken relative to ``qpos0``.
 Joints of the tree that are not driven stay at ``qpos0``, or where given at their value in a
 model posture (``qpos``: e.g. a hand the planner does not drive, curled in the start
-keyframe). The tree's root must hang from a
-body that does not move (no joints between it and the world).
+keyframe). The tree's root must hang from a body that does not move (no joints between it
+and the world).
 
 Units: metres and radians (slide joints: metres).
 """
@@ -128,9 +128,12 @@ class TreeKinematics:
                     continue
                 a = int(m.jnt_qposadr[j])
                 if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_BALL):
-                    quat = qpos[a:a + 4] / np.linalg.norm(qpos[a:a + 4])
+                    norm = np.linalg.norm(qpos[a:a + 4])
+                    if norm == 0:
+                        raise InvalidInputError(f"qpos[{a}:{a + 4}]: the quaternion of ball "
+                                                f"joint {m.joint(j).name!r} is zero")
                     if not np.array_equal(qpos[a:a + 4], m.qpos0[a:a + 4]):
-                        held[j] = quat
+                        held[j] = qpos[a:a + 4] / norm
                 elif qpos[a] != m.qpos0[a]:
                     held[j] = np.array([qpos[a] - m.qpos0[a]])
         return held
