@@ -4,7 +4,10 @@ The plan is sampled densely (``density`` x N_T per phase); at each sample the dr
 (and a held object's free joint) are set in a private ``MjData``, ``mj_kinematics`` runs,
 and ``mj_geomDistance`` measures every pair (robot geom, scene geom) that MuJoCo would let
 collide (contype/conaffinity, body excludes) and whose bounding spheres come within range
-(and, for a large scene geom, whose bounding box too: its sphere is loose).
+(and, for a large scene geom, whose bounding box too: its sphere is loose). The samples go
+in chunks of ``CHUNK``: the movers are placed at each, then the pairs are screened for the
+whole chunk at once, first against the sphere that holds a mover's centre at all of the
+chunk's samples (a pair near at one sample passes it), then per sample as above.
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ RANGE = 0.05  # distances beyond this are reported as this [m]
 REFINE = 0.02  # samples closer than this to something get neighbours in between [m]
 REFINE_STEPS = 8  # extra samples per sample interval around a close sample
 LOOSE = 0.2  # scene geoms with bounding spheres larger than this get a box test too [m]
+CHUNK = 16  # samples placed and screened at once
+SLACK = 1e-9  # the screen of a chunk's pairs is wider than the per-sample test by this [m]
 
 
 def _colliding(model: mujoco.MjModel, bodies: set[int]) -> np.ndarray:
@@ -125,34 +130,69 @@ class PlanVerifier:
         fromto = np.zeros(6)
         count = 0
 
-        def check(ph: Phase, t: float, q: np.ndarray, last: bool) -> float:
-            """Distances at one sample; returns the nearest (unintended) one."""
-            nonlocal count
-            d.qpos[qadr] = q
-            if held_rel is not None:
+        def poses(qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """The movers' geom positions and orientations at postures ``qs``."""
+            pos = np.empty((len(qs), len(movers_u), 3))
+            mat = np.empty((len(qs), len(movers_u), 9))
+            for s, q in enumerate(qs):
+                d.qpos[qadr] = q
+                if held_rel is not None:
+                    mujoco.mj_kinematics(m, d)
+                    hp, hq = self._carry(palm_body, held_rel)
+                    d.qpos[held_adr:held_adr + 3] = hp
+                    d.qpos[held_adr + 3:held_adr + 7] = hq
                 mujoco.mj_kinematics(m, d)
-                pos, quat = self._carry(palm_body, held_rel)
-                d.qpos[held_adr:held_adr + 3] = pos
-                d.qpos[held_adr + 3:held_adr + 7] = quat
-            mujoco.mj_kinematics(m, d)
-            count += 1
+                pos[s] = d.geom_xpos[movers_u]
+                mat[s] = d.geom_xmat[movers_u]
+            return pos, mat
+
+        reach = np.sqrt(reach2)
+
+        def candidates(pos: np.ndarray) -> np.ndarray:
+            """Per sample (rows), which pairs to measure: bounding spheres within RANGE
+            (planes always), and for a large scene geom the mover's sphere, grown by RANGE,
+            reaching into its box. Only pairs whose scene geom comes within reach of the
+            sphere that holds the mover's centre at every sample of ``pos`` are tested per
+            sample (a mover within reach at one sample is within reach of that sphere)."""
+            centre = 0.5 * (pos.max(axis=0) + pos.min(axis=0))
+            swept = np.sqrt(np.einsum("amj,amj->am", pos - centre, pos - centre).max(axis=0))
+            gap = centre[mover_of] - scene_u_pos[scene_of]
+            within = reach + swept[mover_of] + SLACK
+            idx = np.flatnonzero((np.einsum("pj,pj->p", gap, gap) < within * within) | plane)
+            diff = pos[:, mover_of[idx]] - scene_u_pos[scene_of[idx]]
+            near = np.zeros((len(pos), len(g1)), dtype=bool)
+            near[:, idx] = (np.einsum("apj,apj->ap", diff, diff) < reach2[idx]) | plane[idx]
+            at = idx[loose[idx]]
+            if len(at):
+                rel = pos[:, mover_of[at]] - box_centre[at]
+                local = np.einsum("nji,anj->ani", box_rot[at], rel)
+                near[:, at] &= ~(np.abs(local) > box_half[at]).any(axis=2)
+            return near
+
+        def measure(ph: Phase, ts: np.ndarray, qs: np.ndarray, last: bool) -> np.ndarray:
+            """Distances at the samples ``ts`` (postures ``qs``) of ``ph``, in chunks of
+            CHUNK samples: the movers placed at each by ``mj_kinematics``, the pairs to
+            measure picked for the whole chunk at once, then measured sample by sample.
+            Returns each sample's nearest (unintended) distance."""
+            nonlocal count
+            out = np.empty(len(ts))
+            for c0 in range(0, len(ts), CHUNK):
+                pos, mat = poses(qs[c0:c0 + CHUNK])
+                near_all = candidates(pos)
+                for s in range(len(pos)):
+                    t = float(ts[c0 + s])
+                    d.geom_xpos[movers_u] = pos[s]
+                    d.geom_xmat[movers_u] = mat[s]
+                    out[c0 + s] = sample(ph, t, np.flatnonzero(near_all[s]), last)
+            count += len(ts)
+            return out
+
+        def sample(ph: Phase, t: float, near: np.ndarray, last: bool) -> float:
+            """The pairs ``near`` measured at one sample (the movers placed); returns the
+            nearest (unintended) distance."""
             window = last and t >= (1 - contact_window) * ph.T
             twindow = last and t >= (1 - target_window) * ph.T
             end = last and t >= ph.T
-            mover_pos = d.geom_xpos[movers_u]
-            diff = mover_pos[:, None, :] - scene_u_pos[None, :, :]  # every mover, scene geom
-            dist2 = np.einsum("msj,msj->ms", diff, diff)[mover_of, scene_of]
-            near = np.flatnonzero((dist2 < reach2) | plane)
-            at = np.flatnonzero(loose[near])  # where in near the large scene geoms are
-            if len(at):  # the mover's sphere, grown by RANGE, must reach into the box
-                check_box = near[at]
-                rel = mover_pos[mover_of[check_box]] - box_centre[check_box]
-                local = np.einsum("nji,nj->ni", box_rot[check_box], rel)
-                out = (np.abs(local) > box_half[check_box]).any(axis=1)
-                if out.any():  # drop them, keeping the order
-                    keep = np.ones(len(near), dtype=bool)
-                    keep[at[out]] = False
-                    near = near[keep]
             dist = np.array([mujoco.mj_geomDistance(m, d, a, b, RANGE, fromto)
                              for a, b in zip(g1[near].tolist(), g2[near].tolist(), strict=True)])
             counted = np.ones(len(near), dtype=bool)
@@ -184,7 +224,7 @@ class PlanVerifier:
             last = k == len(phases) - 1
             ts = np.linspace(0.0, ph.T, density * n_t + 1)
             q = ph.sample(ts).q
-            near = [check(ph, t, qi, last) for t, qi in zip(ts, q, strict=True)]
+            near = measure(ph, ts, q, last)
             # A fast hand can graze something between two samples: wherever a sample comes
             # within REFINE, check REFINE_STEPS more samples on both sides of it.
             close = [i for i, v in enumerate(near) if v < REFINE]
@@ -196,8 +236,7 @@ class PlanVerifier:
                 fine = fine[(fine > 0.0) & (fine < ph.T)]
                 fine = np.setdiff1d(fine, ts)
                 if len(fine):
-                    for t, qi in zip(fine, ph.sample(fine).q, strict=True):
-                        check(ph, t, qi, last)
+                    measure(ph, fine, ph.sample(fine).q, last)
         best, tbest, ibest = tuple(best), tbest[0], ibest[0]
         clearance = min(best[0], RANGE)
         target = None if target_body is None else float(min(tbest, RANGE))
