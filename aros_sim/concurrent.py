@@ -215,6 +215,7 @@ class Timeline:
                 release_at = span.t0
             self.spans.append(span)
         self.duration = t
+        self._ended: dict[int, np.ndarray] = {}  # the joints of phase spans that have ended
         self._qpos0 = d.qpos.copy()
         # The object: where it is (until a grasp closes) / carried / where a release left it.
         self._obj_adr = None
@@ -235,8 +236,19 @@ class Timeline:
         if not self.spans:
             return
         k = next((i for i, s in enumerate(self.spans) if t <= s.t1), len(self.spans) - 1)
-        for s in self.spans[:k + 1]:  # earlier spans set what later ones do not drive
-            self._write_span(qpos, s, min(t, s.t1) - s.t0)
+        for i, s in enumerate(self.spans[:k + 1]):  # earlier spans set what later ones do
+            if s.phase is not None and t >= s.t1:  # not drive; a phase that has ended, as
+                if i not in self._ended:  # it ended (sampled once)
+                    self._ended[i] = self._phase_values(s, s.t1 - s.t0)
+                qpos[s.adr] = self._ended[i]
+            else:
+                self._write_span(qpos, s, min(t, s.t1) - s.t0)
+
+    def _phase_values(self, s: _Span, tau: float) -> np.ndarray:
+        """The values phase span ``s`` gives its joints (``s.adr``) ``tau`` [s] into it."""
+        q = s.phase.sample(np.array([max(tau, 0.0)])).q[0]
+        n = len(s.adr) - s.frozen
+        return np.concatenate([q[:n], s.hand0]) if s.frozen else q[:n]
 
     def _write_span(self, qpos: np.ndarray, s: _Span, tau: float) -> None:
         if s.phase is None:
@@ -245,11 +257,7 @@ class Timeline:
             for prox, dist, ratio, _ in self._fingers:
                 qpos[dist] = ratio * qpos[prox]
             return
-        q = s.phase.sample(np.array([max(tau, 0.0)])).q[0]
-        n = len(s.adr) - s.frozen
-        qpos[s.adr[:n]] = q[:n]
-        if s.frozen:
-            qpos[s.adr[n:]] = s.hand0
+        qpos[s.adr] = self._phase_values(s, tau)
 
     def place(self, data: mujoco.MjData, t: float) -> None:
         """Set the object's pose in ``data`` for time ``t`` (``data``'s kinematics current
