@@ -98,6 +98,19 @@ def test_timeline_follows_what_ran() -> None:
         tl.write(planned_q, t)
         err = np.abs(planned_q[adr] - ex.recording.qpos[row][adr]).max()
         assert np.degrees(err) < 1.0, (t, np.degrees(err))
+    # The phases that have ended are kept once sampled: at any time, in any order, the
+    # same joints as sampled afresh.
+    times = np.random.default_rng(0).permutation(np.linspace(-0.1, tl.duration + 0.1, 23))
+    kept = {}
+    for t in times:
+        kept[t] = qpos.copy()
+        tl.write(kept[t], t)
+    assert tl._ended  # the reach ended while the hand closed
+    for t in times:
+        tl._ended.clear()
+        fresh = qpos.copy()
+        tl.write(fresh, t)
+        assert np.array_equal(kept[t], fresh), t
 
 
 VALID = """
