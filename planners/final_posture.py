@@ -112,7 +112,7 @@ class FinalPostureProblem:
         f = ca.sum1(lam * (theta0 - x) ** 2)
         self.params = P
         self.nlp = NlpStructure(name, x, P.symbol, f, g, [0, 1, 2], 0, settings.solver,
-                                settings.solver.tol_final)
+                                settings.solver.tol_final, reverse_jacobian=True)
         self.n_g = g.shape[0]
         self.seed = IkSeed(model, arm)
 

@@ -154,7 +154,7 @@ class SlotFinalProblem:
         self.params = P
         self.nlp = NlpStructure("Pa", x, P.symbol, ca.sum1(lam * (theta0 - x) ** 2), g,
                                 [0, 1, 2], 0, settings.solver, settings.solver.tol_final,
-                                curvature_rows=4)
+                                curvature_rows=4, reverse_jacobian=True)
 
     def pack_slots(self, chosen: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]
                    ) -> np.ndarray:

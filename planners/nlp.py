@@ -202,13 +202,20 @@ class NlpStructure:
         jac_g, hess_lag: Fast mode's own derivative functions, ``(x, p) -> (g, jac_g_x)``
             and ``(x, p, lam_f, lam_g) -> triu_hess_gamma_x_x`` (None: generated from
             ``g`` by CasADi), for transcriptions that know a cheaper way to them.
+        reverse_jacobian: Fast mode's ``jac_g`` (where ``jac_g`` is None) by reverse-mode
+            AD, one sweep per row of ``g``, instead of CasADi's choice (forward, one sweep
+            per variable, for problems with fewer variables than rows and about as many).
+            Worth it where a few rows each reduce many terms that depend on every variable
+            through a shared part (final postures: 4 target rows and an avoidance row per
+            obstacle, each a smooth minimum over spheres placed by the kinematics); the
+            same values to rounding, the same sparsity.
     """
 
     def __init__(self, name: str, x: ca.SX, p: ca.SX, f: ca.SX, g: ca.SX, eq_rows: list[int],
                  n_t: int, solver: SolverSettings, tol: float, warm: bool = False,
                  cold_hessian: str = "exact", curvature_rows: int | None = None,
                  jac_g: ca.Function | None = None,
-                 hess_lag: ca.Function | None = None) -> None:
+                 hess_lag: ca.Function | None = None, reverse_jacobian: bool = False) -> None:
         self.name = name
         self.settings = solver
         t0 = time.perf_counter()
@@ -217,6 +224,10 @@ class NlpStructure:
         self._cold_hessian = cold_hessian
         self._hess_lag = hess_lag if solver.mode == "fast" else None
         self._jac_g = jac_g if solver.mode == "fast" else None
+        if reverse_jacobian and jac_g is None and solver.mode == "fast":
+            jac_x = ca.jacobian(g, x, {"allow_forward": False})
+            self._jac_g = ca.Function(f"{name}_jac_g", [x, p], [g, jac_x], ["x", "p"],
+                                      ["g", "jac_g_x"])
         if curvature_rows is not None and solver.mode == "fast":
             sigma, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
             lag = sigma * f + ca.dot(lam[:curvature_rows], g[:curvature_rows])

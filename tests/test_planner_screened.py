@@ -126,6 +126,41 @@ def test_a_structure_serves_a_new_pose_without_rebuilding():
     assert all(planner._final_cache[k].nlp.solver is s for k, s in solvers.items())
 
 
+def test_the_final_postures_jacobian_by_reverse_mode_is_casadis():
+    """Pa's transcriptions hand IPOPT a Jacobian built by reverse mode (a sweep per row):
+    the same sparsity as CasADi's own choice and the same values to rounding, at random
+    postures and slot contents; and fewer operations (the rows are few, each a smooth
+    minimum over many spheres)."""
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = _planner(model)
+    frames = SphereFrames(planner.arm)
+    prob = fs.SlotFinalProblem(planner.arm, frames, (("box", 2, 4), ("cylinder", 1, 8)),
+                               planner.settings)
+    nlp = prob.nlp._nlp
+    x, p, g = nlp["x"], nlp["p"], nlp["g"]
+    own = ca.Function("own", [x, p], [ca.jacobian(g, x)])
+    reverse = prob.nlp._jac_g
+    assert reverse.sparsity_out(1) == own.sparsity_out(0)
+    assert reverse.n_instructions() < own.n_instructions()
+    rng = np.random.default_rng(4)
+    entries = frames.entries(planner.arm.radii, np.zeros(0))
+    for _ in range(5):
+        chosen = {}
+        for kind, slots, n_e in prob.layout:
+            chosen[kind] = []
+            for _ in range(slots):
+                rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+                par = np.concatenate([[0.3, -0.2, 0.2] + 0.1 * rng.normal(size=3),
+                                      rot.ravel(), rng.uniform(0.03, 0.1, 3)])
+                chosen[kind].append((par, entries[rng.integers(0, len(entries), n_e)]))
+        pv = prob.params.pack(**fs.pa_values(planner.settings, 7, Q0[:7], _palm_target(
+            model, planner, QF), None, HAND), slots=prob.pack_slots(chosen))
+        xv = rng.uniform(-1.5, 1.5, 7)
+        g_rev, j_rev = reverse(xv, pv)
+        assert np.allclose(np.array(g_rev), np.array(prob.nlp.g_fun(xv, pv)[0]), atol=1e-14)
+        assert np.allclose(np.array(j_rev), np.array(own(xv, pv)), rtol=1e-12, atol=1e-12)
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not SCENE.exists(), reason="assets/scene.xml not built")
 def test_screened_pa_equals_full_pa_on_the_paper_problems():
