@@ -3,10 +3,18 @@
 A screened NLP holds only the (sphere, obstacle) pairs that are near; to reuse its built
 solver for other poses, which sphere a pair uses must be a parameter, not structure. An
 *entry* ``(w, u, d, r)`` places a sphere centre at ``P(x) w + R_palm(x) u + d`` with
-radius ``r``: ``P`` (3 x F) holds the frames the body spheres sit between, so ``w`` (two
+radius ``r``: ``P`` (3 x F) holds points of the bodies the spheres sit on, so ``w`` (a few
 non-zero weights) picks any arm or finger sphere, and ``w`` on the palm frame with ``u``
 (in the palm frame) a held-object sphere; ``d`` moves an unused entry 1 km off its
 obstacle. Sizes are rounded up (:func:`round_up`) so that few structures serve many poses.
+
+The cost of an entry (and of its derivatives, the most of a screened NLP's evaluations) is
+proportional to F. A point fixed to a body is an affine combination of any affinely
+independent points of that body (a rigid motion keeps affine combinations), so each body
+needs at most 4 columns, however many sphere ends it carries: the columns are, per body, the
+sphere ends (the palm frame first) that are affinely independent of the earlier ones, and
+the other ends are combinations of them (fitted spheres on the capsules and boxes of a
+Panda-like arm: 35 ends, 27 columns).
 """
 
 from __future__ import annotations
@@ -31,30 +39,65 @@ def round_up(n: int, buckets: Sequence[int]) -> int:
     return int(np.ceil(n / buckets[-1]) * buckets[-1])
 
 
+#: A sphere end within this of the affine hull of its body's columns is a combination of
+#: them [m] ...
+AFFINE_TOL = 1e-9
+#: ... whose weights are at most this large (else a new column: a nearly degenerate set of
+#: columns would amplify rounding errors).
+MAX_WEIGHT = 100.0
+
+
 class SphereFrames:
-    """The frames the arm's spheres sit between and the entry rows of the spheres.
+    """The body points the arm's spheres are placed from and the entry rows of the spheres.
 
     Attributes:
-        frames: The distinct frames (columns of ``P``), the palm frame first.
+        frames: The columns of ``P``, the palm frame first: per body, the sphere ends that
+            are affinely independent of that body's earlier ones (see the module docstring).
         weights: Sphere ``j`` is ``P @ weights[j]``, shape (spheres, F).
     """
 
     def __init__(self, arm: ArmModel) -> None:
         self.arm = arm
-        keys: list[tuple] = []
         self.frames = []
+        # Per distinct sphere end: its weights over the columns (sparse, by column index).
+        ends: dict[tuple, dict[int, float]] = {}
+        columns: dict[int, list[int]] = {}  # body -> its columns
 
         def key(f) -> tuple:  # noqa: ANN001
             return f.body, tuple(np.round(f.offset, 12)), tuple(np.round(f.rotation, 12).ravel())
 
         for f in [arm.palm] + [f for sp in arm.spheres for f in (sp.a, sp.b)]:
-            if key(f) not in keys:
-                keys.append(key(f))
+            k = key(f)
+            if k in ends:
+                continue
+            cols = columns.setdefault(f.body, [])
+            w = self._combination(f.offset, [self.frames[c].offset for c in cols])
+            if w is None:  # affinely independent of the body's columns: a new column
+                cols.append(len(self.frames))
+                ends[k] = {len(self.frames): 1.0}
                 self.frames.append(f)
+            else:
+                ends[k] = {c: float(v) for c, v in zip(cols, w, strict=True) if v != 0.0}
         self.weights = np.zeros((len(arm.spheres), len(self.frames)))
         for j, sp in enumerate(arm.spheres):
-            self.weights[j, keys.index(key(sp.a))] += 1 - sp.s
-            self.weights[j, keys.index(key(sp.b))] += sp.s
+            for c, v in ends[key(sp.a)].items():
+                self.weights[j, c] += (1 - sp.s) * v
+            for c, v in ends[key(sp.b)].items():
+                self.weights[j, c] += sp.s * v
+
+    @staticmethod
+    def _combination(point: np.ndarray, basis: list[np.ndarray]) -> np.ndarray | None:
+        """Weights ``w`` (summing to 1) with ``sum w_i basis_i = point``, or None if the
+        point is not in the basis points' affine hull."""
+        if not basis:
+            return None
+        a = np.vstack([np.array(basis, dtype=float).T, np.ones(len(basis))])
+        b = np.concatenate([np.asarray(point, dtype=float), [1.0]])
+        w = np.linalg.lstsq(a, b, rcond=None)[0]
+        if np.linalg.norm(a[:3] @ w - b[:3]) > AFFINE_TOL or abs(w.sum() - 1) > AFFINE_TOL \
+                or np.abs(w).max() > MAX_WEIGHT:
+            return None
+        return w
 
     @property
     def n(self) -> int:

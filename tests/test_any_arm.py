@@ -99,6 +99,33 @@ def test_fitted_spheres_cover_the_collision_geoms(name):
     assert checked >= 10
 
 
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_slot_entries_place_the_fitted_spheres_from_at_most_four_points_a_body(name):
+    """The screened problems place a sphere from a few points per body (planners.slots):
+    at most 4 a body, fewer than the distinct sphere ends where a body carries more ends
+    than it needs (the Panda-like arm's capsule and box spheres), and every sphere where
+    the body model puts it, at random postures."""
+    from planners.slots import SphereFrames
+
+    model, desc = arm_scene(name)
+    arm = ArmPlanner(model, desc, verify=False).arm
+    frames = SphereFrames(arm)
+    per_body = np.bincount([f.body for f in frames.frames])
+    assert per_body.max() <= 4
+    ends = {(f.body, tuple(np.round(f.offset, 12))) for sp in arm.spheres for f in (sp.a, sp.b)}
+    if name == "panda_like":
+        assert frames.n < len(ends | {(arm.palm.body, tuple(np.round(arm.palm.offset, 12)))})
+    q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", arm.n_hand)
+    pf, _, rot = frames.positions(q, hand)
+    ent = frames.entries(arm.radii, np.zeros(0))
+    diff = ca.Function("d", [q, hand], [arm.geometry(q, hand).centres
+                                        - frames.centres(pf, rot, ca.DM(ent.T))])
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        err = diff(rng.uniform(-1.5, 1.5, arm.n_arm), rng.uniform(0, 0.04, arm.n_hand))
+        assert float(ca.mmax(ca.fabs(err))) < 1e-12
+
+
 def test_jaw_closure_is_the_object_width():
     model, desc = arm_scene("panda_like")
     closure = desc.hand.closure_solver(model, desc)
