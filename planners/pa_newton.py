@@ -61,7 +61,7 @@ class NewtonStart:
     iterations: int
 
 
-def _kkt_step(hess: ca.SX, a: ca.SX, act: ca.SX, fixed: ca.SX, g: ca.SX, h: ca.SX
+def kkt_step(hess: ca.SX, a: ca.SX, act: ca.SX, fixed: ca.SX, g: ca.SX, h: ca.SX
               ) -> tuple[ca.SX, ca.SX, ca.SX]:
     """The Newton step ``(dx, nu, pivot)`` of ``H dx + a^T nu = -g, a dx = -act h`` over the
     free joints, by the augmented Lagrangian form ``M = H + rho a_u^T a_u`` (rows of ``a``
@@ -122,7 +122,7 @@ class TargetNewton:
         free = 1 - fixed
         # Fixed joints and unused rows drop out: dx_i = 0, nu_i = 0.
         am = ca.diag(act) @ jac @ ca.diag(free)
-        dx, nu_new, pivot = _kkt_step(hess, am, act, fixed, gf, h)
+        dx, nu_new, pivot = kkt_step(hess, am, act, fixed, gf, h)
         r = gf + jac.T @ (act * nu)  # the Lagrangian's gradient
         err = ca.fmax(ca.mmax(ca.fabs(act * h)) / TOL, ca.mmax(ca.fabs(free * r)) / TOL_GRAD)
         # Ratio test: the fraction of the step at which each free joint reaches its limit.
