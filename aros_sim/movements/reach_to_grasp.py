@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from aros_sim.movements import choice
 from aros_sim.movements.steps import Planned, Step, add_cost, run
 from aros_sim.verdicts import hand_contacts, relative_pose
 
@@ -21,6 +22,12 @@ GRIP_SETTLE_S = 0.15  # after closing, before the grip is measured [s]
 HANDOVER_S = 0.4  # the human lets go, then the object's weight goes to the hand [s]
 GRASP_MIN_CONTACTS = 3
 MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
+#: Where the chosen grasp's reach does not plan (no bounce posture, a check failed), up to
+#: this many more grasps are tried, each the choice made again without the ones whose
+#: reach failed: a person reaches for the piece another way. (aros sweep --n 20 --seed 4,
+#: scene 3: the chosen grasp's bounce posture is locally infeasible at N_T = 20; the next
+#: candidate's plans.)
+MORE_GRASPS = 2
 
 
 def plan(ex, mv, res, chosen=None) -> Planned | None:
@@ -48,6 +55,8 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
     result = ex.planner.reach_to_grasp(side, ex.data, q0, hand0, obj, spec.kind, res.grip,
                                        obstacles, spec.size, T=mv.duration_s, grasps=grasps)
     add_cost(res, result)
+    if not result.success and grasps is not None and "transfer_to" not in doc:
+        result = _another_grasp(ex, mv, res, result, q0, hand0, obstacles)
     res.plan_success = result.success
     res.min_clearance_m = result.min_clearance_m
     if not result.success:
@@ -61,6 +70,31 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
               Step("hold grip", seconds=HANDOVER_S),
               Step("settle", seconds=ex.scenario.settings.settle_s)]
     return Planned(mv, side, obj, result, steps)
+
+
+def _another_grasp(ex, mv, res, result, q0, hand0, obstacles):
+    """The reach to the next grasps (:data:`MORE_GRASPS`) where the chosen one's failed:
+    the first that plans, with its choice in ``res`` (its report's ``replaced``: the grasps
+    whose reach failed, by name, and why), else the last failure."""
+    obj, spec, side = ex.model.body(mv.object).id, ex.scenario.object(mv.object), mv.arm
+    failed: dict[str, str] = {}
+    doc = res.grasp_choice
+    for _ in range(MORE_GRASPS):
+        failed[doc["chosen"]] = f"its reach did not plan: {result.message or 'planning failed'}"
+        grasp, doc = choice.choose_grasp(ex, mv, side, skip=failed)
+        res.plan_cpu_s += doc["cpu_s"]
+        if grasp is None:
+            break
+        again = ex.planner.reach_to_grasp(side, ex.data, q0, hand0, obj, spec.kind,
+                                          grasp.grip, obstacles, spec.size, T=mv.duration_s,
+                                          grasps=[grasp])
+        add_cost(res, again)
+        result = again
+        if again.success:
+            doc["replaced"] = dict(failed)
+            res.grasp_choice, res.grip = doc, grasp.grip
+            break
+    return result
 
 
 def execute(ex, p: Planned, res):
