@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 
 from planners.nlp import BufferedCall, NlpStructure
-from planners.pa_newton import MAX_STEP, TOL, TOL_GRAD, NewtonStart, kkt_step
+from planners.pa_newton import NewtonStart, kkt_step, newton_step
 
 LOG = logging.getLogger(__name__)
 
@@ -92,17 +92,8 @@ class RowsNewton:
         theta0, lam = p[:n], p[n:2 * n]
         gf = -2 * lam * (theta0 - x)
         h = g - bound
-        jac = ca.densify(jac)
-        free = 1 - fixed
-        am = ca.diag(act) @ jac @ ca.diag(free)
-        dx, nu_new, pivot = _kkt_function(n, m)(hess, am, act, fixed, gf, h)
-        r = gf + jac.T @ (act * nu)  # the Lagrangian's gradient
-        err = ca.fmax(ca.mmax(ca.fabs(act * h)) / TOL, ca.mmax(ca.fabs(free * r)) / TOL_GRAD)
-        big = 1e30
-        ratio = ca.if_else(dx > 0, (hi - x) / ca.fmax(dx, 1e-300),
-                           ca.if_else(dx < 0, (lo - x) / ca.fmin(dx, -1e-300), big))
-        ratio = fixed * big + free * ratio
-        cap = ca.fmin(1, MAX_STEP / ca.fmax(ca.mmax(ca.fabs(dx)), 1e-300))
+        dx, nu_new, r, ratio, err, pivot, cap = newton_step(
+            hess, ca.densify(jac), act, fixed, gf, h, nu, x, lo, hi, kkt=_kkt_function(n, m))
         fun = ca.Function("pa_rows", [x, p, nu, act, fixed, reg, bound, lo, hi],
                           [ca.vertcat(dx, nu_new, r, ratio, err, pivot, cap, g)],
                           ["x", "p", "nu", "act", "fixed", "reg", "bound", "lo", "hi"],

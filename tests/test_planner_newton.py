@@ -19,6 +19,14 @@ QF = np.radians([-60.0, -40.0, 40.0, -70.0, 0.0, -30.0, 0.0, 0, 20])
 HAND = np.array([0.0, 0.35])
 
 
+def _aros_like():
+    """The ARoS-like test model, its planner (no verification) and its screened Pa."""
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = ArmPlanner(model, arm_description(model, "right"), PlannerSettings(),
+                         verify=False)
+    return model, planner, planner._screened_final
+
+
 def _target(model, planner, q, full: bool) -> PalmTarget:
     d = mujoco.MjData(model)
     d.qpos[[model.joint(j).qposadr[0] for j in planner.description.driven_joints]] = \
@@ -32,10 +40,7 @@ def _target(model, planner, q, full: bool) -> PalmTarget:
 @pytest.mark.parametrize(("full", "delta", "upper"), [(False, 1e-2, None), (True, 1e-2, None),
                                                        (False, 1e-4, None), (False, 1e-2, 1)])
 def test_newton_finds_the_kkt_point_ipopt_finds(full, delta, upper):
-    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
-    planner = ArmPlanner(model, arm_description(model, "right"), PlannerSettings(),
-                         verify=False)
-    solver = planner._screened_final
+    model, planner, solver = _aros_like()
     target = _target(model, planner, QF, full)
     lo, hi = planner.arm.var_lower[:7].copy(), planner.arm.var_upper[:7].copy()
     seed = solver.seed.solve(Q0[:7], HAND, target)[0]
@@ -65,10 +70,7 @@ def test_newton_finds_ipopt_s_answer_or_says_it_failed():
     # A limit cut through the free optimum, joint by joint: with the elbow (or shoulder)
     # fixed, the axes cannot stay on target (stage 1 is infeasible) and Newton fails;
     # elsewhere it finds IPOPT's answer. It never reports a wrong point as converged.
-    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
-    planner = ArmPlanner(model, arm_description(model, "right"), PlannerSettings(),
-                         verify=False)
-    solver = planner._screened_final
+    model, planner, solver = _aros_like()
     target = _target(model, planner, QF, False)
     seed = solver.seed.solve(Q0[:7], HAND, target)[0]
     problem = planner._final_problem([], None, 0, "Pa")
@@ -94,10 +96,7 @@ def test_newton_finds_an_optimum_inside_the_orientation_cone():
     # posture nearest theta0 that puts the palm on the target keeps its orientation inside
     # the cone. Stage 3 then finds the orientation row's multiplier negative; Newton
     # without the row finds IPOPT's answer, with the row inactive (multiplier 0).
-    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
-    planner = ArmPlanner(model, arm_description(model, "right"), PlannerSettings(),
-                         verify=False)
-    solver = planner._screened_final
+    model, planner, solver = _aros_like()
     target = _target(model, planner, QF, False)
     theta0 = QF.copy()
     theta0[[0, 4, 6]] += [0.03, -0.08, 0.1]
