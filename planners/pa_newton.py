@@ -110,13 +110,12 @@ class TargetNewton:
         a, b = rot @ u1, rot @ u2
         e = ca.vertcat(ca.dot(a, b1), ca.dot(a, b2), w_x * ca.dot(b, b2))
         c2 = ca.vertcat(a - z_t, w_x * (b - x_t))
-        # mode 0: the orientation pinned, e(x) = t; mode 1: Pa's row ||c2||^2 = delta, or
-        # (``inside`` 1) no orientation row: an optimum inside the cone.
-        mode, inside = ca.SX.sym("mode"), ca.SX.sym("inside")
+        # mode 0: the orientation pinned, e(x) = t; mode 1: Pa's row ||c2||^2 = delta.
+        mode = ca.SX.sym("mode")
         h = ca.vertcat(palm_pos + rot @ o - pos_t,
                        (1 - mode) * (e - t) + mode * ca.vertcat(ca.sumsqr(c2) - delta, 0, 0))
         f = ca.sum1(lam * (theta0 - x) ** 2)
-        act = ca.vertcat(1, 1, 1, 1 - mode * inside, 1 - mode, (1 - mode) * w_x)
+        act = ca.vertcat(1, 1, 1, 1, 1 - mode, (1 - mode) * w_x)
         jac, gf = ca.jacobian(h, x), ca.gradient(f, x)
         hess = ca.hessian(f + ca.dot(act * nu, h), x)[0] + reg * ca.SX.eye(n)
         free = 1 - fixed
@@ -138,12 +137,11 @@ class TargetNewton:
         out = ca.vertcat(dx, nu_new, r, ratio, err, pivot, cap,
                          ca.sumsqr(c2), mu)
         fun = ca.Function("pa_newton", [ca.vertcat(x, nu, fixed, reg),
-                                        ca.vertcat(P.symbol, b1, b2, t, lo, hi, mode,
-                                                   inside)], [out])
+                                        ca.vertcat(P.symbol, b1, b2, t, lo, hi, mode)], [out])
         # CasADi's buffer interface: a call costs ~1 us instead of ~80 us from Python.
         self._buf, self._eval = fun.buffer()
         self._z = np.zeros(2 * n + 7)
-        self._p = np.zeros(self._pa + 11 + 2 * n)
+        self._p = np.zeros(self._pa + 10 + 2 * n)
         self._out = np.zeros(out.shape[0])
         self._buf.set_arg(0, memoryview(self._z))
         self._buf.set_arg(1, memoryview(self._p))
@@ -207,7 +205,7 @@ class TargetNewton:
         w = np.array([2.0, 1.0, 1.0]) if full else np.array([1.0, 1.0, 0.0])
         pv[pa:pa + 6] = np.concatenate([b1, np.cross(z_t, b1)])
         pv[pa + 9:pa + 9 + n], pv[pa + 9 + n:pa + 9 + 2 * n] = lo, hi
-        pv[-2:] = 0.0  # mode 0, the orientation row in
+        pv[-1] = 0.0
         x = np.clip(np.asarray(x0, dtype=float), lo, hi)
         fixed = (x <= lo) | (x >= hi)
         failed = NewtonStart(x, np.zeros(4), np.zeros(n), False, 0)
@@ -236,22 +234,12 @@ class TargetNewton:
                 total += its
                 self._z[n + 3] = out[3 * n + 10]  # Pa's orientation multiplier
                 self._z[n + 4:n + 6] = 0.0
-            pv[-2] = 1.0  # stage 3: Pa's own row
+            pv[-1] = 1.0  # stage 3: Pa's own row
             got = self._newton(x, fixed, lo, hi, keep_nu=True)
             if got is None:
                 return failed
             x, fixed, out, its = got
             total += its
-            if out[3 * n + 10] < 0:
-                # The orientation row would rather be inactive: the optimum is inside the
-                # cone. Newton without the row, and then the answer must lie in the cone.
-                pv[-1] = 1.0
-                got = self._newton(x, fixed, lo, hi, keep_nu=True)
-                if got is None or got[2][3 * n + 9] > delta:
-                    return failed  # it does not: leave it to IPOPT
-                x, fixed, out, its = got
-                total += its
-                active = False
         lam_x = -out[n + 6:2 * n + 6] * fixed
         nu = self._z[n:n + 6]
         mu = float(out[3 * n + 10]) if active else 0.0

@@ -89,29 +89,3 @@ def test_newton_finds_ipopt_s_answer_or_says_it_failed():
                 np.testing.assert_allclose(start.x, ipopt.x, atol=1e-5)
                 found += 1
     assert found >= 8  # 8 of 12 when written (joints 0 and 3 fail)
-
-
-def test_newton_finds_an_optimum_inside_the_orientation_cone():
-    # theta0 a little off a posture that meets the target, the cone wide (delta 0.05): the
-    # posture nearest theta0 that puts the palm on the target keeps its orientation inside
-    # the cone. Stage 3 then finds the orientation row's multiplier negative; Newton
-    # without the row finds IPOPT's answer, with the row inactive (multiplier 0).
-    model, planner, solver = _aros_like()
-    target = _target(model, planner, QF, False)
-    theta0 = QF.copy()
-    theta0[[0, 4, 6]] += [0.03, -0.08, 0.1]
-    delta = 0.05
-    lo, hi = planner.arm.var_lower[:7], planner.arm.var_upper[:7]
-    seed = solver.seed.solve(theta0[:7], HAND, target)[0]
-    values = pa_values(planner.settings, 7, theta0, target, delta, HAND)
-    start = solver.newton.solve(seed, solver.newton.params.pack(**values), lo, hi)
-    assert start.converged
-    assert solver.newton._p[-1] == 1.0  # it went through the stage without the row
-    problem = planner._final_problem([], None, 0, "Pa")
-    ipopt = problem.nlp.solve(np.clip(seed, lo, hi), problem.params.pack(**values), lo, hi,
-                              np.array([0, 0, 0, -np.inf]), np.zeros(4))
-    assert ipopt.success
-    assert ipopt.g[3] < -1e-3  # inside the cone, clear of its edge
-    np.testing.assert_allclose(start.x, ipopt.x, atol=1e-5)
-    assert start.lam_g[3] == 0.0
-    np.testing.assert_allclose(start.lam_g[:3], ipopt.lam_g[:3], rtol=1e-3, atol=1e-3)
