@@ -24,9 +24,10 @@ GRASP_MIN_CONTACTS = 3
 MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
 #: Where the chosen grasp's reach does not plan (no bounce posture, a check failed), up to
 #: this many more grasps are tried, each the choice made again without the ones whose
-#: reach failed: a person reaches for the piece another way. (aros sweep --n 20 --seed 4,
-#: scene 3: the chosen grasp's bounce posture is locally infeasible at N_T = 20; the next
-#: candidate's plans.)
+#: reach failed: a person reaches for the piece another way. (Seen in aros sweep --n 20
+#: --seed 4, scene 3, on a planner since reverted, 8d06d90: the chosen grasp's bounce
+#: posture locally infeasible at N_T = 20, the scene counted unreachable; the next
+#: candidate's reach planned and the scene succeeded.)
 MORE_GRASPS = 2
 
 
