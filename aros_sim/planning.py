@@ -32,9 +32,9 @@ from aros_sim.robot import REQUEST_POSTURE_DEG, arm_description
 from aros_sim.verdicts import geom_gap
 from planners.line_motion import line_phase
 from planners.nlp import SubproblemResult
-from planners.obstacles import Obstacle, from_geom
-from planners.plan import MovementPlan, Phase
-from planners.planner import ArmPlanner
+from planners.obstacles import Obstacle, from_geom, grown
+from planners.plan import MovementPlan, Phase, Verification
+from planners.planner import GROW_EXTRA, GROW_MAX, GROW_ROUNDS, ArmPlanner
 from planners.settings import PlannerSettings, SolverSettings
 from planners.targets import Grasp, HeldObject, PalmTarget, Placement, disc_spheres
 from planners.trajectory import minjerk
@@ -388,6 +388,12 @@ def _stats_of(stats) -> list[dict]:
     ]
 
 
+def _verification_message(v: Verification) -> str:
+    """What a failed check says (empty where it passed)."""
+    return "" if v.collision_free else (
+        f"verification: clearance {v.min_clearance:.4f} m at {v.where}")
+
+
 def _counted_elsewhere(res: SubproblemResult) -> SubproblemResult:
     """``res`` with its CPU and wall time at 0: a remembered answer, counted where it was
     solved."""
@@ -732,25 +738,40 @@ class MotionPlanner:
         placement = self._placement(data, obj, kind, *seat)  # seat: (pos, rot, free)
         distance = APPROACH_DISTANCE.get(kind, planner.settings.approach_distance)
         insert_t, approach_t = placement.palm_targets(held, distance)
-        r1 = planner.final_posture(qg, insert_t, obstacles, hand=grip_hand, name="Pa1",
-                                   delta=planner.settings.place_delta)
-        if not r1.success:
-            return {"unsolved": True}, f"insertion posture: {r1.stats.status}", \
-                r1.stats.cpu_s, None
-        # The seated posture in MuJoCo, the object carried in this grip (its seating
-        # contacts intended): the spheres of Pa1 can pass where a finger meets the base.
-        qi = np.concatenate([r1.x, grip_hand])
-        ok, clearance, msg = self.verify_phases(side, self.posed(data, side, qg),
-                                                [planner.phase("seated", qi, qi, None, 1.0)],
-                                                held=obj, n_t=1)
-        if not ok or clearance < self.settings.verify_margin + slack:
-            return {}, f"insertion posture: {msg or f'clearance {clearance:.4f} m'}", \
-                r1.stats.cpu_s, None
+        obstacles, used, refused = list(obstacles), 0.0, ""
+        need = self.settings.verify_margin + slack
+        for grow in range(GROW_ROUNDS + 1):
+            r1 = planner.final_posture(qg, insert_t, obstacles, hand=grip_hand, name="Pa1",
+                                       delta=planner.settings.place_delta)
+            used += r1.stats.cpu_s
+            if not r1.success and refused:  # no posture keeps that far: the check stands
+                return {}, refused, used, None
+            if not r1.success:
+                return {"unsolved": True}, f"insertion posture: {r1.stats.status}", used, None
+            # The seated posture in MuJoCo, the object carried in this grip (its seating
+            # contacts intended): the spheres of Pa1 can pass where a finger meets the base.
+            qi = np.concatenate([r1.x, grip_hand])
+            v = self._verification(side, self.posed(data, side, qg),
+                                   [planner.phase("seated", qi, qi, None, 1.0)], held=obj,
+                                   n_t=1)
+            short = need - v.min_clearance
+            if v.collision_free and short <= 0.0:
+                break
+            refused = "insertion posture: " + (
+                _verification_message(v) if not v.collision_free
+                else f"clearance {v.min_clearance:.4f} m")
+            # What the spheres miss of a finger (at most GROW_MAX): Pa1 again with the
+            # obstacle grown by the shortfall, as the transport's plan will be made
+            # (ArmPlanner's kept-clear rounds).
+            k = planner.obstacle_at(obstacles, v.where[3])
+            if grow == GROW_ROUNDS or not 0.0 < short <= GROW_MAX or k is None:
+                return {}, refused, used, None
+            obstacles[k] = grown(obstacles[k], short + GROW_EXTRA)
         r2 = planner.final_posture(np.concatenate([r1.x, grip_hand]), approach_t, obstacles,
                                    hand=grip_hand, name="Pa2", start=r1,
                                    delta=planner.settings.place_delta,
                                    held=held.palm_spheres())
-        used = r1.stats.cpu_s + r2.stats.cpu_s
+        used += r2.stats.cpu_s
         if not r2.success:
             return {"unsolved": True}, f"approach posture: {r2.stats.status}", used, None
         # where the insertion posture seats the object (its turn, where it is free to turn)
@@ -967,9 +988,12 @@ class MotionPlanner:
                                     obj)
         return result
 
-    def lift(self, side, data, q0, hand0, obstacles, height: float, T: float) -> PlanResult:
-        """A direct movement that raises the palm by ``height`` [m], orientation kept (Pa)."""
-        return self.shift(side, data, q0, hand0, obstacles, height * UP, T, "lift", "Pl")
+    def lift(self, side, data, q0, hand0, obstacles, height: float, T: float,
+             across=(0.0, 0.0, 0.0)) -> PlanResult:
+        """A direct movement that raises the palm by ``height`` [m] (and moves it by the
+        horizontal ``across`` [m]), orientation kept (Pa)."""
+        return self.shift(side, data, q0, hand0, obstacles, height * UP + np.asarray(across),
+                          T, "lift", "Pl")
 
     def withdraw(self, side, data, q0, hand0, obstacles, distance: float,
                  T: float, placed: int | None = None) -> PlanResult:
@@ -999,14 +1023,17 @@ class MotionPlanner:
         """The dense MuJoCo check of ``phases`` in ``data``: (collision-free, clearance [m],
         a message when not). ``held``: an object the hand carries; the last phase seats it
         (its contacts there are intended) unless ``seats`` is false (it is only carried)."""
+        v = self._verification(side, data, phases, held, n_t, seats)
+        return v.collision_free, v.min_clearance, _verification_message(v)
+
+    def _verification(self, side, data, phases, held: int | None = None,
+                      n_t: int | None = None, seats: bool = True) -> Verification:
+        """:meth:`verify_phases`' check itself (where the clearance is least, too)."""
         planner = self.arm(side)
         window = 0.1 if held is None else (1.0 if seats else 0.0)
-        v = planner.verifier.verify(data, phases, n_t or planner.settings.n_t, held_body=held,
-                                    contact_window=window,
-                                    margin=planner.settings.verify_margin)
-        msg = "" if v.collision_free else (
-            f"verification: clearance {v.min_clearance:.4f} m at {v.where}")
-        return v.collision_free, v.min_clearance, msg
+        return planner.verifier.verify(data, phases, n_t or planner.settings.n_t,
+                                       held_body=held, contact_window=window,
+                                       margin=planner.settings.verify_margin)
 
     def shift(self, side, data, q0, hand0, obstacles, offset, T: float, name: str,
               label: str, verify_in: mujoco.MjData | None = None) -> PlanResult:

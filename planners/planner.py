@@ -362,7 +362,7 @@ class ArmPlanner:
             short = self.settings.verify_margin - v.min_clearance if v is not None else 0.0
             if plan.success or not 0.0 < short <= GROW_MAX:
                 break
-            k = self._obstacle_at(obstacles, v.where[3])
+            k = self.obstacle_at(obstacles, v.where[3])
             if k is None:
                 break
             by = short + GROW_EXTRA
@@ -376,7 +376,7 @@ class ArmPlanner:
                 break  # no posture keeps that far: the plan before and its check stand
             plan = again
         d = plan.detour
-        k = None if d is None or not plan.success else self._obstacle_at(obstacles, d.geom)
+        k = None if d is None or not plan.success else self.obstacle_at(obstacles, d.geom)
         if k is not None:
             trial = list(obstacles)
             trial[k] = grown(trial[k], d.shortfall + GROW_EXTRA)
@@ -391,7 +391,7 @@ class ArmPlanner:
             return plan
         return replace(plan, stats=stats, unused_cpu_s=unused)
 
-    def _obstacle_at(self, obstacles: Sequence[Obstacle], geom_name: str) -> int | None:
+    def obstacle_at(self, obstacles: Sequence[Obstacle], geom_name: str) -> int | None:
         """The index of the obstacle standing for the geom named ``geom_name`` (or
         ``geom<id>``), None if none does."""
         g = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, geom_name)

@@ -36,6 +36,15 @@ STAND_SIDES = {"wheel": 12, "nut": 6}
 # A stood-up piece this close to the rest its plan predicted (position [m], turn [rad]) is
 # taken again from the same grasp candidates, less those whose postures failed there.
 REST_SAME = (0.02, math.radians(10.0))
+#: Where the chosen grasp's reach does not plan (no bounce posture, a check failed), up to
+#: this many more grasps are tried, each the choice made again without the ones whose
+#: reach failed: a person reaches for the piece another way. (Seen in aros sweep --n 20
+#: --seed 4, scene 3, on a planner since reverted, 8d06d90: the chosen grasp's bounce
+#: posture locally infeasible at N_T = 20, the scene counted unreachable; the next
+#: candidate's reach planned and the scene succeeded.)
+#: A piece stood up is taken again the same way from where the stand-up left the hand,
+#: before the arm goes home to take it from there.
+MORE_GRASPS = 2
 
 
 def next_transport(ex, mv: MovementSpec, side: str) -> MovementSpec | None:
@@ -158,7 +167,8 @@ def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
     movements, planned, verified and judged like any other, kept in the executor's
     ``inserted``), and ``mv`` then takes it again. Returns (the grasp choice for ``mv`` then,
     CPU of the search [s]): from where the stand-up left the hand, else (no grasp from there
-    serves, or its reach does not plan) from the park posture after a third movement home
+    serves, or neither its reach nor those of the next :data:`MORE_GRASPS` choices plans)
+    from the park posture after a third movement home
     (a wheel stood up at
     (-0.38, 0.46): from beside it every grasp posture seats it with a finger 0.3-2.4 mm from
     the base plate; from home one serves). The choice is None if no spot will do, or a
@@ -188,8 +198,20 @@ def regrasp(ex, mv: MovementSpec, side: str) -> tuple[tuple | None, float]:
     chosen = choose_grasp(ex, mv, side, skip=known)
     if chosen[0] is None and known:  # none of the others serves: every one is tried
         cpu += chosen[1]["cpu_s"]
+        known = {}
         chosen = choose_grasp(ex, mv, side)
-    if chosen[0] is None or not _reaches(ex, mv, side, chosen[0]):
+    reaches, used = _reaches(ex, mv, side, chosen[0])
+    cpu += used
+    for _ in range(MORE_GRASPS if chosen[0] is not None else 0):
+        if reaches:
+            break
+        cpu += chosen[1]["cpu_s"]
+        known = {**known, chosen[1]["chosen"]: "not taken from beside it: its reach does "
+                                               "not plan from there"}
+        chosen = choose_grasp(ex, mv, side, skip=known)
+        reaches, used = _reaches(ex, mv, side, chosen[0])
+        cpu += used
+    if not reaches:
         cpu += chosen[1]["cpu_s"]
         home = MovementSpec("return_home", side, name=f"{mv.name} (regrasp: home)")
         ex.added.add(home.name)
@@ -270,17 +292,20 @@ def stand_rests(kind: str, spot: tuple, centre: np.ndarray, rot: np.ndarray) -> 
     return out
 
 
-def _reaches(ex, mv: MovementSpec, side: str, grasp) -> bool:
-    """Whether the reach to ``grasp`` plans and verifies from where the arm is now (the
-    hand just withdrawn from the piece it stood up can clip it on the way back: a wheel in
-    aros sweep --n 20 --seed 4, scene 6, 12 mm)."""
+def _reaches(ex, mv: MovementSpec, side: str, grasp) -> tuple[bool, float]:
+    """Whether the reach to ``grasp`` (None: none) plans and verifies from where the arm is
+    now (the hand just withdrawn from the piece it stood up can clip it on the way back: a
+    wheel in aros sweep --n 20 --seed 4, scene 6, 12 mm), and the CPU of its plan [s]."""
+    if grasp is None:
+        return False, 0.0
     obj = ex.model.body(mv.object).id
     q0, _, _ = ex.measured_state(side)
     spec = ex.scenario.object(mv.object)
     obstacles = ex.planner.obstacles(ex.data, side, ex._exclude(side, obj))
-    return ex.planner.reach_to_grasp(side, ex.data, q0, ex.hand_state(side), obj, spec.kind,
+    plan = ex.planner.reach_to_grasp(side, ex.data, q0, ex.hand_state(side), obj, spec.kind,
                                      grasp.grip, obstacles, spec.size, T=mv.duration_s,
-                                     grasps=[grasp]).success
+                                     grasps=[grasp])
+    return plan.success, plan.cpu_s
 
 
 def _run_added(ex, mv: MovementSpec) -> bool:

@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from aros_sim.movements import choice
+from aros_sim.movements.choice import MORE_GRASPS
 from aros_sim.movements.steps import Planned, Step, add_cost, run
 from aros_sim.verdicts import hand_contacts, relative_pose
 
@@ -22,13 +23,6 @@ GRIP_SETTLE_S = 0.15  # after closing, before the grip is measured [s]
 HANDOVER_S = 0.4  # the human lets go, then the object's weight goes to the hand [s]
 GRASP_MIN_CONTACTS = 3
 MAX_DRIFT_M, MAX_DRIFT_RAD = 0.005, math.radians(3.0)
-#: Where the chosen grasp's reach does not plan (no bounce posture, a check failed), up to
-#: this many more grasps are tried, each the choice made again without the ones whose
-#: reach failed: a person reaches for the piece another way. (Seen in aros sweep --n 20
-#: --seed 4, scene 3, on a planner since reverted, 8d06d90: the chosen grasp's bounce
-#: posture locally infeasible at N_T = 20, the scene counted unreachable; the next
-#: candidate's reach planned and the scene succeeded.)
-MORE_GRASPS = 2
 
 
 def plan(ex, mv, res, chosen=None) -> Planned | None:

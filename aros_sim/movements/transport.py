@@ -1,7 +1,7 @@
 """Transport-and-place (panels C-E, H-I, K-L): the held object to its slot, or put down.
 
 Steps, all planned and verified before the arm moves: a lift off the object's support (a
-short direct movement straight up, when it rests on something), the carry to the approach
+short direct movement up, when it rests on something), the carry to the approach
 pose behind the slot (Pb onto Pa2), the insertion along the line onto Pa1 (one movement, one
 palm-speed peak), the release (each finger opens as far as its surroundings allow), the
 withdraw of the open hand along its approach axis (or back along the insertion line) and a
@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from aros_sim import names
 from aros_sim.movements import reach_to_grasp as grasping
 from aros_sim.movements.choice import stand_rests
 from aros_sim.movements.steps import (
@@ -34,6 +35,7 @@ from aros_sim.movements.steps import (
     starts_here,
 )
 from aros_sim.verdicts import axis_angle_between, hand_contacts, relative_pose
+from planners.planner import BRANCH_JUMP
 
 LOG = logging.getLogger(__name__)
 
@@ -45,6 +47,11 @@ ALIGN = "align"  # the plan's hold at the approach, where the re-aligning runs
 RELEASED_GAP = 0.01  # a placed object this close to the hand stays out of the next plan [m]
 WITHDRAW_M = 0.10  # how far the open hand backs off a placed object [m]
 LIFT_M, LIFT_S = 0.05, 0.8  # lifting a grasped object off its support [m], [s]
+# The lifts tried, in order (up, toward the shoulder, in LIFT_M): straight up, less high, up
+# and back. (A wheel stood up and taken again from home, its rim pinch with the shoulder's
+# j2 at its limit: 5 cm straight up only by a 161 deg swing of j1 and j3 through the torso;
+# 3 cm up within 4.3 deg.)
+LIFTS = ((1.0, 0.0), (0.6, 0.0), (0.8, 0.6))
 MAX_PLACE_M, MAX_PLACE_RAD = 0.01, math.radians(10.0)
 
 
@@ -108,20 +115,39 @@ def plan(ex, mv, res, chosen=None) -> Planned | None:
 
 
 def _lift(ex, res, side, obj, q0, hand0, exclude):
-    """The lift off the support, verified for the arm (the object goes straight up off what
-    it rests on, its contacts there intended), or None (``res.message`` says why)."""
+    """The lift off the support, verified for the arm (the object goes up off what it rests
+    on, its contacts there intended), or None (``res.message`` says why). Straight up by
+    ``LIFT_M`` first; where that posture is on another branch of the arm (a joint turns more
+    than BRANCH_JUMP: the whole arm swings for a few centimetres, e.g. with a joint at its
+    limit in the grasp), the other ``LIFTS`` are tried, and the swing is taken only if none
+    of them keeps the branch."""
     obstacles = ex.planner.obstacles(ex.data, side, exclude)
-    lift = ex.planner.lift(side, ex.data, q0, hand0, obstacles, LIFT_M, LIFT_S)
-    add_cost(res, lift)
-    if lift.success:
-        lift.success, clearance, msg = ex.planner.verify_phases(
-            side, ex.planner.without(ex.data, {obj}), lift.phases)
-        lift.message = msg and f"lift: {msg}"
-        ex.planned_clearance(res, clearance)
-    if not lift.success:
-        res.message = lift.message or "no posture to lift the object"
+    check = ex.planner.without(ex.data, {obj})
+    palm = ex.data.site_xpos[ex.arms[side].palm_site]
+    back = ex.data.site_xpos[ex.model.site(names.arm_sites(side)[0]).id] - palm
+    back[2] = 0.0
+    back /= max(float(np.linalg.norm(back)), 1e-9)
+    swing, why = None, ""
+    for up, toward in LIFTS:
+        lift = ex.planner.lift(side, ex.data, q0, hand0, obstacles, up * LIFT_M, LIFT_S,
+                               toward * LIFT_M * back)
+        add_cost(res, lift)
+        clearance = None
+        if lift.success:
+            lift.success, clearance, msg = ex.planner.verify_phases(side, check, lift.phases)
+            lift.message = msg and f"lift: {msg}"
+        if not lift.success:
+            why = why or lift.message or "no posture to lift the object"
+            continue
+        if np.max(np.abs(lift.phases[0].thetaf[:len(q0)] - q0)) <= BRANCH_JUMP:
+            ex.planned_clearance(res, clearance)
+            return lift.phases[0]
+        swing = swing or (lift, clearance)
+    if swing is None:
+        res.message = why
         return None
-    return lift.phases[0]
+    ex.planned_clearance(res, swing[1])
+    return swing[0].phases[0]
 
 
 def _withdraw(ex, res, side: str, obj: int, data, opened: np.ndarray,
