@@ -47,7 +47,7 @@ from planners.final_screened import ScreenedFinalSolver, SlotFinalProblem
 from planners.kinematics import name_to_id
 from planners.moving import MovingSpheres, SphereSamples, obstacles_at
 from planners.nlp import SubproblemResult, refused, summed
-from planners.obstacles import Obstacle, colliding_geoms, grown
+from planners.obstacles import Obstacle, colliding_geoms, from_geom, grown
 from planners.plan import Detour, MovementPlan, Phase
 from planners.settings import PlannerSettings
 from planners.targets import Grasp, HeldObject, PalmTarget, Placement
@@ -338,7 +338,8 @@ class ArmPlanner:
                                     self._pairs(obstacles, nh), target, hand=hand, held=held,
                                     x0=x0, fallback=full, moving=samples, moving_pairs=mpairs)
 
-    def _kept_clear(self, run, obstacles: Sequence[Obstacle]) -> MovementPlan:
+    def _kept_clear(self, run, obstacles: Sequence[Obstacle], data: mujoco.MjData | None = None,
+                    exempt: Sequence[int] = ()) -> MovementPlan:
         """``run(obstacles) -> MovementPlan``, planned again where MuJoCo's check finds it
         closer than the margin to one of ``obstacles``.
 
@@ -348,7 +349,10 @@ class ArmPlanner:
         :data:`GROW_MAX` (more is a plan through the obstacle, which growing it would only
         bend into a wild detour), the obstacle the check names is grown by the shortfall
         (plus :data:`GROW_EXTRA`) and everything is solved again, up to
-        :data:`GROW_ROUNDS` times. Where the grown obstacle leaves no posture, the plan before
+        :data:`GROW_ROUNDS` times; a geom the check names that no obstacle stands for (the
+        caller left it out: a table leg, far from most movements) joins them so, at its pose
+        in ``data`` (not one of ``exempt``, the geoms the movement means to touch). Where
+        the grown obstacle leaves no posture, the plan before
         stands, with the check that failed it. A verified plan with a ``detour``
         (:class:`~planners.plan.Detour`) is planned once more with the obstacle it grazed
         grown (:data:`DETOUR_RATIO`), and the smaller bounce stands. The returned plan's
@@ -363,6 +367,8 @@ class ArmPlanner:
             if plan.success or not 0.0 < short <= GROW_MAX:
                 break
             k = self.obstacle_at(obstacles, v.where[3])
+            if k is None:
+                k = self._left_out(obstacles, v.where[3], data, exempt)
             if k is None:
                 break
             by = short + GROW_EXTRA
@@ -390,6 +396,27 @@ class ArmPlanner:
         if stats is plan.stats and unused == plan.unused_cpu_s:
             return plan
         return replace(plan, stats=stats, unused_cpu_s=unused)
+
+    def _left_out(self, obstacles: list[Obstacle], geom_name: str,
+                  data: mujoco.MjData | None, exempt: Sequence[int]) -> int | None:
+        """Where no obstacle stands for the scene geom ``geom_name``: one for it at its pose
+        in ``data``, appended to ``obstacles``, and its index; None without ``data``, for an
+        unknown name, the robot's own geoms or ``exempt`` ones."""
+        g = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, geom_name)
+        if g < 0 and geom_name.startswith("geom") and geom_name[4:].isdigit():
+            g = int(geom_name[4:])
+        if data is None or not 0 <= g < self.model.ngeom or g in exempt or \
+                int(self.model.geom_bodyid[g]) in self.verifier.arm_bodies:
+            return None
+        obstacles.append(from_geom(self.model, data, g))
+        return len(obstacles) - 1
+
+    def _geoms_of(self, body: str | None, geoms: Sequence[int] = ()) -> tuple[int, ...]:
+        """``geoms`` and those of the body named ``body`` (None: none), by id."""
+        b = -1 if body is None else mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY,
+                                                       body)
+        own = np.flatnonzero(self.model.geom_bodyid == b) if b >= 0 else ()
+        return tuple(geoms) + tuple(int(g) for g in own)
 
     def obstacle_at(self, obstacles: Sequence[Obstacle], geom_name: str) -> int | None:
         """The index of the obstacle standing for the geom named ``geom_name`` (or
@@ -542,7 +569,7 @@ class ArmPlanner:
         the end (Pa) and at every interior sample (Pb)."""
         q0 = self._check_posture("q0", q0)
         return self._kept_clear(lambda obs: self._reach(q0, target, obs, data, T, moving),
-                                obstacles)
+                                obstacles, data)
 
     def _reach(self, q0: np.ndarray, target: PalmTarget, obstacles: list[Obstacle],
                data: mujoco.MjData | None, T: float | None,
@@ -591,7 +618,7 @@ class ArmPlanner:
 
             return self._bounce(kind, build, data, [], moving)
 
-        return self._kept_clear(run, obstacles)
+        return self._kept_clear(run, obstacles, data)
 
     def reach_to_grasp(self, q0: np.ndarray, grasps: Grasp | Sequence[Grasp],
                        target: Obstacle, obstacles: Sequence[Obstacle] = (),
@@ -631,7 +658,8 @@ class ArmPlanner:
             return self._reach_to_grasp(q0, grasps, target, obs, data, target_body, T,
                                         given, moving)
 
-        return self._kept_clear(run, [o for o in obstacles if o.name != target.name])
+        return self._kept_clear(run, [o for o in obstacles if o.name != target.name], data,
+                                self._geoms_of(target_body, target.geoms))
 
     def _reach_to_grasp(self, q0: np.ndarray, grasps: list[Grasp], target: Obstacle,
                         obstacles: list[Obstacle], data: mujoco.MjData | None,
@@ -704,7 +732,7 @@ class ArmPlanner:
         return self._kept_clear(
             lambda obs: self._transport(q0, placement, held, obs, data, T, T_insert,
                                         approach_distance, moving),
-            [o for o in obstacles if o.name != held.body])
+            [o for o in obstacles if o.name != held.body], data, self._geoms_of(held.body))
 
     def _transport(self, q0: np.ndarray, placement: Placement, held: HeldObject,
                    obstacles: list[Obstacle], data: mujoco.MjData | None, T: float | None,

@@ -5,6 +5,7 @@ physics with their own position actuators."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -365,6 +366,33 @@ def test_a_plan_closer_than_the_margin_is_planned_again_around_the_grown_obstacl
     assert again.success, again.message
     assert len(again.stats) > len(once.stats)  # both rounds' subproblems are reported
     assert _gap_to(model, data, desc, again.phases[0].thetaf, "pillar") >= 0.03
+
+
+def test_a_geom_no_obstacle_stands_for_joins_them_grown_when_the_check_names_it():
+    """The same plan, the pillar's obstacle not saying which geom it stands for (a caller's
+    obstacles need not cover the scene): the check names the pillar geom, 2 mm short, and
+    the planner plans again with an obstacle for that geom, grown by the shortfall, added;
+    the robot's own geoms and the ``exempt`` ones never join."""
+    model, desc = arm_scene("panda_like")
+    data = _home(model)
+    planner = ArmPlanner(model, desc, PlannerSettings(T=2.0, verify_margin=0.03))
+    q0 = planner.variables_from_qpos(data.qpos)
+    anonymous = [o if o.name != "pillar" else replace(o, name="post", geoms=())
+                 for o in from_names(model, data, ["pillar", "table"])]
+    plan = planner.reach(q0, PalmTarget(np.array(TARGETS[0]), DOWN), anonymous, data)
+    assert plan.success, plan.message
+    assert len(plan.stats) > 2  # a second round
+    assert _gap_to(model, data, desc, plan.phases[0].thetaf, "pillar") >= 0.03
+    obstacles = list(anonymous)
+    k = planner._left_out(obstacles, "pillar", data, ())
+    assert k == len(anonymous) and obstacles[k].geoms == (model.geom("pillar").id,)
+    g = next(g for g in range(model.ngeom)
+             if int(model.geom_bodyid[g]) in planner.verifier.arm_bodies)
+    own = model.geom(g).name or f"geom{g}"
+    assert planner._left_out(list(anonymous), own, data, ()) is None
+    assert planner._left_out(list(anonymous), "pillar", data, (model.geom("pillar").id,)) \
+        is None
+    assert planner._left_out(list(anonymous), "pillar", None, ()) is None
 
 
 def _iiwa_beside_the_pillar(margin: float):
