@@ -20,7 +20,12 @@ every obstacle (the usual case: Pa's optimum has no obstacle row active), it is 
 of Pa, and the relaxed solve starts there with its multipliers and IPOPT's polish options
 (0 iterations, IPOPT's optimality test passing at the start, instead of 7-17 from an IK
 seed); screening then happens at that posture.
-Where it does not, or Newton fails, the solve starts at the start posture as before.
+Where it collides, Newton's method runs again with the obstacle rows screened there in an
+active set (:mod:`planners.pa_rows`): its KKT point of the relaxed problem is polished the
+same way (0 iterations instead of 12-40 from the seed on the Panda-like test arm, whose
+reaches go round a box), and after a failed check the next round starts the same way from
+the last answer. Where Newton fails, or IPOPT does not confirm its answer, the solve starts
+at the start posture (at the last answer) as before.
 
 A chain of nearby Pa's (e.g. insertion waypoints) may pass the previous answer as
 ``start``: the first solve then starts at its posture (Newton from there, else its target
@@ -77,7 +82,8 @@ from planners.obstacles import (
     softmin,
     softmin_values,
 )
-from planners.pa_newton import TargetNewton
+from planners.pa_newton import NewtonStart, TargetNewton
+from planners.pa_rows import RowsNewton
 from planners.settings import PlannerSettings
 from planners.slots import SphereFrames, far_obstacle, far_point, round_up
 from planners.targets import PalmTarget
@@ -155,6 +161,18 @@ class SlotFinalProblem:
         self.nlp = NlpStructure("Pa", x, P.symbol, ca.sum1(lam * (theta0 - x) ** 2), g,
                                 [0, 1, 2], 0, settings.solver, settings.solver.tol_final,
                                 curvature_rows=4, reverse_jacobian=True)
+        #: The rows' bounds: the target point, the orientation cone, the obstacle rows.
+        self.lbg = np.concatenate([np.zeros(3), [-np.inf], np.zeros(self.n_g - 4)])
+        self.ubg = np.concatenate([np.zeros(4), np.full(self.n_g - 4, np.inf)])
+        self._rows: RowsNewton | None = None
+
+    @property
+    def rows_newton(self) -> RowsNewton:
+        """Newton's method on this transcription with its rows in an active set (see
+        :mod:`planners.pa_rows`), built on first use."""
+        if self._rows is None:
+            self._rows = RowsNewton(self.nlp, self.lbg, self.ubg)
+        return self._rows
 
     def pack_slots(self, chosen: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]
                    ) -> np.ndarray:
@@ -270,37 +288,72 @@ class ScreenedFinalSolver:
                     out[i] = row[allowed[i]]
             return out
 
-        def relaxed(start: np.ndarray, warm: SubproblemResult | None = None
-                    ) -> SubproblemResult:
+        def on_rows_start(sel: list[np.ndarray], x: np.ndarray, lam4: np.ndarray
+                          ) -> NewtonStart | None:
+            """Newton's method with the screened rows ``sel`` in an active set
+            (:mod:`planners.pa_rows`) from ``x`` and the target rows' multipliers ``lam4``:
+            its answer, or None where it fails."""
+            prob, p = self._pack(obs, params, allowed, sel, entries, common)
+            tb = time.process_time()
+            solver = prob.rows_newton
+            self._build_s += time.process_time() - tb
+            got = solver.solve(x, p, lo, hi, np.concatenate([lam4, np.zeros(prob.n_g - 4)]))
+            if not got.converged:
+                LOG.debug("%s: Newton with the obstacle rows failed", name)
+            return got if got.converged else None
+
+        def relaxed(start: np.ndarray, warm: SubproblemResult | None = None,
+                    with_rows: bool = True) -> SubproblemResult:
             """Screened solves from ``start`` (the first with warm-start options and the
             target rows' multipliers of ``warm``, if given), then the fallback if the checks
-            keep failing: the last answer, with the CPU time and iterations of all rounds."""
+            keep failing: the last answer, with the CPU time and iterations of all rounds.
+            Where the obstacle-free optimum collides, the first solve starts at Newton's
+            answer with the obstacle rows in (``with_rows``), else at ``start``."""
             x = np.clip(start, lo, hi)
             t0, self._build_s = time.process_time(), 0.0
             newton = self.newton.solve(x, newton_p, lo, hi,
                                        None if warm is None else warm.lam_g[:4])
+            on_rows = False  # the start is Newton's with obstacle rows active
             if newton.converged:
                 gv = values(newton.x)
                 rows = [softmin_values(v, sharp) for v in gv if v.size]
                 if not rows or min(rows) > 0:  # a KKT point of Pa: start there
                     x, margin = newton.x, min(rows, default=np.inf)
                 else:
-                    LOG.debug("%s: the obstacle-free optimum collides (a row at %.2e m); "
-                              "IPOPT from the start", name, min(rows))
-                    newton, gv = None, values(x)
+                    got = on_rows_start([v < SCREEN for v in gv], newton.x, newton.lam_g) \
+                        if with_rows else None
+                    if got is not None:
+                        x, newton, margin, on_rows = got.x, got, 0.0, True
+                    else:
+                        LOG.debug("%s: the obstacle-free optimum collides (a row at %.2e m); "
+                                  "IPOPT from the start", name, min(rows))
+                        newton, gv = None, values(x)
             else:
                 newton, gv = None, values(x)
             sel = [v < SCREEN for v in gv]
             rounds: list[SubproblemResult] = []
             for rnd in range(MAX_ROUNDS):
+                if rnd > 0 and with_rows:  # from the last answer, with the rows that joined
+                    got = on_rows_start(sel, x, rounds[-1].lam_g[:4])
+                    if got is not None:
+                        x, newton, on_rows = got.x, got, True
                 prob, p = self._pack(obs, params, allowed, sel, entries, common)
-                lbg = np.concatenate([np.zeros(3), [-np.inf], np.zeros(prob.n_g - 4)])
-                ubg = np.concatenate([np.zeros(4), np.full(prob.n_g - 4, np.inf)])
+                lbg, ubg = prob.lbg, prob.ubg
                 screen_s = time.process_time() - t0 - self._build_s
-                if rnd == 0 and newton is not None:
-                    lam_g = np.concatenate([newton.lam_g, np.zeros(prob.n_g - 4)])
+                if newton is not None and (rnd == 0 or on_rows):
+                    lam_g = newton.lam_g if on_rows else np.concatenate(
+                        [newton.lam_g, np.zeros(prob.n_g - 4)])
                     res = prob.nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, newton.lam_x,
                                          warm="polish")
+                    if on_rows and not res.success:  # IPOPT does not take it: as before
+                        LOG.debug("%s: the polish of Newton's answer with the rows failed "
+                                  "(%s); IPOPT from the %s", name, res.stats.status,
+                                  "start" if rnd == 0 else "last answer")
+                        if rnd == 0:
+                            again = relaxed(start, warm, with_rows=False)
+                            return summed(again, [with_cpu(res, screen_s), again])
+                        rounds.append(with_cpu(res, screen_s))
+                        res, screen_s = prob.nlp.solve(rounds[-2].x, p, lo, hi, lbg, ubg), 0.0
                 elif rnd == 0 and warm is not None:  # the target rows' multipliers carry over
                     lam_g = np.concatenate([warm.lam_g[:4], np.zeros(prob.n_g - 4)])
                     res = prob.nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, warm.lam_x, warm=True)
@@ -325,7 +378,7 @@ class ScreenedFinalSolver:
                 LOG.debug("%s round %d: a full obstacle row is %.2e m below 0", name, rnd,
                           min(rows))
                 sel = [m | (v < ADD) for m, v in zip(sel, gv, strict=True)]
-                x = res.x
+                x, newton, on_rows = res.x, None, False
                 t0, self._build_s = time.process_time(), 0.0
             LOG.info("%s: full obstacle rows still violated after %d screened solves", name,
                      MAX_ROUNDS)

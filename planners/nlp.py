@@ -254,6 +254,31 @@ class NlpStructure:
                   self.m_ineq, time.perf_counter() - t0)
 
     @property
+    def n_params(self) -> int:
+        """Length of the parameter vector."""
+        return int(self._nlp["p"].shape[0])
+
+    def jac_g_function(self, x: ca.MX, p: ca.MX) -> tuple[ca.MX, ca.MX]:
+        """``(g, dg/dx)`` at symbolic ``x``, ``p``: the Jacobian IPOPT gets in fast mode."""
+        if self._jac_g is not None:
+            return self._jac_g(x, p)
+        nlp = self._nlp
+        return ca.Function(f"{self.name}_jac_g", [nlp["x"], nlp["p"]],
+                           [nlp["g"], ca.jacobian(nlp["g"], nlp["x"])])(x, p)
+
+    def hess_lag_function(self, x: ca.MX, p: ca.MX, lam_f: ca.MX | float,
+                          lam_g: ca.MX) -> ca.MX:
+        """The upper triangle of the Lagrangian's Hessian IPOPT gets in fast mode's exact
+        solves (with ``curvature_rows``, theirs and the objective's only)."""
+        if self._hess_lag is not None:
+            return self._hess_lag(x, p, lam_f, lam_g)
+        nlp = self._nlp
+        sigma, lam = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", nlp["g"].shape[0])
+        lag = sigma * nlp["f"] + ca.dot(lam, nlp["g"])
+        return ca.Function(f"{self.name}_hess", [nlp["x"], nlp["p"], sigma, lam],
+                           [ca.triu(ca.hessian(lag, nlp["x"])[0])])(x, p, lam_f, lam_g)
+
+    @property
     def solver(self) -> ca.Function:
         """The IPOPT instance for the default options (built on first use, like the
         others: a structure whose solves all take other options never builds it)."""

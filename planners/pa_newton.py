@@ -26,7 +26,9 @@ with its multipliers, confirms it: its optimality test passes at iteration 0
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -61,7 +63,7 @@ class NewtonStart:
     iterations: int
 
 
-def _kkt_step(hess: ca.SX, a: ca.SX, act: ca.SX, fixed: ca.SX, g: ca.SX, h: ca.SX
+def kkt_step(hess: ca.SX, a: ca.SX, act: ca.SX, fixed: ca.SX, g: ca.SX, h: ca.SX
               ) -> tuple[ca.SX, ca.SX, ca.SX]:
     """The Newton step ``(dx, nu, pivot)`` of ``H dx + a^T nu = -g, a dx = -act h`` over the
     free joints, by the augmented Lagrangian form ``M = H + rho a_u^T a_u`` (rows of ``a``
@@ -81,6 +83,29 @@ def _kkt_step(hess: ca.SX, a: ca.SX, act: ca.SX, fixed: ca.SX, g: ca.SX, h: ca.S
     nu_u, _ = ldl_solve(schur, au @ minv_r + hu)
     dx = minv_r - minv_at @ nu_u
     return dx, scale * nu_u, pivot
+
+
+def newton_step(hess: Any, jac: Any, act: Any, fixed: Any, gf: Any, h: Any, nu: Any,
+                x: Any, lo: Any, hi: Any, kkt: Callable = kkt_step) -> tuple:
+    """One iteration's numbers (SX or MX): the step ``dx`` and new multipliers ``nu_new``
+    (:func:`kkt_step`, or ``kkt`` with its signature, over the free joints and the active
+    rows ``act`` of ``h``, whose Jacobian is ``jac``), the Lagrangian's gradient ``r`` at
+    ``nu``, the error ``err`` (below 1 at a KKT point: the rows to ``TOL``, ``r`` over the
+    free joints to ``TOL_GRAD``), the ``pivot`` (positive for the inertia of a minimum),
+    the ratio test (per joint, the fraction of the step that takes it to its limit) and the
+    step's ``cap`` (``MAX_STEP``)."""
+    free = 1 - fixed
+    # Fixed joints and unused rows drop out: dx_i = 0, nu_i = 0.
+    am = ca.diag(act) @ jac @ ca.diag(free)
+    dx, nu_new, pivot = kkt(hess, am, act, fixed, gf, h)
+    r = gf + jac.T @ (act * nu)  # the Lagrangian's gradient
+    err = ca.fmax(ca.mmax(ca.fabs(act * h)) / TOL, ca.mmax(ca.fabs(free * r)) / TOL_GRAD)
+    big = 1e30
+    ratio = ca.if_else(dx > 0, (hi - x) / ca.fmax(dx, 1e-300),
+                       ca.if_else(dx < 0, (lo - x) / ca.fmin(dx, -1e-300), big))
+    ratio = fixed * big + free * ratio
+    cap = ca.fmin(1, MAX_STEP / ca.fmax(ca.mmax(ca.fabs(dx)), 1e-300))
+    return dx, nu_new, r, ratio, err, pivot, cap
 
 
 class TargetNewton:
@@ -118,18 +143,8 @@ class TargetNewton:
         act = ca.vertcat(1, 1, 1, 1, 1 - mode, (1 - mode) * w_x)
         jac, gf = ca.jacobian(h, x), ca.gradient(f, x)
         hess = ca.hessian(f + ca.dot(act * nu, h), x)[0] + reg * ca.SX.eye(n)
-        free = 1 - fixed
-        # Fixed joints and unused rows drop out: dx_i = 0, nu_i = 0.
-        am = ca.diag(act) @ jac @ ca.diag(free)
-        dx, nu_new, pivot = _kkt_step(hess, am, act, fixed, gf, h)
-        r = gf + jac.T @ (act * nu)  # the Lagrangian's gradient
-        err = ca.fmax(ca.mmax(ca.fabs(act * h)) / TOL, ca.mmax(ca.fabs(free * r)) / TOL_GRAD)
-        # Ratio test: the fraction of the step at which each free joint reaches its limit.
-        big = 1e30
-        ratio = ca.if_else(dx > 0, (hi - x) / ca.fmax(dx, 1e-300),
-                           ca.if_else(dx < 0, (lo - x) / ca.fmin(dx, -1e-300), big))
-        ratio = fixed * big + free * ratio
-        cap = ca.fmin(1, MAX_STEP / ca.fmax(ca.mmax(ca.fabs(dx)), 1e-300))
+        dx, nu_new, r, ratio, err, pivot, cap = newton_step(hess, jac, act, fixed, gf, h, nu,
+                                                            x, lo, hi)
         gc = ca.gradient(ca.sumsqr(c2), x)
         # Pa's orientation multiplier: mu grad ||c2||^2 = J_e^T kappa (least squares).
         kappa = ca.jacobian(e, x).T @ nu[3:6]

@@ -3,6 +3,8 @@ constraint values equal the symbolic ones, slot entries equal the body spheres, 
 equals full Pa (with an active obstacle and on the paper's problems), and a structure serves
 new poses without a rebuild."""
 
+from dataclasses import replace
+
 import casadi as ca
 import mujoco
 import numpy as np
@@ -12,6 +14,7 @@ from test_planner_models import SCENE, aros_like_xml
 from aros_sim.robot import arm_description
 from planners import final_screened as fs
 from planners import obstacles as ob
+from planners.pa_newton import NewtonStart
 from planners.planner import ArmPlanner
 from planners.settings import PlannerSettings, SolverSettings
 from planners.slots import SphereFrames
@@ -396,3 +399,103 @@ def test_a_locally_infeasible_relaxed_pb_does_not_fall_back_to_the_full_one(monk
     monkeypatch.setattr(bs.SlotBounceProblem, "solve", at_limit)
     res = solve()
     assert len(calls) == 1 and res.stats.status == bs.INFEASIBLE  # the full one's verdict
+
+
+def _colliding_pa(model, planner):
+    """A target whose obstacle-free optimum has its forearm inside a box."""
+    target = _palm_target(model, planner, QF)
+    free = planner.final_posture(Q0, target, [], hand=HAND)
+    return target, free, _forearm_box(model, planner, np.round(free.x, 6))
+
+
+def test_where_the_free_optimum_collides_newton_with_the_rows_starts_pa(monkeypatch):
+    # The obstacle-free optimum's forearm is inside a box: Newton with the box's row active
+    # (planners.pa_rows) finds the KKT point of the screened Pa, which IPOPT then confirms
+    # at iteration 0.
+    from planners import pa_rows
+
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = _planner(model)
+    target, free, box = _colliding_pa(model, planner)
+    answers = []
+    solve = pa_rows.RowsNewton.solve
+
+    def logged(self, *args, **kwargs):
+        answers.append(solve(self, *args, **kwargs))
+        return answers[-1]
+
+    monkeypatch.setattr(pa_rows.RowsNewton, "solve", logged)
+    rows = planner.final_posture(Q0, target, [box], hand=HAND)
+    assert rows.success and answers and answers[0].converged
+    assert rows.stats.iterations == 0  # IPOPT confirmed Newton's answer as it stood
+    assert rows.stats.obj > free.stats.obj + 1e-3  # the box's row is active
+    assert np.any(answers[0].lam_g[4:] < 0)  # held at its lower bound (CasADi's sign)
+    # A local optimum of the full Pa: started there, the full transcription stays.
+    problem = planner._final_problem([box], None, 0, "Pa")
+    again = problem.solve(Q0, target, HAND, [box], x0=rows.x)
+    assert again.success
+    np.testing.assert_allclose(again.x, rows.x, atol=1e-5)  # [rad]
+    # Without that start (Newton with the rows failing), IPOPT from the seed finds another
+    # one here, further from theta0 (the objective: 11.08 against 13.33).
+    monkeypatch.setattr(pa_rows.RowsNewton, "solve", lambda self, x0, p, lo, hi, nu0:
+                        NewtonStart(x0, np.zeros(len(nu0)), np.zeros(len(x0)), False, 0))
+    planner._final_cache.clear()
+    seed = planner.final_posture(Q0, target, [box], hand=HAND)
+    assert seed.success and seed.stats.iterations > 0
+    assert rows.stats.obj <= seed.stats.obj + 1e-9
+
+
+def test_a_failed_polish_of_newtons_answer_with_the_rows_solves_from_the_seed(monkeypatch):
+    # IPOPT refuses the start (planted): Pa is solved from the seed, as where Newton with
+    # the rows fails.
+    from planners import pa_rows
+    from planners.nlp import NlpStructure
+
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = _planner(model)
+    target, _, box = _colliding_pa(model, planner)
+    with monkeypatch.context() as patch:
+        patch.setattr(pa_rows.RowsNewton, "solve", lambda self, x0, p, lo, hi, nu0:
+                      NewtonStart(x0, np.zeros(len(nu0)), np.zeros(len(x0)), False, 0))
+        expected = planner.final_posture(Q0, target, [box], hand=HAND)
+    solve, polished = NlpStructure.solve, []
+
+    def failing_polish(self, x0, p, lbx, ubx, lbg, ubg, lam_g0=None, lam_x0=None, warm=None):
+        res = solve(self, x0, p, lbx, ubx, lbg, ubg, lam_g0, lam_x0, warm)
+        if warm == "polish" and len(lbg) > 4:  # a polish with obstacle rows: fail it
+            polished.append(res)
+            return replace(res, stats=replace(res.stats, success=False, status="Planted"))
+        return res
+
+    monkeypatch.setattr(NlpStructure, "solve", failing_polish)
+    again = planner.final_posture(Q0, target, [box], hand=HAND)
+    assert polished and again.success and again.stats.iterations > 0
+    np.testing.assert_allclose(again.x, expected.x, atol=1e-5)
+
+
+def test_newton_with_the_rows_is_the_kkt_point_ipopt_finds():
+    # On the screened structure of the colliding target: from the obstacle-free optimum,
+    # the posture and multipliers IPOPT reports cold from there (tolerances: IPOPT's tol
+    # 1e-8 on a well-scaled problem).
+    model = mujoco.MjModel.from_xml_string(aros_like_xml(with_objects=False))
+    planner = _planner(model)
+    target, free, box = _colliding_pa(model, planner)
+    solver = planner._screened_final
+    prob = fs.SlotFinalProblem(planner.arm, solver.frames, (("box", 1, 16),),
+                               planner.settings)
+    entries = solver.frames.entries(planner.arm.radii, np.zeros(0))
+    idx = np.array(planner.arm.pairs([box])[0])
+    centres = np.array(solver._geometry(free.x, HAND)[0]).T
+    near = idx[np.argsort(ob.implicit_values("box", box.params(), centres[idx],
+                                             planner.arm.radii[idx], 2.0)[0])[:16]]
+    p = prob.params.pack(**fs.pa_values(planner.settings, 7, Q0, target, None, HAND),
+                         slots=prob.pack_slots({"box": [(box.params(), entries[near])]}))
+    lo, hi = planner.arm.var_lower[:7], planner.arm.var_upper[:7]
+    nu0 = np.concatenate([free.lam_g[:4], np.zeros(prob.n_g - 4)])
+    start = prob.rows_newton.solve(free.x, p, lo, hi, nu0)
+    assert start.converged
+    ipopt = prob.nlp.solve(free.x, p, lo, hi, prob.lbg, prob.ubg)
+    assert ipopt.success
+    np.testing.assert_allclose(start.x, ipopt.x, atol=1e-5)  # [rad]
+    np.testing.assert_allclose(start.lam_g, ipopt.lam_g, rtol=1e-3, atol=1e-3)
+    assert abs(ipopt.g[4]) < 1e-7 and start.lam_g[4] < 0  # the box's row: active
