@@ -45,6 +45,7 @@ at t_i carry its position at t_i, in the same ``"sphere"`` slots as a static sph
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
@@ -303,6 +304,25 @@ class ScreenedBounceSolver:
               fallback: Callable[[np.ndarray | None], SubproblemResult] | None = None,
               moving: SphereSamples | None = None, moving_pairs: tuple[int, ...] = ()
               ) -> SubproblemResult:
+        """Pb by screening (:meth:`_solve`); its statistics' CPU and wall time are those of
+        the whole call: the solves and the screening's numerics."""
+        c0, w0 = time.process_time(), time.perf_counter()
+        res = self._solve(nj, n_t, theta0, thetaf, obstacles, pairs, target, hand, held, v0,
+                          a0, eps0, x0, fallback, moving, moving_pairs)
+        if res is None:
+            return None
+        return replace(res, stats=replace(res.stats, cpu_s=time.process_time() - c0,
+                                          wall_s=time.perf_counter() - w0))
+
+    def _solve(self, nj: int, n_t: int, theta0: np.ndarray, thetaf: np.ndarray,
+               obstacles: Sequence[Obstacle], pairs: tuple[tuple[int, ...], ...],
+               target: Obstacle | None = None, hand: np.ndarray | None = None,
+               held: np.ndarray | None = None, v0: np.ndarray | None = None,
+               a0: np.ndarray | None = None, eps0: float | None = None,
+               x0: np.ndarray | None = None,
+               fallback: Callable[[np.ndarray | None], SubproblemResult] | None = None,
+               moving: SphereSamples | None = None, moving_pairs: tuple[int, ...] = ()
+               ) -> SubproblemResult | None:
         """Pb from the direct movement. Arguments as :meth:`BouncePostureProblem.solve`;
         ``pairs``: per obstacle, the spheres the reach pruning keeps; ``fallback(x0)``
         solves the full transcription from ``x0`` (None: the direct movement) when a

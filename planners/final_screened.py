@@ -34,10 +34,12 @@ rows' multipliers and IPOPT's warm-start options). If that fails, or lands more 
 keeps the answer on the previous one's branch; the nearer answer is kept), and the IK seeds
 only if both fail.
 
-Two refusals come before any solve, where IPOPT would only run to its iteration limit
-from every seed: the hand itself cannot be at the target (:mod:`planners.hand_blocked`,
-``Hand_Blocked``), or no IK walk, from theta0 or the bank's starts, gets within ``FAR`` of
-it (``Seeds_Far_Off``).
+Two refusals come before IPOPT searches, where it would only run to its iteration limit
+from every seed: no IK walk, from theta0 or the bank's starts, gets within ``FAR`` of the
+target (``Seeds_Far_Off``), or the hand itself cannot be at it
+(:mod:`planners.hand_blocked`, ``Hand_Blocked``). The second is checked only where IPOPT
+is about to search: a Newton answer that holds (and IPOPT's polish of it) proves the hand
+can be there, and the check cost a Panda-like arm's Pa 1.9 ms of its ~9.
 
 A relaxed solve that fails moves on to the next IK seed, as the full Pa does; when no seed
 succeeds the failure is the answer (a relaxation that is locally infeasible from every
@@ -192,6 +194,14 @@ class SlotFinalProblem:
         return np.concatenate(out) if out else np.zeros(0)
 
 
+class _Blocked(Exception):
+    """A Pa refused by the hand-block check, with its answer."""
+
+    def __init__(self, result: SubproblemResult) -> None:
+        super().__init__(result.stats.status)
+        self.result = result
+
+
 class ScreenedFinalSolver:
     """Solves Pa by screening, relaxed solves and checks (see the module docstring).
 
@@ -231,6 +241,23 @@ class ScreenedFinalSolver:
               x0: np.ndarray | None = None, delta: float | None = None,
               fallback: Callable[[np.ndarray], SubproblemResult] | None = None,
               start: SubproblemResult | None = None) -> SubproblemResult:
+        """Pa by screening (:meth:`_solve`); its statistics' CPU and wall time are those of
+        the whole call: the solves, the IK seeds, the hand-block check, the screening."""
+        c0, w0 = time.process_time(), time.perf_counter()
+        try:
+            res = self._solve(name, theta0, target, hand, obstacles, pairs, target_obstacle,
+                              held, x0, delta, fallback, start)
+        except _Blocked as blocked:
+            res = blocked.result
+        return replace(res, stats=replace(res.stats, cpu_s=time.process_time() - c0,
+                                          wall_s=time.perf_counter() - w0))
+
+    def _solve(self, name: str, theta0: np.ndarray, target: PalmTarget, hand: np.ndarray,
+               obstacles: Sequence[Obstacle], pairs: tuple[tuple[int, ...], ...],
+               target_obstacle: Obstacle | None = None, held: np.ndarray | None = None,
+               x0: np.ndarray | None = None, delta: float | None = None,
+               fallback: Callable[[np.ndarray], SubproblemResult] | None = None,
+               start: SubproblemResult | None = None) -> SubproblemResult:
         """Pa by screening. Arguments as :meth:`FinalPostureProblem.solve`; ``pairs``: per
         obstacle, the spheres the reach pruning keeps (held-object spheres follow the
         arm's); ``fallback(x0)`` solves the full transcription from ``x0`` when the checks
@@ -251,12 +278,20 @@ class ScreenedFinalSolver:
         if target_obstacle is not None:
             allowed.append(np.array(self.finger_idx, dtype=int))
         radii = np.concatenate([arm.radii, held_v[3::4]])
-        c0, w0 = time.process_time(), time.perf_counter()
-        blocked = self.hand_block.slack(theta0, hand, target, held_v, obs, allowed, radii,
-                                        common["delta"], s.body.exponent)
-        if blocked < -BLOCKED_TOL:  # the hand cannot be at the target (planners.hand_blocked)
-            return refused(name, theta0[:n], "Hand_Blocked", -blocked,
-                            time.process_time() - c0, time.perf_counter() - w0)
+        checked: list[bool] = []
+
+        def unblocked() -> None:
+            """The hand-block check (:mod:`planners.hand_blocked`), once, before IPOPT's
+            first search (where a Newton answer holds, the hand can be at the target and
+            the check is not needed): raises :class:`_Blocked` with the refusal where the
+            hand cannot be at the target."""
+            if checked:
+                return
+            checked.append(True)
+            slack = self.hand_block.slack(theta0, hand, target, held_v, obs, allowed, radii,
+                                          common["delta"], s.body.exponent)
+            if slack < -BLOCKED_TOL:
+                raise _Blocked(refused(name, theta0[:n], "Hand_Blocked", -slack))
         params = [o.params() for o in obs]
         lo, hi = arm.var_lower[:n], arm.var_upper[:n]
         entries = self.frames.entries(radii, held_v)
@@ -353,11 +388,14 @@ class ScreenedFinalSolver:
                             again = relaxed(start, warm, with_rows=False)
                             return summed(again, [with_cpu(res, screen_s), again])
                         rounds.append(with_cpu(res, screen_s))
+                        unblocked()
                         res, screen_s = prob.nlp.solve(rounds[-2].x, p, lo, hi, lbg, ubg), 0.0
                 elif rnd == 0 and warm is not None:  # the target rows' multipliers carry over
+                    unblocked()
                     lam_g = np.concatenate([warm.lam_g[:4], np.zeros(prob.n_g - 4)])
                     res = prob.nlp.solve(x, p, lo, hi, lbg, ubg, lam_g, warm.lam_x, warm=True)
                 else:
+                    unblocked()
                     res = prob.nlp.solve(x, p, lo, hi, lbg, ubg)
                 t0 = time.process_time()
                 if not res.success:
