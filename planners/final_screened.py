@@ -117,7 +117,10 @@ MAX_ROUNDS = 3
 #: Pa's, 167 s of CPU): those IPOPT solved although no walk reached the target (within
 #: ``ik_seed.REACHED``) had walks ending at most 0.064 off; 294 that failed had every walk
 #: over this (31 s). aros demo and aros demo assembly: none solved so; 60 over this (8.4 s
-#: of 72 s).
+#: of 72 s). Where the walk from theta0 ends further than this but some of the bank's walks
+#: reach the target, IPOPT starts from those first: from the far walk's end it ran to its
+#: iteration limit (300 iterations, ~0.15 s) before the bank's seed solved at once (aros
+#: demo: the grasp postures' CPU 3.5 -> 1.4 s, median 63 -> 13 ms).
 FAR = 0.15
 #: Obstacle slots per kind, and entries per slot, are rounded up to one of these.
 SLOT_BUCKETS = (1, 2, 4, 6, 8, 12, 16, 24, 32)
@@ -457,7 +460,9 @@ class ScreenedFinalSolver:
                                           time.perf_counter() - w0))
                     best = combine_tries(tries)
                     return replace(best, stats=replace(best.stats, name=name))
-        seed_s = [time.process_time() - t0]
+                if more:  # the bank's walks that reach it first, the walk from theta0 last
+                    starts, more = [*more, first], []
+        seed_s = [time.process_time() - t0] + [0.0] * (len(starts) - 1)
         k = 0
         while k < len(starts):
             tries.append(with_cpu(relaxed(starts[k]), seed_s[k]))

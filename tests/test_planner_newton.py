@@ -89,3 +89,35 @@ def test_newton_finds_ipopt_s_answer_or_says_it_failed():
                 np.testing.assert_allclose(start.x, ipopt.x, atol=1e-5)
                 found += 1
     assert found >= 8  # 8 of 12 when written (joints 0 and 3 fail)
+
+
+def test_where_the_walk_from_theta0_ends_far_the_bank_s_reaching_walks_start_first(
+        monkeypatch):
+    """Planted: the IK walk from theta0 ends 0.3 off the target (over FAR). The bank's walks
+    that reach the target start IPOPT (here Newton, its first step) before the far one, and
+    Pa is solved from there."""
+    model, planner, solver = _aros_like()
+    target = _target(model, planner, QF, False)
+    walk, starts = solver.seed.solve, []
+    far = Q0[:7] + 0.05
+
+    def planted(q, hand, tgt, tol=1e-6):
+        if np.array_equal(q, Q0[:7]):
+            return far.copy(), 0.3
+        return walk(q, hand, tgt, tol=tol)
+
+    newton = solver.newton.solve
+
+    def recorded(x, *args, **kwargs):
+        starts.append(np.array(x, dtype=float))
+        return newton(x, *args, **kwargs)
+
+    monkeypatch.setattr(solver.seed, "solve", planted)
+    monkeypatch.setattr(solver.newton, "solve", recorded)
+    res = planner.final_posture(Q0, target)
+    assert res.success, res.stats.status
+    assert starts and not np.allclose(starts[0], far)
+    lo, hi = planner.arm.var_lower[:7], planner.arm.var_upper[:7]
+    reached = solver.seed.bank_seeds(Q0[:7], HAND, target,
+                                     stop=planner.settings.solver.ik_seed_tol)[0]
+    assert any(np.allclose(starts[0], np.clip(q, lo, hi)) for q in reached)
