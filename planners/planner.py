@@ -30,10 +30,12 @@ grown by the shortfall (:meth:`ArmPlanner._kept_clear`).
 
 from __future__ import annotations
 
+import hashlib
 import logging
 from collections.abc import Sequence
 from dataclasses import replace
 
+import casadi as ca
 import mujoco
 import numpy as np
 
@@ -83,6 +85,15 @@ DETOUR_RATIO = 4.0
 DETOUR_MIN = 0.5
 
 
+#: Built NLP structures, shared by the planners of one process with the same
+#: :meth:`ArmPlanner.fingerprint` (a sweep's scenes and an environment's episodes each
+#: build a planner for the same robot: its structures depend on the arm, the settings and
+#: the layout only). Built once, a structure serves every later planner of that arm: over
+#: ten scenes of aros sweep --n 30 --seed 1, builds were 7.5 s of 16 s of planning CPU.
+_STRUCTURES: dict[bytes, tuple[dict[tuple, FinalPostureProblem | SlotFinalProblem],
+                                dict[tuple, BouncePostureProblem | SlotBounceProblem]]] = {}
+
+
 class ArmPlanner:
     """Plans the movements of one arm and hand of ``model``.
 
@@ -110,11 +121,26 @@ class ArmPlanner:
         palm_body = int(model.site_bodyid[model.site(arm.palm_site).id])
         self.verifier = PlanVerifier(model, self.arm.kin.root, palm_body)
         self.variables = arm.arm_joints + (arm.hand_variables if self.arm.has_hand else ())
-        self._final_cache: dict[tuple, FinalPostureProblem | SlotFinalProblem] = {}
-        self._bounce_cache: dict[tuple, BouncePostureProblem | SlotBounceProblem] = {}
+        self._final_cache, self._bounce_cache = _STRUCTURES.setdefault(self.fingerprint(),
+                                                                       ({}, {}))
         self._screened = ScreenedBounceSolver(self.arm, self.settings, self._bounce_cache)
         self._screened_final = ScreenedFinalSolver(model, self.arm, self.settings,
                                                    self._final_cache)
+
+    def fingerprint(self) -> bytes:
+        """What this planner's NLP structures depend on: the arm's kinematics and body model
+        (its sphere centres and palm frame as functions of the planner variables, the
+        radii), its variables' limits and the hand's coupling, and the settings. Planners
+        with the same fingerprint share their built structures (:data:`_STRUCTURES`)."""
+        arm = self.arm
+        q, hand = ca.SX.sym("q", arm.n_arm), ca.SX.sym("hand", arm.n_hand)
+        geo = arm.geometry(q, hand)
+        geometry = ca.Function("geometry", [q, hand], [geo.centres, geo.palm_pos, geo.palm_rot])
+        h = hashlib.sha256(geometry.serialize().encode())
+        for v in (arm.radii, arm.var_lower, arm.var_upper, arm.hand_a, arm.hand_b):
+            h.update(np.ascontiguousarray(v, dtype=float).tobytes())
+        h.update(f"{arm.n_arm} {arm.n_hand} {arm.has_hand} {self.settings!r}".encode())
+        return h.digest()
 
     # ------------------------------------------------------------------ helpers
 

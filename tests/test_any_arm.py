@@ -511,3 +511,39 @@ def test_grown_obstacles_contain_the_original_by_the_distance():
     assert np.allclose(bigger.position, box.position) and bigger.geoms == box.geoms
     plane = Obstacle("floor", "plane", np.zeros(3), np.eye(3), np.zeros(3))
     assert np.allclose(grown(plane, 0.01).position, [0.0, 0.0, 0.01])
+
+
+def test_planners_of_the_same_arm_share_their_structures_and_answers(monkeypatch):
+    """A second planner of the same arm and settings (the next scene of a sweep, the next
+    episode of an environment) reuses the first one's built NLP structures and plans the
+    same reach to the last digit as a planner that builds its own; another setting or
+    another arm (a link 2 cm longer) builds apart."""
+    monkeypatch.setattr("planners.planner._STRUCTURES", {})
+    model, desc = arm_scene("iiwa_like")
+    data = _home(model)
+    target = PalmTarget(np.array(TARGETS[2]), DOWN)
+    obstacles = from_names(model, data, ["pillar", "table"])
+
+    def reach(planner):
+        return planner.reach(planner.variables_from_qpos(data.qpos), target, obstacles, data)
+
+    first = ArmPlanner(model, desc, PlannerSettings(T=2.0))
+    assert reach(first).success and first._final_cache and first._bounce_cache
+    second = ArmPlanner(model, desc, PlannerSettings(T=2.0))
+    assert second._final_cache is first._final_cache
+    assert second._bounce_cache is first._bounce_cache
+    shared = reach(second)
+    monkeypatch.setattr("planners.planner._STRUCTURES", {})
+    alone = reach(ArmPlanner(model, desc, PlannerSettings(T=2.0)))
+    assert shared.success and alone.success
+    for a, b in zip(shared.phases, alone.phases, strict=True):
+        np.testing.assert_array_equal(a.thetaf, b.thetaf)
+        np.testing.assert_array_equal(a.trajectory.thetab, b.trajectory.thetab)
+    other = ArmPlanner(model, desc, PlannerSettings(T=2.0, n_t=12))
+    assert other._final_cache is not first._final_cache
+    spec = mujoco.MjSpec.from_file(str(ASSETS / "iiwa_like.xml"))
+    link = spec.body(model.body(model.joint(JOINTS[3]).bodyid[0]).name)
+    link.pos = link.pos + np.array([0.0, 0.0, 0.02])
+    longer = spec.compile()
+    assert ArmPlanner(longer, ArmDescription.from_joints(longer, JOINTS, "palm", None),
+                      PlannerSettings(T=2.0)).fingerprint() != first.fingerprint()
