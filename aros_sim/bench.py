@@ -129,10 +129,13 @@ def run_all(sc: Scenario) -> dict[str, MovementPlan]:
 def planner_table(repeats: int = 3, modes: tuple[str, ...] = ("fast", "paper")
                   ) -> dict[str, dict]:
     """Per subproblem (P1b, P2a, P2b, P3a1, P3a2, P3b, P4b): statistics of each setting in
-    ``modes`` (both by default; ``("fast",)`` for ours alone)."""
+    ``modes`` (both by default; ``("fast",)`` for ours alone), over ``repeats`` runs after
+    one untimed run that builds the NLP structures (a subproblem's CPU counts the whole
+    call, and a structure's first use builds it)."""
     rows: dict[str, dict[str, list]] = {}
     for mode in modes:
         sc = scenario(PlannerSettings(solver=SolverSettings(mode=mode)))
+        run_all(sc)  # builds the structures
         for _ in range(repeats):
             for name, plan in run_all(sc).items():
                 for k, s in enumerate(plan.stats):

@@ -122,8 +122,9 @@ def planner_section(bench: _Doc) -> list[str]:
              f"ms (target <= {goal['pb_median_ms']:g}), smallest ratio "
              f"{bench['planner_summary.min_ratio']:.1f}x on "
              f"{bench['planner_summary.min_ratio_problem']} (target >= {goal['min_ratio']:g}x, "
-             f"aim {goal['aim_ratio']:g}x). CPU time of the solves (process time), medians and "
-             "p90 over the repeats."]
+             f"aim {goal['aim_ratio']:g}x). CPU time of each subproblem's whole call (process "
+             "time), medians and p90 over the repeats (after one untimed run that builds the "
+             "NLP structures)."]
     return rows
 
 
