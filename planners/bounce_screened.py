@@ -45,7 +45,6 @@ at t_i carry its position at t_i, in the same ``"sphere"`` slots as a static sph
 from __future__ import annotations
 
 import logging
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
@@ -54,7 +53,7 @@ import numpy as np
 
 from planners.arm_model import ArmModel
 from planners.moving import SphereSamples
-from planners.nlp import NlpStructure, Parameters, SubproblemResult, summed
+from planners.nlp import NlpStructure, Parameters, SubproblemResult, summed, whole_call
 from planners.obstacles import N_PARAMS, Obstacle, distance_lower_bounds, implicit, softmin
 from planners.settings import PlannerSettings
 from planners.slots import SphereFrames, far_obstacle, far_point
@@ -295,6 +294,7 @@ class ScreenedBounceSolver:
                                                 self.settings, n_t, pieces=self.pieces)
         return self.cache[key]
 
+    @whole_call
     def solve(self, nj: int, n_t: int, theta0: np.ndarray, thetaf: np.ndarray,
               obstacles: Sequence[Obstacle], pairs: tuple[tuple[int, ...], ...],
               target: Obstacle | None = None, hand: np.ndarray | None = None,
@@ -303,36 +303,18 @@ class ScreenedBounceSolver:
               x0: np.ndarray | None = None,
               fallback: Callable[[np.ndarray | None], SubproblemResult] | None = None,
               moving: SphereSamples | None = None, moving_pairs: tuple[int, ...] = ()
-              ) -> SubproblemResult:
-        """Pb by screening (:meth:`_solve`); its statistics' CPU and wall time are those of
-        the whole call: the solves and the screening's numerics."""
-        c0, w0 = time.process_time(), time.perf_counter()
-        res = self._solve(nj, n_t, theta0, thetaf, obstacles, pairs, target, hand, held, v0,
-                          a0, eps0, x0, fallback, moving, moving_pairs)
-        if res is None:
-            return None
-        return replace(res, stats=replace(res.stats, cpu_s=time.process_time() - c0,
-                                          wall_s=time.perf_counter() - w0))
-
-    def _solve(self, nj: int, n_t: int, theta0: np.ndarray, thetaf: np.ndarray,
-               obstacles: Sequence[Obstacle], pairs: tuple[tuple[int, ...], ...],
-               target: Obstacle | None = None, hand: np.ndarray | None = None,
-               held: np.ndarray | None = None, v0: np.ndarray | None = None,
-               a0: np.ndarray | None = None, eps0: float | None = None,
-               x0: np.ndarray | None = None,
-               fallback: Callable[[np.ndarray | None], SubproblemResult] | None = None,
-               moving: SphereSamples | None = None, moving_pairs: tuple[int, ...] = ()
-               ) -> SubproblemResult | None:
+              ) -> SubproblemResult | None:
         """Pb from the direct movement. Arguments as :meth:`BouncePostureProblem.solve`;
         ``pairs``: per obstacle, the spheres the reach pruning keeps; ``fallback(x0)``
         solves the full transcription from ``x0`` (None: the direct movement) when a
         relaxed solve fails (other than as locally infeasible: ``INFEASIBLE``) or the
         checks keep failing (without one, the last relaxed solution is returned, as not
-        converged if its checks failed). The statistics add up the CPU time and iterations
-        of all the solves. ``x0``: screen along, and start from, that bounce posture
-        instead of the direct movement. ``moving``: spheres at the interior samples, kept
-        clear of the spheres ``moving_pairs`` (arm and held object indices) as sphere
-        obstacles at their sample's position."""
+        converged if its checks failed). The statistics add up the iterations of all the
+        solves; their CPU and wall time are the whole call's
+        (:func:`~planners.nlp.whole_call`). ``x0``: screen along, and start from, that
+        bounce posture instead of the direct movement. ``moving``: spheres at the interior
+        samples, kept clear of the spheres ``moving_pairs`` (arm and held object indices)
+        as sphere obstacles at their sample's position."""
         s, arm = self.settings, self.arm
         nh = 0 if held is None else len(held) // 4
         zeros = np.zeros(nj)

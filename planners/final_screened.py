@@ -70,10 +70,12 @@ from planners.ik_seed import IkSeed
 from planners.nlp import (
     BufferedCall,
     NlpStructure,
+    Refusal,
     SubproblemResult,
     combine_tries,
     refused,
     summed,
+    whole_call,
     with_cpu,
 )
 from planners.obstacles import (
@@ -197,14 +199,6 @@ class SlotFinalProblem:
         return np.concatenate(out) if out else np.zeros(0)
 
 
-class _Blocked(Exception):
-    """A Pa refused by the hand-block check, with its answer."""
-
-    def __init__(self, result: SubproblemResult) -> None:
-        super().__init__(result.stats.status)
-        self.result = result
-
-
 class ScreenedFinalSolver:
     """Solves Pa by screening, relaxed solves and checks (see the module docstring).
 
@@ -238,37 +232,22 @@ class ScreenedFinalSolver:
             self.cache[key] = SlotFinalProblem(self.arm, self.frames, layout, self.settings)
         return self.cache[key]
 
+    @whole_call
     def solve(self, name: str, theta0: np.ndarray, target: PalmTarget, hand: np.ndarray,
               obstacles: Sequence[Obstacle], pairs: tuple[tuple[int, ...], ...],
               target_obstacle: Obstacle | None = None, held: np.ndarray | None = None,
               x0: np.ndarray | None = None, delta: float | None = None,
               fallback: Callable[[np.ndarray], SubproblemResult] | None = None,
               start: SubproblemResult | None = None) -> SubproblemResult:
-        """Pa by screening (:meth:`_solve`); its statistics' CPU and wall time are those of
-        the whole call: the solves, the IK seeds, the hand-block check, the screening."""
-        c0, w0 = time.process_time(), time.perf_counter()
-        try:
-            res = self._solve(name, theta0, target, hand, obstacles, pairs, target_obstacle,
-                              held, x0, delta, fallback, start)
-        except _Blocked as blocked:
-            res = blocked.result
-        return replace(res, stats=replace(res.stats, cpu_s=time.process_time() - c0,
-                                          wall_s=time.perf_counter() - w0))
-
-    def _solve(self, name: str, theta0: np.ndarray, target: PalmTarget, hand: np.ndarray,
-               obstacles: Sequence[Obstacle], pairs: tuple[tuple[int, ...], ...],
-               target_obstacle: Obstacle | None = None, held: np.ndarray | None = None,
-               x0: np.ndarray | None = None, delta: float | None = None,
-               fallback: Callable[[np.ndarray], SubproblemResult] | None = None,
-               start: SubproblemResult | None = None) -> SubproblemResult:
         """Pa by screening. Arguments as :meth:`FinalPostureProblem.solve`; ``pairs``: per
         obstacle, the spheres the reach pruning keeps (held-object spheres follow the
         arm's); ``fallback(x0)`` solves the full transcription from ``x0`` when the checks
         keep failing. Starts from ``x0``, else from IK seeds (further seeds only while the
         solves fail). ``start``: a Pa answer for a nearby target (e.g. the previous one of a
         chain), tried first from its posture and target-row multipliers with IPOPT's
-        warm-start options, then cold from its posture. The statistics add up the CPU time
-        and iterations of every solve and the screening's own numerics."""
+        warm-start options, then cold from its posture. The statistics add up the
+        iterations of every solve; their CPU and wall time are the whole call's
+        (:func:`~planners.nlp.whole_call`)."""
         s, arm, n = self.settings, self.arm, self.arm.n_arm
         hand = np.asarray(hand, dtype=float)
         held_v = np.zeros(0) if held is None else np.asarray(held, dtype=float)
@@ -286,7 +265,7 @@ class ScreenedFinalSolver:
         def unblocked() -> None:
             """The hand-block check (:mod:`planners.hand_blocked`), once, before IPOPT's
             first search (where a Newton answer holds, the hand can be at the target and
-            the check is not needed): raises :class:`_Blocked` with the refusal where the
+            the check is not needed): raises :class:`~planners.nlp.Refusal` where the
             hand cannot be at the target."""
             if checked:
                 return
@@ -294,7 +273,7 @@ class ScreenedFinalSolver:
             slack = self.hand_block.slack(theta0, hand, target, held_v, obs, allowed, radii,
                                           common["delta"], s.body.exponent)
             if slack < -BLOCKED_TOL:
-                raise _Blocked(refused(name, theta0[:n], "Hand_Blocked", -slack))
+                raise Refusal(refused(name, theta0[:n], "Hand_Blocked", -slack))
         params = [o.params() for o in obs]
         lo, hi = arm.var_lower[:n], arm.var_upper[:n]
         entries = self.frames.entries(radii, held_v)

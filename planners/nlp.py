@@ -7,8 +7,10 @@
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import casadi as ca
@@ -89,6 +91,36 @@ def refused(name: str, x: np.ndarray, status: str, violation: float, cpu_s: floa
     stats = SubproblemStats(name, n, 0, 0, 0, 0, 0, 0.0, cpu_s, wall_s, 0, status, False,
                             float(violation))
     return SubproblemResult(np.asarray(x, dtype=float).copy(), np.zeros(0), np.zeros(n), stats)
+
+
+class Refusal(Exception):
+    """An answer decided without (more) solving, raised from inside a solve (Pa's hand-block
+    check): :func:`whole_call` returns its result."""
+
+    def __init__(self, result: SubproblemResult) -> None:
+        super().__init__(result.stats.status)
+        self.result = result
+
+
+def whole_call(solve: Callable[..., SubproblemResult | None]
+               ) -> Callable[..., SubproblemResult | None]:
+    """``solve`` whose answer's CPU and wall time are those of the whole call (the solves,
+    the IK seeds, the screening's numerics, a structure's first-use build), and whose
+    :class:`Refusal` is its answer."""
+
+    @functools.wraps(solve)
+    def timed(*args, **kwargs) -> SubproblemResult | None:  # noqa: ANN002, ANN003
+        c0, w0 = time.process_time(), time.perf_counter()
+        try:
+            res = solve(*args, **kwargs)
+        except Refusal as refusal:
+            res = refusal.result
+        if res is None:
+            return None
+        return replace(res, stats=replace(res.stats, cpu_s=time.process_time() - c0,
+                                          wall_s=time.perf_counter() - w0))
+
+    return timed
 
 
 def with_cpu(res: SubproblemResult, extra_s: float) -> SubproblemResult:
