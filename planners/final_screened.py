@@ -56,7 +56,6 @@ of the exact Hessian (see ``curvature_rows`` in :class:`~planners.nlp.NlpStructu
 from __future__ import annotations
 
 import logging
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
@@ -76,7 +75,6 @@ from planners.nlp import (
     refused,
     summed,
     whole_call,
-    with_cpu,
 )
 from planners.obstacles import (
     N_PARAMS,
@@ -223,7 +221,6 @@ class ScreenedFinalSolver:
         self._geometry_call = BufferedCall(self._geometry)
         self.hand_block = HandBlock(arm, self._geometry_call)
         self.finger_idx = arm.part_index(("finger",))
-        self._build_s = 0.0  # CPU seconds of structure builds inside a timed screening
 
     def structure(self, layout: tuple[tuple[str, int, int], ...]) -> SlotFinalProblem:
         """The built structure for ``layout`` (built on first use)."""
@@ -311,10 +308,8 @@ class ScreenedFinalSolver:
             (:mod:`planners.pa_rows`) from ``x`` and the target rows' multipliers ``lam4``:
             its answer, or None where it fails."""
             prob, p = self._pack(obs, params, allowed, sel, entries, common)
-            tb = time.process_time()
-            solver = prob.rows_newton
-            self._build_s += time.process_time() - tb
-            got = solver.solve(x, p, lo, hi, np.concatenate([lam4, np.zeros(prob.n_g - 4)]))
+            got = prob.rows_newton.solve(x, p, lo, hi,
+                                         np.concatenate([lam4, np.zeros(prob.n_g - 4)]))
             if not got.converged:
                 LOG.debug("%s: Newton with the obstacle rows failed", name)
             return got if got.converged else None
@@ -323,11 +318,10 @@ class ScreenedFinalSolver:
                     with_rows: bool = True) -> SubproblemResult:
             """Screened solves from ``start`` (the first with warm-start options and the
             target rows' multipliers of ``warm``, if given), then the fallback if the checks
-            keep failing: the last answer, with the CPU time and iterations of all rounds.
+            keep failing: the last answer, with the iterations of all rounds.
             Where the obstacle-free optimum collides, the first solve starts at Newton's
             answer with the obstacle rows in (``with_rows``), else at ``start``."""
             x = np.clip(start, lo, hi)
-            t0, self._build_s = time.process_time(), 0.0
             newton = self.newton.solve(x, newton_p, lo, hi,
                                        None if warm is None else warm.lam_g[:4])
             on_rows = False  # the start is Newton's with obstacle rows active
@@ -356,7 +350,6 @@ class ScreenedFinalSolver:
                         x, newton, on_rows = got.x, got, True
                 prob, p = self._pack(obs, params, allowed, sel, entries, common)
                 lbg, ubg = prob.lbg, prob.ubg
-                screen_s = time.process_time() - t0 - self._build_s
                 if newton is not None and (rnd == 0 or on_rows):
                     lam_g = newton.lam_g if on_rows else np.concatenate(
                         [newton.lam_g, np.zeros(prob.n_g - 4)])
@@ -368,10 +361,10 @@ class ScreenedFinalSolver:
                                   "start" if rnd == 0 else "last answer")
                         if rnd == 0:
                             again = relaxed(start, warm, with_rows=False)
-                            return summed(again, [with_cpu(res, screen_s), again])
-                        rounds.append(with_cpu(res, screen_s))
+                            return summed(again, [res, again])
+                        rounds.append(res)
                         unblocked()
-                        res, screen_s = prob.nlp.solve(rounds[-2].x, p, lo, hi, lbg, ubg), 0.0
+                        res = prob.nlp.solve(rounds[-2].x, p, lo, hi, lbg, ubg)
                 elif rnd == 0 and warm is not None:  # the target rows' multipliers carry over
                     unblocked()
                     lam_g = np.concatenate([warm.lam_g[:4], np.zeros(prob.n_g - 4)])
@@ -379,9 +372,8 @@ class ScreenedFinalSolver:
                 else:
                     unblocked()
                     res = prob.nlp.solve(x, p, lo, hi, lbg, ubg)
-                t0 = time.process_time()
                 if not res.success:
-                    rounds.append(with_cpu(res, screen_s))
+                    rounds.append(res)
                     return summed(rounds[-1], rounds)
                 if rnd == 0 and newton is not None and \
                         margin > lipschitz * LEVER * np.abs(res.x - x).sum():
@@ -392,14 +384,13 @@ class ScreenedFinalSolver:
                     gv = values(res.x)
                     rows = [softmin_values(v, sharp) for v in gv if v.size]
                 ok = not rows or min(rows) >= -CHECK_TOL
-                rounds.append(with_cpu(res, screen_s + time.process_time() - t0))
+                rounds.append(res)
                 if ok:
                     return summed(rounds[-1], rounds)
                 LOG.debug("%s round %d: a full obstacle row is %.2e m below 0", name, rnd,
                           min(rows))
                 sel = [m | (v < ADD) for m, v in zip(sel, gv, strict=True)]
                 x, newton, on_rows = res.x, None, False
-                t0, self._build_s = time.process_time(), 0.0
             LOG.info("%s: full obstacle rows still violated after %d screened solves", name,
                      MAX_ROUNDS)
             last = rounds[-1]
@@ -423,8 +414,6 @@ class ScreenedFinalSolver:
             LOG.debug("%s: the nearby answer's posture failed (%s), trying the IK seeds",
                       name, tries[-1].stats.status)
         stop = s.solver.ik_seed_tol
-        # the IK seeds' CPU counts in the try they start
-        t0, w0 = time.process_time(), time.perf_counter()
         more = None  # the bank's seeds that reach the target (walked once)
         if x0 is not None:
             starts = [x0]
@@ -434,24 +423,19 @@ class ScreenedFinalSolver:
             if err > FAR:  # far off from theta0: does any of the bank's walks get near?
                 more, least = self.seed.bank_seeds(theta0[:n], hand, target, stop=stop)
                 if least > FAR:
-                    tries.append(refused(name, first, "Seeds_Far_Off", min(err, least),
-                                          time.process_time() - t0,
-                                          time.perf_counter() - w0))
+                    tries.append(refused(name, first, "Seeds_Far_Off", min(err, least)))
                     best = combine_tries(tries)
                     return replace(best, stats=replace(best.stats, name=name))
                 if more:  # the bank's walks that reach it first, the walk from theta0 last
                     starts, more = [*more, first], []
-        seed_s = [time.process_time() - t0] + [0.0] * (len(starts) - 1)
         k = 0
         while k < len(starts):
-            tries.append(with_cpu(relaxed(starts[k]), seed_s[k]))
+            tries.append(relaxed(starts[k]))
             if tries[-1].success:
                 break
             if x0 is None and k == 0:
-                t0 = time.process_time()
                 if more is None:
                     more = self.seed.bank_seeds(theta0[:n], hand, target, stop=stop)[0]
-                seed_s += [(time.process_time() - t0) / max(len(more), 1)] * len(more)
                 starts += more
             k += 1
         best = combine_tries(tries)
@@ -469,11 +453,6 @@ class ScreenedFinalSolver:
         layout = tuple((kind, round_up(len(items), SLOT_BUCKETS),
                         round_up(max(len(e) for _, e in items), ENTRY_BUCKETS))
                        for kind, items in sorted(chosen.items()))
-        key = ("final_slots", layout)
-        if key not in self.cache:
-            t0 = time.process_time()
-            self.structure(layout)
-            self._build_s += time.process_time() - t0
-        prob = self.cache[key]
+        prob = self.structure(layout)
         return prob, prob.params.pack(**common, slots=prob.pack_slots(chosen))
 

@@ -428,9 +428,7 @@ class ArmPlanner:
         """Where no obstacle stands for the scene geom ``geom_name``: one for it at its pose
         in ``data``, appended to ``obstacles``, and its index; None without ``data``, for an
         unknown name, the robot's own geoms or ``exempt`` ones."""
-        g = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, geom_name)
-        if g < 0 and geom_name.startswith("geom") and geom_name[4:].isdigit():
-            g = int(geom_name[4:])
+        g = self._geom_id(geom_name)
         if data is None or not 0 <= g < self.model.ngeom or g in exempt or \
                 int(self.model.geom_bodyid[g]) in self.verifier.arm_bodies:
             return None
@@ -447,10 +445,16 @@ class ArmPlanner:
     def obstacle_at(self, obstacles: Sequence[Obstacle], geom_name: str) -> int | None:
         """The index of the obstacle standing for the geom named ``geom_name`` (or
         ``geom<id>``), None if none does."""
+        g = self._geom_id(geom_name)
+        return next((k for k, o in enumerate(obstacles) if g >= 0 and g in o.geoms), None)
+
+    def _geom_id(self, geom_name: str) -> int:
+        """The id of the geom named ``geom_name`` (or ``geom<id>``, the check's name for an
+        unnamed one); -1 if there is none."""
         g = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, geom_name)
         if g < 0 and geom_name.startswith("geom") and geom_name[4:].isdigit():
             g = int(geom_name[4:])
-        return next((k for k, o in enumerate(obstacles) if g >= 0 and g in o.geoms), None)
+        return g
 
     def _bounce(self, kind: str, build, data: mujoco.MjData | None, earlier: list,
                 moving: Sequence[MovingSpheres] = (), held: HeldObject | None = None,
